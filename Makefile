@@ -1,0 +1,26 @@
+# roloma: the README's commands.
+#   make install   set-up only (Debian packages, .venv, interfaces, package, meshes); idempotent
+#   make test      tests (installs first if needed)
+#   make demo      the main job (writes out/)
+#   make bench     benchmarks (print figures)
+VENV := .venv
+BIN  := $(VENV)/bin
+export MUJOCO_GL ?= egl
+export PYTHONDONTWRITEBYTECODE := 1
+
+.PHONY: install test demo bench clean
+
+install:
+	@bash scripts/install.sh
+
+test: install
+	$(BIN)/python -m pytest test $(PYTEST_ARGS)
+
+demo: install
+	$(BIN)/roloma demo --out out
+
+bench: install
+	$(BIN)/roloma bench dynamics
+
+clean:
+	rm -rf build .cache out

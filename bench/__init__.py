@@ -1,0 +1,1 @@
+"""Benchmarks for roloma (run as `python -m bench.<name>`)."""

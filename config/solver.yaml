@@ -1,0 +1,21 @@
+# Solver settings for the planner. Any CasADi nlpsol plugin can be chosen with `solver:`;
+# the block of the same name holds its options.
+nlp1:
+  solver: ipopt
+  weights:            # baseline objective: h * sum_k w_tau |tau/tau_max|^2 + w_lam |lam/(m g)|^2
+    tau: 1.0
+    lam: 1.0
+  ipopt:
+    print_level: 0            # roloma prints its own progress line per iteration
+    sb: "yes"
+    linear_solver: mumps
+    mumps_pivot_order: 6      # QAMD: measured fastest for this KKT structure
+    tol: 1.0e-6
+    constr_viol_tol: 1.0e-7
+    acceptable_tol: 1.0e-4
+    acceptable_iter: 10
+    max_iter: 500
+    mu_strategy: adaptive
+    hessian_approximation: exact
+  fatrop:
+    structure_detection: auto

@@ -1,0 +1,122 @@
+"""Conversions between `roloma_msgs` messages and `roloma_planner.types` data classes."""
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+from builtin_interfaces.msg import Time
+from geometry_msgs.msg import Pose as PoseMsg
+from roloma_msgs.msg import JointReference, SufProfile as SufProfileMsg
+from roloma_msgs.srv import TaskRequest as TaskRequestSrv
+
+from roloma_planner.types import JointReferenceSample, Pose, SufProfile, TaskRequest, TaskResult
+
+
+def time_to_msg(t: float) -> Time:
+    """Seconds -> builtin_interfaces/Time (t >= 0)."""
+    sec = math.floor(t)
+    return Time(sec=int(sec), nanosec=int(round((t - sec) * 1e9)) % 1_000_000_000)
+
+
+def time_from_msg(m: Time) -> float:
+    return m.sec + m.nanosec * 1e-9
+
+
+def pose_to_msg(p: Pose) -> PoseMsg:
+    m = PoseMsg()
+    m.position.x, m.position.y, m.position.z = (float(x) for x in p.position)
+    m.orientation.x, m.orientation.y, m.orientation.z, m.orientation.w = (float(x) for x in p.quaternion)
+    return m
+
+
+def pose_from_msg(m: PoseMsg) -> Pose:
+    o = m.orientation
+    return Pose([m.position.x, m.position.y, m.position.z], [o.x, o.y, o.z, o.w])
+
+
+def task_request_to_msg(r: TaskRequest) -> TaskRequestSrv.Request:
+    m = TaskRequestSrv.Request()
+    m.task = r.task
+    m.use_target_pose = r.target is not None
+    if r.target is not None:
+        m.target_pose = pose_to_msg(r.target)
+    m.duration = float(r.duration)
+    m.rate_hz = float(r.rate_hz)
+    m.objective = r.objective
+    m.execute = bool(r.execute)
+    m.params_json = json.dumps(r.params) if r.params else ""
+    return m
+
+
+def task_request_from_msg(m: TaskRequestSrv.Request, task: str | None = None) -> TaskRequest:
+    """`task` overrides the message's field (task-specific services). Bad JSON raises ValueError."""
+    try:
+        params = json.loads(m.params_json) if m.params_json.strip() else {}
+    except json.JSONDecodeError as e:
+        raise ValueError(f"params_json is not valid JSON: {e}") from None
+    if not isinstance(params, dict):
+        raise ValueError("params_json must be a JSON object")
+    return TaskRequest(
+        task=task if task is not None else m.task,
+        target=pose_from_msg(m.target_pose) if m.use_target_pose else None,
+        duration=m.duration, rate_hz=m.rate_hz, objective=m.objective or "baseline",
+        execute=m.execute, params=params,
+    )
+
+
+def task_result_to_msg(r: TaskResult, m: TaskRequestSrv.Response | None = None) -> TaskRequestSrv.Response:
+    m = m if m is not None else TaskRequestSrv.Response()
+    m.success = bool(r.success)
+    m.reason = r.reason
+    m.trajectory_id = r.trajectory_id
+    m.solve_time_s = float(r.solve_time_s)
+    m.iterations = int(r.iterations)
+    m.suf_min = float(r.suf_min)
+    m.suf_mean = float(r.suf_mean)
+    m.duration = float(r.duration)
+    return m
+
+
+def task_result_from_msg(m: TaskRequestSrv.Response) -> TaskResult:
+    return TaskResult(success=m.success, reason=m.reason, trajectory_id=m.trajectory_id,
+                      solve_time_s=m.solve_time_s, iterations=m.iterations,
+                      suf_min=m.suf_min, suf_mean=m.suf_mean, duration=m.duration)
+
+
+def suf_profile_to_msg(p: SufProfile, stamp: float = 0.0) -> SufProfileMsg:
+    m = SufProfileMsg()
+    m.header.stamp = time_to_msg(stamp)
+    m.trajectory_id = p.trajectory_id
+    m.frame = p.frame
+    m.time = [float(x) for x in p.time]
+    m.suf = [float(x) for x in p.suf]
+    m.binding = list(p.binding)
+    m.suf_min = p.suf_min
+    m.suf_mean = p.suf_mean
+    return m
+
+
+def suf_profile_from_msg(m: SufProfileMsg) -> SufProfile:
+    return SufProfile(time=np.array(m.time), suf=np.array(m.suf), frame=m.frame,
+                      binding=list(m.binding), trajectory_id=m.trajectory_id)
+
+
+def joint_reference_to_msg(s: JointReferenceSample, frame_id: str = "") -> JointReference:
+    m = JointReference()
+    m.header.stamp = time_to_msg(s.t)
+    m.header.frame_id = frame_id
+    m.name = list(s.names)
+    m.position = [float(x) for x in s.position]
+    m.velocity = [float(x) for x in s.velocity]
+    m.effort = [float(x) for x in s.effort]
+    m.index, m.count = int(s.index), int(s.count)
+    m.trajectory_id = s.trajectory_id
+    return m
+
+
+def joint_reference_from_msg(m: JointReference) -> JointReferenceSample:
+    return JointReferenceSample(t=time_from_msg(m.header.stamp), names=list(m.name),
+                                position=np.array(m.position), velocity=np.array(m.velocity),
+                                effort=np.array(m.effort), index=m.index, count=m.count,
+                                trajectory_id=m.trajectory_id)

@@ -1,0 +1,164 @@
+"""The `roloma` command: one entry point, one subcommand per job.
+
+Each subcommand lives with the code it drives; this module only parses the command line and
+imports the implementation lazily, so `roloma --help` is fast and needs no ROS.
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+
+
+def _cmd_prepare(args: argparse.Namespace) -> int:
+    """Generate cached assets (converted visual meshes)."""
+    from roloma_sim.meshes import ensure_meshes
+
+    meshes = ensure_meshes()
+    print(f"[prepare] {len(meshes)} visual meshes ready")
+    return 0
+
+
+def _cmd_render(args: argparse.Namespace) -> int:
+    import numpy as np
+
+    from roloma_planner.robot import load_robot
+    from roloma_sim.render import render_png
+
+    robot = load_robot()
+    q = robot.q_standing.copy() if args.q is None else np.array([float(x) for x in args.q.split(",")])
+    if q.shape != (robot.nq,) or not np.all(np.isfinite(q)):
+        print(f"error: --q needs {robot.nq} finite comma-separated numbers (Pinocchio convention)",
+              file=sys.stderr)
+        return 2
+    render_png(q, args.out, width=args.width, height=args.height)
+    print(f"[render] wrote {args.out}")
+    return 0
+
+
+def _cmd_model(args: argparse.Namespace) -> int:
+    from roloma_planner.robot import load_robot
+    from roloma_sim.scene import Scene
+
+    scene = Scene(load_robot())
+    scene.to_mjcf(args.mjcf)
+    print(f"[model] wrote {args.mjcf}")
+    return 0
+
+
+def _parse_pose(text: str | None):
+    """'x,y,z[,qx,qy,qz,qw]' -> Pose (world frame), or None."""
+    if text is None:
+        return None
+    from roloma_planner.types import Pose
+
+    vals = [float(x) for x in text.split(",")]
+    if len(vals) not in (3, 7):
+        raise ValueError("--target needs x,y,z or x,y,z,qx,qy,qz,qw")
+    return Pose(vals[:3], vals[3:] if len(vals) == 7 else [0.0, 0.0, 0.0, 1.0])
+
+
+def _cmd_plan(args: argparse.Namespace) -> int:
+    import json
+    import math
+
+    from roloma_planner.planner import plan
+    from roloma_planner.robot import load_robot
+    from roloma_planner.transcription import PlanningError, print_progress
+    from roloma_planner.verify import check_trajectory
+
+    robot = load_robot()
+    params = json.loads(args.params) if args.params else {}
+    if args.rate is not None:
+        params["rate_hz"] = args.rate
+    if args.duration is not None:
+        params["duration"] = args.duration
+    x, y, yaw = args.base_offset
+    q0 = robot.standing(x, y, math.radians(yaw))
+    try:
+        res = plan(args.task, q_start=q0, target=_parse_pose(args.target), params=params,
+                   objective=args.objective, solver=args.solver,
+                   progress=None if args.quiet else print_progress)
+    except (PlanningError, ValueError) as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    st = res.stats
+    print(f"[plan] {args.task}: {res.status} after {res.iterations} iterations in {res.solve_time_s:.2f} s "
+          f"({st['n_vars']} variables, {st['n_constraints']} constraints, {st['jac_nnz']} Jacobian non-zeros)")
+    if res.trajectory is not None:
+        chk = check_trajectory(robot, res.trajectory)
+        res.trajectory.meta["checks"] = chk
+        out = res.trajectory.save(args.out if res.success else args.out.replace(".npz", ".failed.npz"))
+        print(f"[plan] checks: EoM residual {chk['eom_abs']:.2e} (rel {chk['eom_rel']:.1e}), stance drift "
+              f"{chk['stance_drift'] * 1e3:.3f} mm, EE error {chk['ee_pos_err'] * 1e3:.3f} mm")
+        print(f"[plan] wrote {out}" + ("" if res.success else " (last iterate of a failed solve)"))
+    if not res.success:
+        print(f"error: {res.reason}", file=sys.stderr)
+        return 1
+    return 0
+
+
+def _cmd_demo(args: argparse.Namespace) -> int:
+    from roloma_planner.demo import run_demo
+
+    return run_demo(args.out)
+
+
+def _cmd_bench(args: argparse.Namespace) -> int:
+    if args.what == "dynamics":
+        from bench.bench_dynamics import main as bench_main
+    else:  # pragma: no cover - argparse restricts choices
+        raise SystemExit(f"unknown benchmark {args.what}")
+    return bench_main(args.rest + (["--json"] if args.json else []))
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="roloma", description=__doc__.splitlines()[0])
+    sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    s = sub.add_parser("prepare", help="generate cached assets (meshes)")
+    s.set_defaults(func=_cmd_prepare)
+
+    s = sub.add_parser("render", help="write a PNG of the robot in the scene (headless)")
+    s.add_argument("--out", default="out/robot.png", help="PNG path")
+    s.add_argument("--q", help="configuration, 25 comma-separated numbers (default: standing)")
+    s.add_argument("--width", type=int, default=640)
+    s.add_argument("--height", type=int, default=480)
+    s.set_defaults(func=_cmd_render)
+
+    s = sub.add_parser("model", help="export the simulator's robot-and-scene model")
+    s.add_argument("--mjcf", required=True, help="MJCF XML output path")
+    s.set_defaults(func=_cmd_model)
+
+    s = sub.add_parser("plan", help="solve a task and write the trajectory (.npz)")
+    s.add_argument("task", help="task name, e.g. turn_wheel, pull_lever")
+    s.add_argument("--rate", type=float, help="discretisation rate [Hz] (task default)")
+    s.add_argument("--duration", type=float, help="duration [s] (task default)")
+    s.add_argument("--objective", default="baseline", choices=["baseline", "none", "robust"])
+    s.add_argument("--base-offset", nargs=3, type=float, default=[0.0, 0.0, 0.0], metavar=("X", "Y", "YAW"),
+                   help="robot start pose offset [m, m, deg] (the target stays put)")
+    s.add_argument("--target", help="target pose in the world: x,y,z[,qx,qy,qz,qw] (task default)")
+    s.add_argument("--params", help="extra task parameters as JSON, e.g. '{\"radius\": 0.12}'")
+    s.add_argument("--solver", help="CasADi nlpsol plugin (default from config/solver.yaml)")
+    s.add_argument("--quiet", action="store_true", help="no per-iteration progress")
+    s.add_argument("--out", default="out/trajectory.npz")
+    s.set_defaults(func=_cmd_plan)
+
+    s = sub.add_parser("demo", help="the main job: plan, check and render the tasks into out/")
+    s.add_argument("--out", default="out")
+    s.set_defaults(func=_cmd_demo)
+
+    s = sub.add_parser("bench", help="benchmarks that print figures")
+    s.add_argument("what", choices=["dynamics"])
+    s.add_argument("--json", action="store_true", help="one JSON object per line")
+    s.add_argument("rest", nargs=argparse.REMAINDER)
+    s.set_defaults(func=_cmd_bench)
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    return int(args.func(args) or 0)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,51 @@
+"""Where roloma finds its YAML configuration and its caches."""
+from __future__ import annotations
+
+import os
+import sys
+from functools import lru_cache
+from pathlib import Path
+
+import yaml
+
+_REPO_ROOT = Path(__file__).resolve().parents[1]
+
+
+def repo_root() -> Path:
+    """The checkout this package was installed from (editable install)."""
+    return _REPO_ROOT
+
+
+def config_dir() -> Path:
+    """`$ROLOMA_CONFIG_DIR`, else the checkout's `config/`, else `<prefix>/share/roloma/config`."""
+    env = os.environ.get("ROLOMA_CONFIG_DIR")
+    if env:
+        return Path(env)
+    local = _REPO_ROOT / "config"
+    if local.is_dir():
+        return local
+    return Path(sys.prefix) / "share" / "roloma" / "config"
+
+
+def cache_dir() -> Path:
+    """`$ROLOMA_CACHE_DIR`, else `.cache/roloma` in the checkout (generated meshes, compiled kernels)."""
+    env = os.environ.get("ROLOMA_CACHE_DIR")
+    path = Path(env) if env else _REPO_ROOT / ".cache" / "roloma"
+    path.mkdir(parents=True, exist_ok=True)
+    return path
+
+
+@lru_cache(maxsize=None)
+def _load(path: str) -> dict:
+    with open(path) as f:
+        return yaml.safe_load(f) or {}
+
+
+def load_config(name: str) -> dict:
+    """Load `config/<name>.yaml` (or a path) as a dict. Raises FileNotFoundError with the path tried."""
+    p = Path(name)
+    if not p.suffix:
+        p = config_dir() / f"{name}.yaml"
+    if not p.is_file():
+        raise FileNotFoundError(f"roloma config not found: {p}")
+    return _load(str(p.resolve()))

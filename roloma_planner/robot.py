@@ -1,0 +1,185 @@
+"""The robot description: the one place that knows joints, frames and limits.
+
+Conventions (used everywhere in roloma):
+- Configuration `q` (25): Pinocchio's free-flyer convention, base position [m] in the world frame,
+  base quaternion (x, y, z, w) body->world, then the 18 joints in Pinocchio order
+  (LF, LH, RF, RH legs x HAA/HFE/KFE, then arm joints 1..6).
+- Velocity `v` (24): base linear and angular velocity both expressed in the base frame
+  (Pinocchio's free-flyer convention), then the 18 joint rates [rad/s].
+- World frame: z up, planner ground at z = 0 through the foot frames (the point contacts).
+- Feet and contact forces are ordered LF, LH, RF, RH (`RobotDescription.legs`).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from functools import lru_cache
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+
+from .config import load_config
+
+
+def _cmeel_share(package: str) -> Path:
+    """`<site-packages>/cmeel.prefix/share/<package>` of an installed cmeel wheel."""
+    import site
+    import sysconfig
+
+    candidates = [Path(sysconfig.get_paths()["purelib"])] + [Path(p) for p in site.getsitepackages()]
+    for sp in candidates:
+        d = sp / "cmeel.prefix" / "share" / package
+        if d.is_dir():
+            return d
+    raise FileNotFoundError(f"cmeel package '{package}' not found under {candidates}")
+
+
+@dataclass(eq=False)   # hashed by identity: one description per loaded config
+class RobotDescription:
+    """Pinocchio model of the robot plus the names and limits roloma needs.
+
+    Arrays indexed by actuated joint have 18 entries in Pinocchio order (`joint_names`).
+    Units: rad, rad/s, N m, kg m^2, m.
+    """
+
+    model: pin.Model
+    urdf_path: Path
+    srdf_path: Path
+    legs: tuple[str, ...]                 # ("LF", "LH", "RF", "RH")
+    foot_frames: tuple[str, ...]          # one per leg, same order
+    leg_joints: dict[str, tuple[str, ...]]
+    arm_joints: tuple[str, ...]
+    ee_frame: str
+    joint_names: tuple[str, ...]          # 18 actuated joints, Pinocchio order
+    q_lower: np.ndarray                   # (18,) joint position limits
+    q_upper: np.ndarray
+    v_max: np.ndarray                     # (18,) |joint velocity| limits
+    tau_max: np.ndarray                   # (18,) |joint torque| limits
+    armature: np.ndarray                  # (18,) reflected rotor inertia
+    q_standing: np.ndarray                # (25,) reference standing pose, feet at z = 0
+    q_arm_parked: np.ndarray              # (18,) teleop pose: legs standing, arm parked
+    foot_radius: float
+    mu: float
+    config: dict = field(repr=False, default_factory=dict)
+
+    # ---- sizes -----------------------------------------------------------------------------------
+    @property
+    def nq(self) -> int:
+        return self.model.nq
+
+    @property
+    def nv(self) -> int:
+        return self.model.nv
+
+    @property
+    def nj(self) -> int:
+        return len(self.joint_names)
+
+    @property
+    def mass(self) -> float:
+        return float(sum(self.model.inertias[i].mass for i in range(self.model.njoints)))
+
+    # ---- lookups ---------------------------------------------------------------------------------
+    def frame_id(self, name: str) -> int:
+        """Pinocchio frame id; ValueError listing close names if unknown."""
+        if not self.model.existFrame(name):
+            close = [f.name for f in self.model.frames if name.lower() in f.name.lower()][:8]
+            raise ValueError(f"unknown frame '{name}'" + (f"; did you mean one of {close}?" if close else ""))
+        return self.model.getFrameId(name)
+
+    def joint_index(self, name: str) -> int:
+        """Index 0..17 of an actuated joint in the `joint_names` order."""
+        try:
+            return self.joint_names.index(name)
+        except ValueError:
+            raise ValueError(f"unknown joint '{name}'; joints are {self.joint_names}") from None
+
+    def leg_joint_indices(self, leg: str) -> list[int]:
+        return [self.joint_index(j) for j in self.leg_joints[leg]]
+
+    @property
+    def arm_joint_indices(self) -> list[int]:
+        return [self.joint_index(j) for j in self.arm_joints]
+
+    def frame_names(self) -> list[str]:
+        """Frames a disturbance or task can refer to (bodies, joints and fixed frames)."""
+        return [f.name for f in self.model.frames if f.name != "universe"]
+
+    def foot_positions(self, q: np.ndarray) -> np.ndarray:
+        """(4, 3) world positions of the feet at configuration q (Pinocchio convention)."""
+        data = self.model.createData()
+        pin.framesForwardKinematics(self.model, data, q)
+        return np.array([data.oMf[self.frame_id(f)].translation for f in self.foot_frames])
+
+    def frame_placement(self, q: np.ndarray, frame: str) -> pin.SE3:
+        data = self.model.createData()
+        pin.framesForwardKinematics(self.model, data, q)
+        return data.oMf[self.frame_id(frame)].copy()
+
+    def standing(self, x: float = 0.0, y: float = 0.0, yaw: float = 0.0) -> np.ndarray:
+        """The standing configuration moved to (x, y) [m] and rotated by yaw [rad] about z."""
+        q = self.q_standing.copy()
+        q[0] += x
+        q[1] += y
+        quat = pin.Quaternion(pin.utils.rpyToMatrix(0.0, 0.0, yaw))
+        q[3:7] = quat.coeffs()
+        return q
+
+    def random_configuration(self, rng: np.random.Generator, joint_spread: float = 0.5) -> np.ndarray:
+        """A random q near the standing pose with a random base orientation (for tests)."""
+        q = self.q_standing.copy()
+        q[:3] += rng.uniform(-0.5, 0.5, 3)
+        quat = rng.normal(size=4)
+        q[3:7] = quat / np.linalg.norm(quat)
+        q[7:] += rng.uniform(-joint_spread, joint_spread, self.nj)
+        return q
+
+
+def _resolve(model: pin.Model, cfg: dict) -> RobotDescription:
+    leg_cfg = cfg["legs"]
+    legs = tuple(leg_cfg.keys())
+    joint_names = tuple(model.names[i] for i in range(2, model.njoints))  # skip universe, root_joint
+    expected = [j for leg in legs for j in leg_cfg[leg]["joints"]] + list(cfg["arm"]["joints"])
+    if sorted(expected) != sorted(joint_names):
+        raise ValueError(f"config/robot.yaml joints {expected} do not match the URDF's {joint_names}")
+    idx_v = [model.joints[model.getJointId(n)].idx_v for n in joint_names]
+    idx_q = [model.joints[model.getJointId(n)].idx_q for n in joint_names]
+    arm = cfg["armature"]
+    armature = np.zeros(len(joint_names))
+    for leg in legs:
+        for j in leg_cfg[leg]["joints"]:
+            armature[joint_names.index(j)] = float(arm["legs"])
+    for j, a in zip(cfg["arm"]["joints"], arm["arm"]):
+        armature[joint_names.index(j)] = float(a)
+    model.armature[np.array(idx_v)] = armature
+    return RobotDescription(
+        model=model, urdf_path=Path(), srdf_path=Path(), legs=legs,
+        foot_frames=tuple(leg_cfg[leg]["foot"] for leg in legs),
+        leg_joints={leg: tuple(leg_cfg[leg]["joints"]) for leg in legs},
+        arm_joints=tuple(cfg["arm"]["joints"]), ee_frame=cfg["arm"]["end_effector"],
+        joint_names=joint_names,
+        q_lower=model.lowerPositionLimit[idx_q].copy(), q_upper=model.upperPositionLimit[idx_q].copy(),
+        v_max=model.velocityLimit[idx_v].copy(), tau_max=model.effortLimit[idx_v].copy(),
+        armature=armature, q_standing=np.zeros(model.nq), q_arm_parked=np.zeros(len(joint_names)),
+        foot_radius=float(cfg["contact"]["foot_radius"]), mu=float(cfg["contact"]["mu"]), config=cfg,
+    )
+
+
+@lru_cache(maxsize=4)
+def load_robot(config: str = "robot") -> RobotDescription:
+    """Build the robot description from `config/<config>.yaml` (cached; treat as read-only)."""
+    cfg = load_config(config)
+    share = _cmeel_share(cfg["urdf"]["package"])
+    urdf = share / cfg["urdf"]["path"]
+    srdf = share / cfg["urdf"]["srdf"]
+    model = pin.buildModelFromUrdf(str(urdf), pin.JointModelFreeFlyer())
+    rd = _resolve(model, cfg)
+    rd.urdf_path, rd.srdf_path = urdf, srdf
+    pin.loadReferenceConfigurations(model, str(srdf), False)
+    q = model.referenceConfigurations[cfg["urdf"]["reference_configuration"]].copy()
+    q[2] -= rd.foot_positions(q)[:, 2].mean()      # feet on the planner ground z = 0
+    rd.q_standing = q
+    parked = q[7:].copy()
+    parked[rd.arm_joint_indices] = np.asarray(cfg["arm_parked"], dtype=float)
+    rd.q_arm_parked = parked
+    return rd

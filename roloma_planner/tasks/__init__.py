@@ -1,0 +1,24 @@
+"""Manipulation tasks as declarative definitions: `config/tasks/<name>.yaml` + one class each.
+
+A task turns a target pose (or its default relative to the robot) and parameters into an NLP
+`Problem`: duration, grid, contact schedule and end-effector targets. `get_task(name)` looks one up.
+"""
+from __future__ import annotations
+
+from ..transcription import PlanningError
+from .base import Task, UnreachableTarget
+from .pull_lever import PullLever
+from .turn_wheel import TurnWheel
+
+TASKS: dict[str, type[Task]] = {"turn_wheel": TurnWheel, "pull_lever": PullLever}
+
+
+def get_task(name: str) -> Task:
+    """The task called `name`; PlanningError listing the known ones otherwise."""
+    try:
+        return TASKS[name]()
+    except KeyError:
+        raise PlanningError(f"unknown task '{name}' (available: {', '.join(sorted(TASKS))})") from None
+
+
+__all__ = ["Task", "TASKS", "get_task", "UnreachableTarget", "TurnWheel", "PullLever"]

@@ -1,0 +1,145 @@
+"""Common machinery of tasks: parameters from YAML, target poses, reachability, the time profile."""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+
+from ..config import load_config
+from ..contacts import ContactSchedule
+from ..robot import RobotDescription
+from ..transcription import EndEffectorTarget, PlanningError, Problem
+from ..types import Pose
+
+
+class UnreachableTarget(PlanningError):
+    """A task target the arm cannot reach from the robot's stance."""
+
+
+@dataclass
+class TaskContext:
+    """Resolved inputs of a task: robot, start configuration (25), target pose (world), params."""
+
+    robot: RobotDescription
+    q_start: np.ndarray
+    target: pin.SE3
+    params: dict
+
+
+def smooth_step(s: np.ndarray) -> np.ndarray:
+    """Quintic 0 -> 1 on s in [0, 1] with zero velocity and acceleration at both ends."""
+    s = np.clip(s, 0.0, 1.0)
+    return s ** 3 * (10 - 15 * s + 6 * s ** 2)
+
+
+class Task:
+    """Base class. Subclasses set `name` and implement `path(ctx, s)` and `approach(ctx, s)`:
+    the end-effector target position and the world direction of the gripper's approach axis as a
+    function of the task phase s in [0, 1]."""
+
+    name = ""
+
+    def defaults(self) -> dict:
+        return dict(load_config(f"tasks/{self.name}"))
+
+    def resolve_params(self, overrides: dict | None) -> dict:
+        p = self.defaults()
+        for k, v in (overrides or {}).items():
+            if k not in p:
+                raise PlanningError(f"unknown parameter '{k}' for task {self.name} "
+                                    f"(known: {', '.join(sorted(p))})")
+            p[k] = v
+        return p
+
+    def default_target(self, robot: RobotDescription, q_start: np.ndarray, params: dict) -> pin.SE3:
+        """The target pose from `target_in_base` relative to the start base frame (yaw only)."""
+        tb = params["target_in_base"]
+        R0 = pin.Quaternion(np.asarray(q_start[3:7])).toRotationMatrix()
+        yaw = math.atan2(R0[1, 0], R0[0, 0])
+        Ryaw = pin.utils.rpyToMatrix(0.0, 0.0, yaw)
+        pos = np.array([q_start[0], q_start[1], 0.0]) + Ryaw @ np.array([tb["position"][0], tb["position"][1], 0.0])
+        pos[2] = tb["position"][2]
+        R = Ryaw @ pin.utils.rpyToMatrix(*np.deg2rad(tb["rpy_deg"]))
+        return pin.SE3(R, pos)
+
+    # -- to be provided by subclasses --
+    def path(self, ctx: TaskContext, s: np.ndarray) -> np.ndarray:
+        raise NotImplementedError
+
+    def approach(self, ctx: TaskContext, s: np.ndarray) -> np.ndarray:
+        raise NotImplementedError
+
+    def validate_params(self, params: dict) -> None:
+        for key in ("duration", "rate_hz", "reach_time", "hold_time"):
+            if not (isinstance(params[key], (int, float)) and math.isfinite(params[key])):
+                raise PlanningError(f"{key} must be a finite number")
+        if params["duration"] <= params["reach_time"] + params["hold_time"]:
+            raise PlanningError(f"duration {params['duration']} s leaves no time after reach "
+                                f"({params['reach_time']} s) and hold ({params['hold_time']} s)")
+        if not 5.0 <= params["rate_hz"] <= 1000.0:
+            raise PlanningError(f"rate_hz {params['rate_hz']} outside 5..1000 Hz")
+
+    # -- building the problem --
+    def problem(self, robot: RobotDescription, q_start: np.ndarray, target: Pose | None = None,
+                params: dict | None = None, objective: str = "baseline") -> Problem:
+        """The NLP for this task. Raises PlanningError / UnreachableTarget with a clear reason."""
+        p = self.resolve_params(params)
+        self.validate_params(p)
+        q_start = np.asarray(q_start, dtype=float)
+        if q_start.shape != (robot.nq,) or not np.all(np.isfinite(q_start)):
+            raise PlanningError(f"start configuration must be {robot.nq} finite numbers")
+        if target is not None:
+            reason = target.validate()
+            if reason:
+                raise PlanningError(reason)
+            T = pin.SE3(pin.Quaternion(target.quaternion / np.linalg.norm(target.quaternion)).toRotationMatrix(),
+                        target.position)
+        else:
+            T = self.default_target(robot, q_start, p)
+        ctx = TaskContext(robot, q_start, T, p)
+        dur, rate = float(p["duration"]), float(p["rate_hz"])
+        N = int(round(dur * rate))
+        h = dur / N
+        t = np.arange(N + 1) * h
+        s = (t - p["reach_time"]) / (dur - p["reach_time"] - p["hold_time"])
+        knots = np.nonzero(t >= p["reach_time"] - 1e-9)[0]
+        sk = smooth_step(s[knots])
+        pts = self.path(ctx, sk)
+        dirs = self.approach(ctx, sk)
+        self.check_reachable(ctx, pts)
+        axis = np.asarray(p["ee_approach_axis"], dtype=float)
+        tol = math.radians(float(p["angle_tol_deg"]))
+        targets = [EndEffectorTarget(int(k), pts[i], float(p["pos_tol"]), axis, dirs[i], tol)
+                   for i, k in enumerate(knots)]
+        feet = robot.foot_positions(q_start)
+        if np.max(np.abs(feet[:, 2] - feet[:, 2].mean())) > 0.02:
+            raise PlanningError("the start configuration does not have all four feet on flat ground")
+        schedule = ContactSchedule.all_stance(N, feet, robot.mu)
+        params_meta = {k: v for k, v in p.items() if k != "target_in_base"}
+        params_meta["target_position"] = T.translation.tolist()
+        params_meta["target_rotation"] = T.rotation.tolist()
+        return Problem(robot, q_start, dur, rate, schedule, targets, objective, task=self.name,
+                       task_params=params_meta)
+
+    def check_reachable(self, ctx: TaskContext, points: np.ndarray, base_motion: float = 0.15) -> None:
+        """UnreachableTarget if a target point is farther from the arm's shoulder than the arm's
+        stretched length plus `base_motion` [m], or below the ground."""
+        rb = ctx.robot
+        m = rb.model
+        d = m.createData()
+        pin.forwardKinematics(m, d, ctx.q_start)
+        arm_ids = [m.getJointId(j) for j in rb.arm_joints]
+        shoulder = d.oMi[arm_ids[1]].translation
+        reach = sum(np.linalg.norm(m.jointPlacements[i].translation) for i in arm_ids[2:])
+        reach += np.linalg.norm(m.frames[rb.frame_id(rb.ee_frame)].placement.translation)
+        dist = np.linalg.norm(points - shoulder, axis=1)
+        worst = int(np.argmax(dist))
+        if dist[worst] > reach + base_motion:
+            raise UnreachableTarget(
+                f"{self.name}: target point {np.round(points[worst], 3).tolist()} is {dist[worst]:.2f} m from "
+                f"the arm's shoulder; the arm reaches {reach:.2f} m (+{base_motion:.2f} m of base motion) "
+                f"from this stance — move the robot closer or the target")
+        if np.min(points[:, 2]) < 0.05:
+            raise UnreachableTarget(f"{self.name}: target point below 5 cm above the ground")

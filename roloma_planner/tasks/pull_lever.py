@@ -1,0 +1,35 @@
+"""pull_lever: the gripper pulls a lever handle along its arc from the rest to the final angle."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .base import Task, TaskContext
+
+
+class PullLever(Task):
+    name = "pull_lever"
+
+    def validate_params(self, params: dict) -> None:
+        super().validate_params(params)
+        from ..transcription import PlanningError
+        if not 0.05 <= float(params["length"]) <= 1.5:
+            raise PlanningError(f"lever length {params['length']} m outside 0.05..1.5 m")
+
+    def _angle(self, ctx: TaskContext, s: np.ndarray) -> np.ndarray:
+        p = ctx.params
+        a0, a1 = math.radians(p["rest_angle_deg"]), math.radians(p["final_angle_deg"])
+        return a0 + (a1 - a0) * s
+
+    def path(self, ctx: TaskContext, s: np.ndarray) -> np.ndarray:
+        """Handle positions [m, world]: c + L (cos φ x_l + sin φ y_l)."""
+        ph = self._angle(ctx, s)
+        R, c, L = ctx.target.rotation, ctx.target.translation, float(ctx.params["length"])
+        return c + L * (np.cos(ph)[:, None] * R[:, 0] + np.sin(ph)[:, None] * R[:, 1])
+
+    def approach(self, ctx: TaskContext, s: np.ndarray) -> np.ndarray:
+        """The gripper points along the lever from the handle towards the pivot."""
+        ph = self._angle(ctx, s)
+        R = ctx.target.rotation
+        return -(np.cos(ph)[:, None] * R[:, 0] + np.sin(ph)[:, None] * R[:, 1])

@@ -1,0 +1,117 @@
+"""Whole-body trajectories: the planner's result, its `.npz` file format and 400 Hz resampling.
+
+File format (`Trajectory.save`, readable with plain numpy: `np.load(path)`):
+  t      (M,)        mesh-point times [s], t[0] = 0
+  q      (M, 25)     Pinocchio configuration: base position [m, world], base quaternion
+                     (x, y, z, w) body->world, 18 joint angles [rad] in Pinocchio order
+  v      (M, 24)     Pinocchio velocity: base linear and angular velocity in the base frame
+                     [m/s, rad/s], 18 joint rates [rad/s]
+  tau    (N, 18)     joint torques [N m] on interval k (zero-order hold)
+  lam    (N, 4, 3)   world-frame foot forces [N] on interval k, feet LF LH RF RH
+  stance (N, 4)      bool, foot in stance on interval k
+  meta   ()          JSON string: task, task parameters, rate_hz, mu, tau_max, armature,
+                     joint_names, feet, contact normals, footholds, solver statistics, ...
+"""
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+
+@dataclass
+class Trajectory:
+    t: np.ndarray
+    q: np.ndarray
+    v: np.ndarray
+    tau: np.ndarray
+    lam: np.ndarray
+    stance: np.ndarray
+    meta: dict = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        self.t = np.asarray(self.t, dtype=float)
+        self.q = np.asarray(self.q, dtype=float)
+        self.v = np.asarray(self.v, dtype=float)
+        self.tau = np.asarray(self.tau, dtype=float)
+        self.lam = np.asarray(self.lam, dtype=float)
+        self.stance = np.asarray(self.stance, dtype=bool)
+        M = self.t.shape[0]
+        N = M - 1
+        shapes = {"q": (M, 25), "v": (M, 24), "tau": (N, 18), "lam": (N, 4, 3), "stance": (N, 4)}
+        for name, shape in shapes.items():
+            if getattr(self, name).shape != shape:
+                raise ValueError(f"trajectory field {name} has shape {getattr(self, name).shape}, "
+                                 f"expected {shape} for {M} mesh points")
+
+    @property
+    def n_intervals(self) -> int:
+        return self.t.shape[0] - 1
+
+    @property
+    def h(self) -> float:
+        """Interval length [s] (uniform grid)."""
+        return float(self.t[1] - self.t[0])
+
+    @property
+    def duration(self) -> float:
+        return float(self.t[-1] - self.t[0])
+
+    @property
+    def vdot(self) -> np.ndarray:
+        """(N, 24) accelerations of the transcription: (v_{k+1} - v_k) / h."""
+        return np.diff(self.v, axis=0) / self.h
+
+    # ---- files -----------------------------------------------------------------------------------
+    def save(self, path: str | Path) -> Path:
+        path = Path(path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        np.savez_compressed(path, t=self.t, q=self.q, v=self.v, tau=self.tau, lam=self.lam,
+                            stance=self.stance, meta=np.array(json.dumps(self.meta, default=_json_default)))
+        return path
+
+    @classmethod
+    def load(cls, path: str | Path) -> "Trajectory":
+        """Load a `.npz` written by `save`; ValueError with the reason if it is not one."""
+        try:
+            with np.load(path, allow_pickle=False) as z:
+                missing = {"t", "q", "v", "tau", "lam", "stance"} - set(z.files)
+                if missing:
+                    raise ValueError(f"{path}: not a roloma trajectory (missing {sorted(missing)})")
+                meta = json.loads(str(z["meta"])) if "meta" in z.files else {}
+                return cls(z["t"], z["q"], z["v"], z["tau"], z["lam"], z["stance"], meta)
+        except (OSError, json.JSONDecodeError) as e:
+            raise ValueError(f"{path}: cannot read trajectory: {e}") from None
+
+    # ---- controller references -----------------------------------------------------------------
+    def resample(self, rate_hz: float = 400.0) -> dict[str, np.ndarray]:
+        """Joint references at `rate_hz` consistent with the transcription.
+
+        Semi-implicit Euler moves q linearly from q_k to q_{k+1} on interval k, the velocity changes
+        with the constant acceleration (v_{k+1} - v_k)/h and τ_k is held; so positions and
+        velocities are interpolated linearly and torques are zero-order held. Returns dict with
+        t (S,), q_joints (S, 18), v_joints (S, 18), tau (S, 18), q (S, 25) (base linearly
+        interpolated, quaternion normalised), and the interval index `k` (S,).
+        """
+        n = int(np.floor(self.duration * rate_hz + 1e-9)) + 1
+        ts = np.arange(n) / rate_hz
+        k = np.clip(np.floor((ts - self.t[0]) / self.h + 1e-9).astype(int), 0, self.n_intervals - 1)
+        s = ((ts - self.t[k]) / self.h)[:, None]
+        q_next = self.q[k + 1].copy()
+        flip = np.sum(self.q[k, 3:7] * q_next[:, 3:7], axis=1) < 0   # same hemisphere
+        q_next[flip, 3:7] *= -1
+        q = (1 - s) * self.q[k] + s * q_next
+        q[:, 3:7] /= np.linalg.norm(q[:, 3:7], axis=1, keepdims=True)
+        v = (1 - s) * self.v[k] + s * self.v[k + 1]
+        return {"t": ts, "q": q, "q_joints": q[:, 7:], "v_joints": v[:, 6:], "v": v,
+                "tau": self.tau[k], "k": k}
+
+
+def _json_default(o):
+    if isinstance(o, np.ndarray):
+        return o.tolist()
+    if isinstance(o, (np.floating, np.integer, np.bool_)):
+        return o.item()
+    raise TypeError(f"not JSON serialisable: {type(o)}")

@@ -1,0 +1,113 @@
+"""Plain data classes exchanged between the planner core, the simulator and the ROS adapters.
+
+No ROS here: `roloma_msgs_py.convert` maps these to and from `roloma_msgs` messages.
+Units: m, s, Hz, N, N m, rad. Poses are in the world frame, quaternions are (x, y, z, w).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+OBJECTIVES = ("baseline", "robust", "none")
+
+
+@dataclass
+class Pose:
+    """A rigid pose: position [m] and unit quaternion (x, y, z, w)."""
+
+    position: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    quaternion: np.ndarray = field(default_factory=lambda: np.array([0.0, 0.0, 0.0, 1.0]))
+
+    def __post_init__(self) -> None:
+        self.position = np.asarray(self.position, dtype=float).reshape(3)
+        self.quaternion = np.asarray(self.quaternion, dtype=float).reshape(4)
+
+    def validate(self, tol: float = 1e-3) -> str | None:
+        """None if valid, else a human-readable reason (NaN, non-unit quaternion)."""
+        if not np.all(np.isfinite(self.position)):
+            return "target position contains NaN or inf"
+        if not np.all(np.isfinite(self.quaternion)):
+            return "target orientation contains NaN or inf"
+        n = float(np.linalg.norm(self.quaternion))
+        if abs(n - 1.0) > tol:
+            return f"target quaternion is not unit length (|q| = {n:.4g})"
+        return None
+
+
+@dataclass
+class TaskRequest:
+    """What an operator asks for: plan (and maybe execute) `task` at `target`."""
+
+    task: str = ""
+    target: Pose | None = None          # None: use the latest motion-capture pose
+    duration: float = 0.0               # [s], <= 0: the task's default
+    rate_hz: float = 0.0                # [Hz], <= 0: the default
+    objective: str = "baseline"         # one of OBJECTIVES
+    execute: bool = False
+    params: dict = field(default_factory=dict)
+
+    def validate(self) -> str | None:
+        """None if the request is well formed, else the reason (checked before any solve)."""
+        if self.target is not None:
+            reason = self.target.validate()
+            if reason:
+                return reason
+        for name in ("duration", "rate_hz"):
+            if not math.isfinite(getattr(self, name)):
+                return f"{name} is not finite"
+        if self.objective not in OBJECTIVES:
+            return f"unknown objective '{self.objective}' (expected one of {', '.join(OBJECTIVES)})"
+        return None
+
+
+@dataclass
+class TaskResult:
+    """Outcome of a task request. `reason` is empty on success."""
+
+    success: bool
+    reason: str = ""
+    trajectory_id: str = ""
+    solve_time_s: float = 0.0
+    iterations: int = 0
+    suf_min: float = math.nan           # [N]
+    suf_mean: float = math.nan          # [N]
+    duration: float = 0.0               # [s]
+
+
+@dataclass
+class SufProfile:
+    """Smallest unrejectable force per mesh point of a trajectory."""
+
+    time: np.ndarray                    # [s] (M,)
+    suf: np.ndarray                     # [N] (M,)
+    frame: str = ""
+    binding: list[str] = field(default_factory=list)
+    trajectory_id: str = ""
+
+    def __post_init__(self) -> None:
+        self.time = np.asarray(self.time, dtype=float)
+        self.suf = np.asarray(self.suf, dtype=float)
+
+    @property
+    def suf_min(self) -> float:
+        return float(np.min(self.suf)) if self.suf.size else math.nan
+
+    @property
+    def suf_mean(self) -> float:
+        return float(np.mean(self.suf)) if self.suf.size else math.nan
+
+
+@dataclass
+class JointReferenceSample:
+    """One controller reference: joint positions [rad], velocities [rad/s], feed-forward torques [N m]."""
+
+    t: float                            # [s] time at which it applies
+    names: list[str]
+    position: np.ndarray
+    velocity: np.ndarray
+    effort: np.ndarray
+    index: int = 0
+    count: int = 0
+    trajectory_id: str = ""

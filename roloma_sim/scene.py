@@ -1,0 +1,356 @@
+"""A MuJoCo scene: the robot, a floor, lights, and environment props, held as an `mujoco.MjSpec`.
+
+Heights: the planner's ground is z = 0 through the foot *frames*; the MuJoCo foot spheres (radius
+`robot.foot_radius`) are centred on those frames, so every contact surface is built `foot_radius` below
+(along its normal) the surface the planner sees. `add_floor` and `add_ramp` take *planner* surfaces and
+apply that offset themselves.
+
+Contacts: robot geoms have contype 1 / conaffinity 0 (no self-collisions); environment geoms made by
+`env_geom` have contype 1 / conaffinity 1 (they touch the robot and each other).
+
+Extending: a new prop (wheel, lever, gate, bucket) is one method that calls `add_prop(name, build, ...)`
+with a `build(scene, body)` function adding geoms (`scene.env_geom`), joints and an explicit inertia
+(`scene.set_inertia`; the compiler does not infer inertia from geoms in roloma models).
+"""
+from __future__ import annotations
+
+import os
+
+if "MUJOCO_GL" not in os.environ:  # before the first `import mujoco`, which fixes the GL backend
+    import ctypes.util
+
+    os.environ["MUJOCO_GL"] = "egl" if ctypes.util.find_library("EGL") else "osmesa"
+
+import contextlib
+import ctypes
+import shutil
+from pathlib import Path
+from typing import Callable, Sequence
+
+import mujoco
+import numpy as np
+
+from . import convert
+from .model import (ENV_CONAFFINITY, ENV_CONTYPE, RobotMap, apply_contact_params, build_robot_spec,
+                    robot_map, sim_config)
+
+_ENUMS = {
+    "integrator": {"euler": mujoco.mjtIntegrator.mjINT_EULER, "rk4": mujoco.mjtIntegrator.mjINT_RK4,
+                   "implicit": mujoco.mjtIntegrator.mjINT_IMPLICIT,
+                   "implicitfast": mujoco.mjtIntegrator.mjINT_IMPLICITFAST},
+    "solver": {"newton": mujoco.mjtSolver.mjSOL_NEWTON, "cg": mujoco.mjtSolver.mjSOL_CG,
+               "pgs": mujoco.mjtSolver.mjSOL_PGS},
+    "cone": {"elliptic": mujoco.mjtCone.mjCONE_ELLIPTIC, "pyramidal": mujoco.mjtCone.mjCONE_PYRAMIDAL},
+}
+
+
+def _enum(kind: str, value: str):
+    try:
+        return _ENUMS[kind][str(value).lower()]
+    except KeyError:
+        raise ValueError(f"sim config: {kind} '{value}' unknown; choose one of {sorted(_ENUMS[kind])}") from None
+
+
+@contextlib.contextmanager
+def _xml_precision(digits: int):
+    """Temporarily raise MuJoCo's XML writer precision (default 6 digits) via its private C hook;
+    a no-op (6 digits, ~1e-6 relative) if the symbol is not available."""
+    lib = None
+    try:
+        so = sorted(Path(mujoco.__file__).parent.glob("libmujoco.so*"))
+        lib = ctypes.CDLL(str(so[0])) if so else None
+        get, set_ = lib._mjPRIVATE__get_xml_precision, lib._mjPRIVATE__set_xml_precision
+        get.restype, set_.argtypes = ctypes.c_int, [ctypes.c_int]
+        old = int(get())
+    except (OSError, AttributeError, IndexError, TypeError):
+        lib = None
+    if lib is None:
+        yield
+        return
+    set_(int(digits))
+    try:
+        yield
+    finally:
+        set_(old)
+
+
+def _rot_z(a: float) -> np.ndarray:
+    c, s = np.cos(a), np.sin(a)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+def _rot_y(a: float) -> np.ndarray:
+    c, s = np.cos(a), np.sin(a)
+    return np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
+
+
+def _quat(R: np.ndarray) -> np.ndarray:
+    q = np.zeros(4)
+    mujoco.mju_mat2Quat(q, np.ascontiguousarray(R, dtype=float).ravel())
+    return q
+
+
+class Scene:
+    """The robot plus environment as an editable MjSpec; `compile()` gives (MjModel, MjData).
+
+    robot: RobotDescription (default `load_robot()`); config: sim config name, path or dict
+    (default config/sim.yaml); floor: add the ground plane; visual: add visual meshes (default from config).
+    After `compile()`: `self.model`, `self.data`, `self.robot_map` (robot's qpos/qvel slices, actuator
+    and site ids).
+    """
+
+    def __init__(self, robot=None, config: dict | str | None = "sim", *, floor: bool = True,
+                 visual: bool | None = None, collision: bool = True):
+        if robot is None:
+            from roloma_planner.robot import load_robot
+
+            robot = load_robot()
+        self.robot = robot
+        self.config = sim_config(config)
+        self.contact = dict(self.config.get("contact", {}))
+        self.spec = mujoco.MjSpec()
+        self.spec.modelname = "roloma_scene"
+        self._configure_options()
+        self._configure_visual()
+        build_robot_spec(robot, self.spec, config=self.config, visual=visual, collision=collision)
+        self.props: dict[str, mujoco.MjsBody] = {}
+        self.model: mujoco.MjModel | None = None
+        self.data: mujoco.MjData | None = None
+        self.robot_map: RobotMap | None = None
+        if floor:
+            self.add_floor()
+
+    # ---- setup ------------------------------------------------------------------------------------------
+    def _configure_options(self) -> None:
+        ph = self.config.get("physics", {})
+        o = self.spec.option
+        o.timestep = float(ph.get("timestep", 0.001))
+        if "integrator" in ph:
+            o.integrator = _enum("integrator", ph["integrator"])
+        if "solver" in ph:
+            o.solver = _enum("solver", ph["solver"])
+        if "cone" in ph:
+            o.cone = _enum("cone", ph["cone"])
+        for key in ("iterations", "ls_iterations", "noslip_iterations"):
+            if key in ph:
+                setattr(o, key, int(ph[key]))
+        for key in ("tolerance", "impratio", "noslip_tolerance"):
+            if key in ph:
+                setattr(o, key, float(ph[key]))
+        if "gravity" in ph:
+            o.gravity = [float(x) for x in ph["gravity"]]
+
+    def _configure_visual(self) -> None:
+        rc = self.config.get("render", {})
+        fl = self.config.get("floor", {})
+        v = self.spec.visual
+        v.global_.offwidth = max(int(rc.get("width", 640)), 1280)
+        v.global_.offheight = max(int(rc.get("height", 480)), 960)
+        v.global_.fovy = float(rc.get("fovy", 45.0))
+        v.quality.shadowsize = int(rc.get("shadow_size", 2048))
+        v.map.shadowclip = float(rc.get("shadow_clip", 2.0))   # < 2 shows shadow acne on the floor
+        v.headlight.ambient = [0.3, 0.3, 0.3]
+        v.headlight.diffuse = [0.5, 0.5, 0.5]
+        v.headlight.specular = [0.1, 0.1, 0.1]
+        v.map.znear = 0.01
+        v.map.zfar = 60.0
+        s = self.spec
+        if rc.get("skybox", True):
+            t = s.add_texture()
+            t.name = "skybox"
+            t.type = mujoco.mjtTexture.mjTEXTURE_SKYBOX
+            t.builtin = mujoco.mjtBuiltin.mjBUILTIN_GRADIENT
+            t.rgb1, t.rgb2 = [0.55, 0.7, 0.9], [0.1, 0.12, 0.18]
+            t.width, t.height = 256, 1536
+        chk = fl.get("checker", [0.35, 0.4, 0.45, 0.55, 0.6, 0.65])
+        t = s.add_texture()
+        t.name = "floor_checker"
+        t.type = mujoco.mjtTexture.mjTEXTURE_2D
+        t.builtin = mujoco.mjtBuiltin.mjBUILTIN_CHECKER
+        t.rgb1, t.rgb2 = list(chk[:3]), list(chk[3:6])
+        t.mark = mujoco.mjtMark.mjMARK_EDGE
+        t.markrgb = [0.25, 0.28, 0.3]
+        t.width, t.height = 300, 300
+        m = s.add_material()
+        m.name = "floor_material"
+        tex = [""] * int(mujoco.mjtTextureRole.mjNTEXROLE)
+        tex[int(mujoco.mjtTextureRole.mjTEXROLE_RGB)] = "floor_checker"
+        m.textures = tex
+        m.texuniform = True
+        m.texrepeat = [float(fl.get("texrepeat", 8))] * 2
+        m.reflectance = float(fl.get("reflectance", 0.0))
+        m = s.add_material()
+        m.name = "ramp_material"
+        m.rgba = [0.62, 0.55, 0.45, 1.0]
+        lt = s.worldbody.add_light()
+        lt.name = "sun"
+        lt.type = mujoco.mjtLightType.mjLIGHT_DIRECTIONAL
+        lt.pos = [0.0, 0.0, 5.0]
+        lt.dir = [0.15, 0.1, -1.0]
+        lt.diffuse = [0.6, 0.6, 0.6]
+        lt.specular = [0.2, 0.2, 0.2]
+        lt.castshadow = True
+        lt2 = s.worldbody.add_light()
+        lt2.name = "fill"
+        lt2.type = mujoco.mjtLightType.mjLIGHT_DIRECTIONAL
+        lt2.pos = [0.0, 0.0, 5.0]
+        lt2.dir = [-0.4, -0.3, -1.0]
+        lt2.diffuse = [0.25, 0.25, 0.25]
+        lt2.specular = [0.0, 0.0, 0.0]
+        lt2.castshadow = False
+
+    # ---- environment ------------------------------------------------------------------------------------
+    @property
+    def surface_offset(self) -> float:
+        """[m] MuJoCo contact surfaces lie this far below (along the normal) the planner's surfaces."""
+        return float(self.robot.foot_radius)
+
+    def env_geom(self, body: mujoco.MjsBody | None = None, *, name: str = "", type: str = "box",
+                 size: Sequence[float] = (0.1, 0.1, 0.1), pos: Sequence[float] = (0, 0, 0),
+                 quat: Sequence[float] = (1, 0, 0, 0), rgba: Sequence[float] | None = None,
+                 material: str | None = None, friction: float | None = None) -> mujoco.MjsGeom:
+        """Add an environment collision geom (contype/conaffinity 1/1, sim contact params, friction
+        `friction` or robot.mu) to `body` (default the world body). Sizes are MuJoCo half sizes [m],
+        pos/quat (wxyz) in the body frame."""
+        gtype = {"box": mujoco.mjtGeom.mjGEOM_BOX, "plane": mujoco.mjtGeom.mjGEOM_PLANE,
+                 "sphere": mujoco.mjtGeom.mjGEOM_SPHERE, "capsule": mujoco.mjtGeom.mjGEOM_CAPSULE,
+                 "cylinder": mujoco.mjtGeom.mjGEOM_CYLINDER, "ellipsoid": mujoco.mjtGeom.mjGEOM_ELLIPSOID}
+        if type not in gtype:
+            raise ValueError(f"env_geom type '{type}' unknown; choose one of {sorted(gtype)}")
+        body = body if body is not None else self.spec.worldbody
+        g = body.add_geom()
+        if name:
+            g.name = name
+        g.type = gtype[type]
+        g.size = list(size) + [0.0] * (3 - len(size))
+        g.pos, g.quat = list(pos), list(quat)
+        g.contype, g.conaffinity = ENV_CONTYPE, ENV_CONAFFINITY
+        g.group = 0
+        if rgba is not None:
+            g.rgba = list(rgba)
+        if material:
+            g.material = material
+        apply_contact_params(g, self.contact, self.robot.mu if friction is None else friction)
+        return g
+
+    def add_floor(self, height: float = 0.0, friction: float | None = None, name: str = "floor") -> mujoco.MjsGeom:
+        """Ground plane for the planner surface z = `height` [m] (geometry at height - foot_radius)."""
+        size = self.config.get("floor", {}).get("size", [20.0, 20.0])
+        return self.env_geom(name=name, type="plane", size=[float(size[0]), float(size[1]), 0.05],
+                             pos=[0.0, 0.0, height - self.surface_offset], material="floor_material",
+                             friction=friction)
+
+    def add_ramp(self, name: str, pos: Sequence[float], incline: float, size: Sequence[float] = (2.0, 1.0),
+                 yaw: float = 0.0, thickness: float = 0.05, friction: float | None = None,
+                 rgba: Sequence[float] | None = None) -> mujoco.MjsGeom:
+        """An inclined plate (box). The *planner* surface is the rectangle of `size` = (length, width) [m]
+        centred at `pos` (world, m), rising by `incline` [rad] along its length, whose direction is
+        `yaw` [rad] about world z. The box is offset by foot_radius along the surface normal."""
+        R = _rot_z(yaw) @ _rot_y(-incline)
+        n = R[:, 2]
+        t = float(thickness)
+        centre = np.asarray(pos, dtype=float) - (self.surface_offset + 0.5 * t) * n
+        return self.env_geom(name=name, type="box", size=[0.5 * size[0], 0.5 * size[1], 0.5 * t],
+                             pos=centre, quat=_quat(R), material=None if rgba else "ramp_material",
+                             rgba=rgba, friction=friction)
+
+    def add_prop(self, name: str, build: Callable[["Scene", mujoco.MjsBody], object] | None = None, *,
+                 pos: Sequence[float] = (0.0, 0.0, 0.0), quat: Sequence[float] = (1.0, 0.0, 0.0, 0.0),
+                 parent: mujoco.MjsBody | None = None) -> mujoco.MjsBody:
+        """Add a named prop body at pos [m] / quat (wxyz) in `parent` (default world) and call
+        `build(scene, body)` to fill it (geoms via `env_geom`, joints, `set_inertia` for moving props).
+        Returns the body; props are listed in `self.props`."""
+        if name in self.props or any(b.name == name for b in self.spec.bodies):
+            raise ValueError(f"a body named '{name}' already exists in the scene")
+        body = (parent if parent is not None else self.spec.worldbody).add_body()
+        body.name = name
+        body.pos, body.quat = list(pos), list(quat)
+        if build is not None:
+            build(self, body)
+        self.props[name] = body
+        return body
+
+    @staticmethod
+    def set_inertia(body: mujoco.MjsBody, mass: float, diaginertia: Sequence[float],
+                    ipos: Sequence[float] = (0.0, 0.0, 0.0), iquat: Sequence[float] = (1.0, 0.0, 0.0, 0.0)) -> None:
+        """Explicit inertia of a prop body: mass [kg], principal moments [kg m^2] at CoM ipos [m]."""
+        body.explicitinertial = True
+        body.mass = float(mass)
+        body.inertia = [float(x) for x in diaginertia]
+        body.ipos, body.iquat = list(ipos), list(iquat)
+
+    # ---- compile / export -------------------------------------------------------------------------------
+    def compile(self, q: np.ndarray | None = None) -> tuple[mujoco.MjModel, mujoco.MjData]:
+        """Compile the spec; the data is put at `q` (default robot.q_standing) with zero velocity."""
+        try:
+            self.model = self.spec.compile()
+        except ValueError as e:
+            raise RuntimeError(f"MuJoCo could not compile the roloma scene: {e}") from e
+        self.data = mujoco.MjData(self.model)
+        self.robot_map = robot_map(self.model, self.robot)
+        self.set_state(self.data, self.robot.q_standing if q is None else q)
+        return self.model, self.data
+
+    def to_mjcf(self, path: str | Path, copy_meshes: bool = False) -> Path:
+        """Write the scene as MJCF XML (numbers with 17 significant digits, so it reloads exactly).
+
+        Meshes are referenced by absolute path, or copied into `<dir>/meshes/` and referenced relatively
+        if `copy_meshes`. Returns the path; load it with `mujoco.MjModel.from_xml_path`.
+        """
+        path = Path(path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        self.spec.compile()  # to_xml needs a compiled spec
+        with _xml_precision(17):
+            xml = self.spec.to_xml()
+        if copy_meshes:
+            import xml.etree.ElementTree as ET
+
+            root = ET.fromstring(xml)
+            mdir = path.parent / "meshes"
+            mdir.mkdir(exist_ok=True)
+            for m in root.iter("mesh"):
+                if m.get("file"):
+                    src = Path(m.get("file"))
+                    dst = mdir / f"{m.get('name') or src.stem}{src.suffix}"
+                    shutil.copyfile(src, dst)
+                    m.set("file", f"meshes/{dst.name}")
+            xml = ET.tostring(root, encoding="unicode")
+        path.write_text(xml)
+        return path
+
+    # ---- state --------------------------------------------------------------------------------------------
+    def _require(self, model):
+        if model is None:
+            model = self.model
+        if model is None or self.robot_map is None:
+            raise RuntimeError("Scene.compile() must be called before using states")
+        return model
+
+    def set_state(self, data: mujoco.MjData, q: np.ndarray, v: np.ndarray | None = None,
+                  model: mujoco.MjModel | None = None, forward: bool = True) -> None:
+        """Write the robot state (Pinocchio q (25), v (24), zero if None) into `data`; mj_forward if asked."""
+        model = self._require(model)
+        q = np.asarray(q, dtype=float)
+        if q.shape != (self.robot.nq,):
+            raise ValueError(f"q must have shape ({self.robot.nq},), got {q.shape}")
+        v = np.zeros(self.robot.nv) if v is None else np.asarray(v, dtype=float)
+        if v.shape != (self.robot.nv,):
+            raise ValueError(f"v must have shape ({self.robot.nv},), got {v.shape}")
+        rm = self.robot_map
+        data.qpos[rm.qpos_slice] = convert.q_to_qpos(q)
+        data.qvel[rm.qvel_slice] = convert.v_to_qvel(q, v)
+        if forward:
+            mujoco.mj_forward(model, data)
+
+    def get_state(self, data: mujoco.MjData) -> tuple[np.ndarray, np.ndarray]:
+        """The robot state (q, v) in Pinocchio convention from `data` (quaternion normalised)."""
+        self._require(None)
+        rm = self.robot_map
+        q = convert.qpos_to_q(data.qpos[rm.qpos_slice])
+        q[3:7] /= np.linalg.norm(q[3:7])
+        return q, convert.qvel_to_v(q, data.qvel[rm.qvel_slice])
+
+    def set_torques(self, data: mujoco.MjData, tau: np.ndarray) -> None:
+        """Joint torques [N m] (18, Pinocchio joint order) into the robot's motors (clipped by MuJoCo)."""
+        self._require(None)
+        data.ctrl[self.robot_map.actuators] = np.asarray(tau, dtype=float)
