@@ -104,16 +104,28 @@ class PlanningError(ValueError):
 
 # ---- kernels ----------------------------------------------------------------------------------------
 class Kernels:
-    """Per-interval and per-knot SX kernels with exact derivatives, compiled to C (cached)."""
+    """Per-interval and per-knot SX kernels with exact derivatives, compiled to C (cached).
+
+    Scaling: the NLP's torque and force variables are dimensionless, τ = τ_max ⊙ τ̃ and
+    λ = λ_scale λ̃ (λ_scale = m g / 4, a foot's share of the weight), and the inverse-dynamics rows
+    are divided by `id_row_scale` (m g for base forces, m g · 1 m for base moments, τ_max for joints),
+    so every block of the KKT system is O(1).
+    """
 
     def __init__(self, robot: RobotDescription, ee_frame: str, compile: bool = True):
         dyn = SymbolicDynamics(robot)
+        mg = robot.mass * float(np.linalg.norm(robot.model.gravity.linear))
+        self.tau_scale = robot.tau_max.copy()
+        self.lam_scale = mg / NFEET
+        self.id_row_scale = np.concatenate([[mg] * 3, [mg * 1.0] * 3, robot.tau_max])
         z = ca.SX.sym("z", NZ_DYN)
         h = ca.SX.sym("h")
         o = np.cumsum([0, NX, NV, NTAU, NLAM, NX, NV])
         xk, vk, tk, lk, xk1, vk1 = (z[o[i]:o[i + 1]] for i in range(6))
-        tau_all = dyn.rnea_expr(xk, vk, (vk1 - vk) / h, lk)
-        g = ca.vertcat(tau_all - ca.vertcat(ca.SX.zeros(6), tk), mrp.integrate_xq(xk, vk1, h) - xk1)
+        tau = ca.DM(self.tau_scale) * tk
+        tau_all = dyn.rnea_expr(xk, vk, (vk1 - vk) / h, self.lam_scale * lk)
+        id_res = (tau_all - ca.vertcat(ca.SX.zeros(6), tau)) / ca.DM(self.id_row_scale)
+        g = ca.vertcat(id_res, mrp.integrate_xq(xk, vk1, h) - xk1)
         mu = ca.SX.sym("mu", NG_DYN)
         self.dyn = ca.Function("roloma_dyn", [z, h], [g])
         self.dyn_jac = ca.Function("roloma_dyn_jac", [z, h], [ca.jacobian(g, z)])
@@ -199,7 +211,7 @@ class Transcription:
         ub[self.ix] = hi_x
         vmax = np.concatenate([[2.0, 2.0, 2.0, 3.0, 3.0, 3.0], rb.v_max])
         lb[self.iv], ub[self.iv] = -vmax, vmax
-        lb[self.itau], ub[self.itau] = -rb.tau_max, rb.tau_max
+        lb[self.itau], ub[self.itau] = -1.0, 1.0            # τ̃ = τ / τ_max
         # swing feet carry no force
         lam_free = np.repeat(self.stance, 3, axis=1)
         lb[self.ilam] = np.where(lam_free, -np.inf, 0.0)
@@ -345,9 +357,8 @@ class Transcription:
         w = np.zeros(self.nx)
         if self.pb.objective == "baseline":
             cfg = load_config("solver")["nlp1"]["weights"]
-            mg = self.robot.mass * 9.81
-            w[self.itau] = cfg["tau"] * h / self.robot.tau_max ** 2
-            w[self.ilam] = cfg["lam"] * h / mg ** 2
+            w[self.itau] = cfg["tau"] * h                                  # |τ / τ_max|²
+            w[self.ilam] = cfg["lam"] * h * (self.K.lam_scale / (self.robot.mass * 9.81)) ** 2   # |λ / (m g)|²
         elif self.pb.objective != "none":
             raise PlanningError(f"NLP 1 objective must be 'baseline' or 'none', not '{self.pb.objective}'")
         W = ca.DM(w)
@@ -439,13 +450,13 @@ class Transcription:
             for k in range(self.M):
                 z[self.ix[k]] = mrp.pin_q_to_xq(guess.q[k])
                 z[self.iv[k]] = guess.v[k]
-            z[self.itau] = guess.tau
-            z[self.ilam] = guess.lam.reshape(self.N, NLAM)
+            z[self.itau] = guess.tau / self.K.tau_scale
+            z[self.ilam] = guess.lam.reshape(self.N, NLAM) / self.K.lam_scale
         else:
             tau, lam = static_torques_forces(self.robot, self.pb.q_start, self.stance)
             z[self.ix] = self.x_start
-            z[self.itau] = tau
-            z[self.ilam] = lam.reshape(self.N, NLAM)
+            z[self.itau] = tau / self.K.tau_scale
+            z[self.ilam] = lam.reshape(self.N, NLAM) / self.K.lam_scale
         return np.clip(z, self.lbx, self.ubx)
 
     # -- result --
@@ -469,7 +480,9 @@ class Transcription:
             "solver": stats,
         }
         t = np.arange(self.M) * self.h
-        return Trajectory(t, q, v, z[self.itau], z[self.ilam].reshape(self.N, NFEET, 3), self.stance, meta)
+        tau = z[self.itau] * self.K.tau_scale
+        lam = z[self.ilam].reshape(self.N, NFEET, 3) * self.K.lam_scale
+        return Trajectory(t, q, v, tau, lam, self.stance, meta)
 
 
 def _nonzeros(m: ca.MX) -> ca.MX:

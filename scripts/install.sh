@@ -50,6 +50,7 @@ h=$(hash_of $MSGS/CMakeLists.txt $MSGS/package.xml $MSGS/msg/* $MSGS/srv/* requi
 if ! stamp_ok msgs "$h" || ! "$VENV/bin/python" -c 'import roloma_msgs.srv' 2>/dev/null; then
   log "building roloma_msgs (CMake, ~30 s)"
   rm -rf build/roloma_msgs
+  mkdir -p build
   export AMENT_PREFIX_PATH=$VENV CMAKE_PREFIX_PATH=$VENV
   cmake -S $MSGS -B build/roloma_msgs -G Ninja -DCMAKE_PREFIX_PATH="$VENV" \
     -DCMAKE_INSTALL_PREFIX="$VENV" -DPython3_EXECUTABLE="$VENV/bin/python" \
