@@ -6,7 +6,12 @@ imports the implementation lazily, so `roloma --help` is fast and needs no ROS.
 from __future__ import annotations
 
 import argparse
+import importlib
 import sys
+
+# Modules that add their own subcommands: each has `register(subparsers)` and imports its heavy
+# dependencies inside the handlers (so `roloma --help` stays fast).
+COMMAND_MODULES = ("roloma_planner.analysis_commands", "roloma_sim.commands")
 
 
 def _cmd_prepare(args: argparse.Namespace) -> int:
@@ -103,12 +108,20 @@ def _cmd_demo(args: argparse.Namespace) -> int:
     return run_demo(args.out)
 
 
+# benchmark name -> module with main(argv) in bench/
+BENCHMARKS = {"dynamics": "bench.bench_dynamics", "nlp1": "bench.bench_nlp1", "nlp2": "bench.bench_nlp2",
+              "nlp3": "bench.bench_nlp3", "sim": "bench.bench_sim"}
+
+
 def _cmd_bench(args: argparse.Namespace) -> int:
-    if args.what == "dynamics":
-        from bench.bench_dynamics import main as bench_main
-    else:  # pragma: no cover - argparse restricts choices
-        raise SystemExit(f"unknown benchmark {args.what}")
-    return bench_main(args.rest + (["--json"] if args.json else []))
+    try:
+        mod = importlib.import_module(BENCHMARKS[args.what])
+    except ModuleNotFoundError as e:
+        if e.name != BENCHMARKS[args.what]:
+            raise
+        print(f"error: benchmark '{args.what}' is not available in this version", file=sys.stderr)
+        return 2
+    return int(mod.main(args.rest + (["--json"] if args.json else [])) or 0)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -148,10 +161,19 @@ def build_parser() -> argparse.ArgumentParser:
     s.set_defaults(func=_cmd_demo)
 
     s = sub.add_parser("bench", help="benchmarks that print figures")
-    s.add_argument("what", choices=["dynamics"])
+    s.add_argument("what", choices=sorted(BENCHMARKS))
     s.add_argument("--json", action="store_true", help="one JSON object per line")
     s.add_argument("rest", nargs=argparse.REMAINDER)
     s.set_defaults(func=_cmd_bench)
+
+    for name in COMMAND_MODULES:
+        try:
+            mod = importlib.import_module(name)
+        except ModuleNotFoundError as e:
+            if e.name != name:
+                raise
+            continue
+        mod.register(sub)
     return p
 
 

@@ -71,7 +71,8 @@ class Problem:
     schedule: ContactSchedule
     ee_targets: list[EndEffectorTarget] = field(default_factory=list)
     objective: str = "baseline"              # "baseline" | "none"
-    swing_clearance: float = 0.05            # [m] foot height at mid-swing
+    swing_clearance: float = 0.05            # [m] foot height at mid-swing (middle 40% of the swing)
+    swing_max_height: float = 0.25           # [m] upper bound on the swing foot height
     task: str = ""
     task_params: dict = field(default_factory=dict)
     ee_frame: str | None = None              # default robot.ee_frame
@@ -249,7 +250,7 @@ class Transcription:
                     clear = pb.swing_clearance if 0.3 <= frac <= 0.7 else 0.0
                     rows.append((k, 3 * f + 2))
                     lo.append(ground + clear)
-                    hi.append(np.inf)
+                    hi.append(ground + pb.swing_max_height)
         seen_pos, seen_axis = {}, {}
         for t in pb.ee_targets:
             if not 0 <= t.knot <= N:
