@@ -19,3 +19,21 @@ nlp1:
     hessian_approximation: exact
   fatrop:
     structure_detection: auto
+nlp3:
+  solver: ipopt
+  weights:            # objective: -rho * mean(SUF / 100 N) + optional baseline-style regularisation
+    rho: 1.0
+    tau: 0.1
+    lam: 0.1
+  ipopt:
+    print_level: 0
+    sb: "yes"
+    linear_solver: mumps
+    mumps_pivot_order: 6
+    tol: 1.0e-6
+    constr_viol_tol: 1.0e-7
+    acceptable_tol: 1.0e-4
+    acceptable_iter: 10
+    max_iter: 1000
+    mu_strategy: adaptive
+    hessian_approximation: exact

@@ -15,11 +15,20 @@ COMMAND_MODULES = ("roloma_planner.analysis_commands", "roloma_sim.commands")
 
 
 def _cmd_prepare(args: argparse.Namespace) -> int:
-    """Generate cached assets (converted visual meshes)."""
+    """Generate cached assets: converted visual meshes and the compiled NLP kernels."""
+    import time
+
+    from roloma_planner.config import cache_dir
+    from roloma_planner.robot import load_robot
+    from roloma_planner.transcription import kernels_for
     from roloma_sim.meshes import ensure_meshes
 
     meshes = ensure_meshes()
-    print(f"[prepare] {len(meshes)} visual meshes ready")
+    print(f"[prepare] {len(meshes)} visual meshes ready in {cache_dir() / 'meshes'}", flush=True)
+    t0 = time.perf_counter()
+    robot = load_robot()
+    kernels_for(robot, robot.ee_frame)
+    print(f"[prepare] NLP kernels ready in {cache_dir() / 'codegen'} ({time.perf_counter() - t0:.1f} s)")
     return 0
 
 

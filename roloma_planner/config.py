@@ -28,9 +28,12 @@ def config_dir() -> Path:
 
 
 def cache_dir() -> Path:
-    """`$ROLOMA_CACHE_DIR`, else `.cache/roloma` in the checkout (generated meshes, compiled kernels)."""
+    """Generated meshes and compiled kernels: `$ROLOMA_CACHE_DIR`, else `$XDG_CACHE_HOME/roloma`
+    (default `~/.cache/roloma`). Entries are keyed by content hashes (source files, CasADi version,
+    compiler flags), so checkouts on one machine share them safely and a change rebuilds only itself."""
     env = os.environ.get("ROLOMA_CACHE_DIR")
-    path = Path(env) if env else _REPO_ROOT / ".cache" / "roloma"
+    xdg = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
+    path = Path(env) if env else Path(xdg) / "roloma"
     path.mkdir(parents=True, exist_ok=True)
     return path
 

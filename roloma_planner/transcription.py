@@ -15,6 +15,14 @@ Constraints:
     (as bounds) and swing feet above the ground; end-effector position / axis constraints at chosen knots.
 Objective: none, or h Σ_k w_τ ‖τ_k / τ_max‖² + w_λ ‖λ_k / (m g)‖² ("baseline").
 
+NLP Problem 3 ("robust", Sec. 3.4.3) adds per interval the SUF ρ_k ≥ 0 and the gain matrix K̄_λk
+(3 per foot x 3; rows of swing feet fixed to zero, Sec. 3.5) with, for the disturbance frame e,
+    J_s^base(q_k)ᵀ K̄_λk + J_e^base(q_k)ᵀ ρ_k = 0                                     (eq. 18)
+    a_iᵀ λ_k,f + ‖K̄_λk,fᵀ a_i‖ ≤ 0   for every pyramid row a_i of stance foot f        (eq. 16)
+    ±τ_k,j + ‖K̄_τk[j]‖ ≤ τ_max,j,  K̄_τk = −(J_s^limbsᵀ K̄_λk + J_e^limbsᵀ ρ_k)          (eq. 19)
+with the norms smoothed as sqrt(‖x‖² + ε²) (differentiable, non-degenerate at x = 0, conservative
+by ε); objective max (1/N) Σ_k ρ_k (eq. 22), optionally with a small torque/force regularisation.
+
 Derivatives: one SX kernel per interval (dynamics) and per knot (kinematics), with exact first and
 second derivatives, compiled to C once (`codegen`, cached on disk) and mapped over the grid; the global
 sparse Jacobian and Lagrangian Hessian are assembled from the kernel outputs with constant index maps and
@@ -44,6 +52,11 @@ NZ_DYN = NX + NV + NTAU + NLAM + NX + NV     # 126: inputs of one interval kerne
 NG_DYN = NV + NX                              # 48: ID defect + integration defect
 NG_KNOT = 3 * NFEET + 3 + 1                   # 16: feet positions, EE position, EE axis alignment
 NP_KNOT = 6                                   # EE axis in the EE frame, target direction in world
+NK = 3 * NFEET * 3                            # 36: K̄_λ (feet x xyz, disturbance xyz), row-major
+NROB = 1 + NK                                 # ρ and K̄_λ per interval (NLP 3)
+NZ_ROB = NX + NTAU + NLAM + NROB              # 91: inputs of one robustness kernel
+NP_ROB = NFEET * 5 * 3                        # friction pyramid rows of the four feet
+NG_ROB = 18 + NFEET * 5 + 2 * NTAU            # 74: eq. 18, eq. 16, eq. 19 (both signs)
 
 
 # ---- problem description ---------------------------------------------------------------------------
@@ -70,12 +83,13 @@ class Problem:
     rate_hz: float                           # [Hz]
     schedule: ContactSchedule
     ee_targets: list[EndEffectorTarget] = field(default_factory=list)
-    objective: str = "baseline"              # "baseline" | "none"
+    objective: str = "baseline"              # "baseline" | "none" | "robust" (NLP 3)
     swing_clearance: float = 0.05            # [m] foot height at mid-swing (middle 40% of the swing)
     swing_max_height: float = 0.25           # [m] upper bound on the swing foot height
     task: str = ""
     task_params: dict = field(default_factory=dict)
     ee_frame: str | None = None              # default robot.ee_frame
+    suf_frame: str | None = None             # disturbance frame of NLP 3 (default: ee_frame)
 
     @property
     def n_intervals(self) -> int:
@@ -119,6 +133,8 @@ class Kernels:
         self.tau_scale = robot.tau_max.copy()
         self.lam_scale = mg / NFEET
         self.id_row_scale = np.concatenate([[mg] * 3, [mg * 1.0] * 3, robot.tau_max])
+        self.rho_scale = 100.0                      # [N] per unit of the scaled SUF variable
+        self.cone_eps = (1e-2, 1e-3)                # [N], [N m] smoothing of the NLP 3 cone norms
         z = ca.SX.sym("z", NZ_DYN)
         h = ca.SX.sym("h")
         o = np.cumsum([0, NX, NV, NTAU, NLAM, NX, NV])
@@ -142,13 +158,68 @@ class Kernels:
         self.knot = ca.Function("roloma_knot", [x, p], [gk])
         self.knot_jac = ca.Function("roloma_knot_jac", [x, p], [ca.jacobian(gk, x)])
         self.knot_hess = ca.Function("roloma_knot_hess", [x, p, nu], [ca.triu(ca.hessian(ca.dot(nu, gk), x)[0])])
+        self._dynamics = dyn
+        self._compile = compile
+        self._robust: dict[str, tuple] = {}
         if compile:
             # the constraint kernels carry their Jacobian so the NLP's own derivative graphs
-            # (built by nlpsol at set-up) exist; the solver itself uses dyn_jac / knot_jac / *_hess
+            # (built by nlpsol at set-up) exist; the solver itself uses *_jac / *_hess
             for name in ("dyn", "knot"):
                 setattr(self, name, compile_function(getattr(self, name), with_jacobian=True))
             for name in ("dyn_jac", "dyn_hess", "knot_jac", "knot_hess"):
                 setattr(self, name, compile_function(getattr(self, name)))
+
+    def robust(self, frame: str) -> tuple[ca.Function, ca.Function, ca.Function]:
+        """(g, jac, hess) of the NLP 3 robustness rows for a disturbance at `frame` (cached).
+
+        Inputs z = [x_k, τ̃_k, λ̃_k, ρ̃_k, K̃_k] with ρ = rho_scale ρ̃ and K̄_λ = lam_scale K̃ (12 x 3,
+        row-major), parameters p = the 4 x 5 x 3 friction pyramid rows. Rows: eq. 18 / (m g) (18),
+        eq. 16 / (m g) (20, feet in order, faces as `friction_pyramid`), eq. 19 / τ_max (36: +τ then −τ).
+        The norms are smoothed as sqrt(‖x‖² + ε²), which is differentiable everywhere, keeps a non-zero
+        gradient in the slack at x = 0 (a squared form would be degenerate where a force touches a
+        pyramid face) and is conservative: it tightens each cone by at most ε (`cone_eps`, N and N m).
+        """
+        if frame in self._robust:
+            return self._robust[frame]
+        dyn = self._dynamics
+        mg = self.id_row_scale[0]
+        z = ca.SX.sym("z", NZ_ROB)
+        p = ca.SX.sym("p", NP_ROB)
+        o = np.cumsum([0, NX, NTAU, NLAM, 1, NK])
+        x, tk, lk, rk, kk = (z[o[i]:o[i + 1]] for i in range(5))
+        tau = ca.DM(self.tau_scale) * tk
+        lam = self.lam_scale * lk
+        rho = self.rho_scale * rk
+        K = self.lam_scale * ca.reshape(kk, 3, 3 * NFEET).T                  # (12, 3)
+        Js = ca.vertcat(*[dyn.frame_jacobian_expr(x, f)[0:3, :] for f in dyn.contact_frames])   # (12, 24)
+        Je = dyn.frame_jacobian_expr(x, frame)[0:3, :]                                            # (3, 24)
+        G = ca.mtimes(Js.T, K) + Je.T * rho                                                       # (24, 3)
+        rows = [ca.reshape(G[0:6, :].T, 18, 1) / mg]
+        eps_f, eps_t = self.cone_eps
+        for f in range(NFEET):
+            Kf = K[3 * f:3 * f + 3, :]
+            for i in range(5):
+                a = p[15 * f + 3 * i:15 * f + 3 * i + 3]
+                xi = ca.mtimes(Kf.T, a)
+                si = -ca.dot(a, lam[3 * f:3 * f + 3])            # slack of the nominal force, >= 0
+                rows.append((ca.sqrt(ca.dot(xi, xi) + eps_f ** 2) - si) / mg)
+        Ktau = -G[6:, :]
+        tmax = ca.DM(self.tau_scale)
+        nrm = ca.sqrt(ca.sum2(Ktau ** 2) + eps_t ** 2)
+        rows.append((nrm - (tmax - tau)) / tmax)
+        rows.append((nrm - (tmax + tau)) / tmax)
+        g = ca.vertcat(*rows)
+        mu = ca.SX.sym("mu", NG_ROB)
+        name = "roloma_rob_" + "".join(ch if ch.isalnum() else "_" for ch in frame)
+        fg = ca.Function(name, [z, p], [g])
+        fj = ca.Function(name + "_jac", [z, p], [ca.jacobian(g, z)])
+        fh = ca.Function(name + "_hess", [z, p, mu], [ca.triu(ca.hessian(ca.dot(mu, g), z)[0])])
+        if self._compile:
+            fg = compile_function(fg, with_jacobian=True)
+            fj = compile_function(fj)
+            fh = compile_function(fh)
+        self._robust[frame] = (fg, fj, fh)
+        return self._robust[frame]
 
 
 @lru_cache(maxsize=4)
@@ -159,6 +230,35 @@ def kernels_for(robot: RobotDescription, ee_frame: str, compile: bool = True) ->
 def _sp_triplets(sp: ca.Sparsity) -> tuple[np.ndarray, np.ndarray]:
     r, c = sp.get_triplet()
     return np.asarray(r, dtype=np.int64), np.asarray(c, dtype=np.int64)
+
+
+@dataclass
+class KernelBlock:
+    """Constraint rows produced by one kernel mapped over instances (intervals or knots).
+
+    zidx (n, nin): variable index of each kernel input per instance; params (n, np): constant inputs;
+    rows (m, 2): selected (instance, kernel row) pairs in NLP row order, or None for all rows
+    (instance-major); lo / hi: their bounds.
+    """
+
+    name: str
+    fun: ca.Function
+    jac: ca.Function
+    hess: ca.Function
+    zidx: np.ndarray
+    params: np.ndarray
+    rows: np.ndarray | None
+    lo: np.ndarray
+    hi: np.ndarray
+
+    def flat_rows(self, nout: int) -> np.ndarray:
+        if self.rows is None:
+            return np.arange(self.zidx.shape[0] * nout)
+        return self.rows[:, 0] * nout + self.rows[:, 1]
+
+    @property
+    def n_rows(self) -> int:
+        return self.lo.size
 
 
 # ---- the transcription --------------------------------------------------------------------------------
@@ -182,6 +282,10 @@ class Transcription:
                                 f"problem has {N} / {NFEET}")
         sched.validate()
         self.stance = sched.stance()
+        self.robust = problem.objective == "robust"
+        self.suf_frame = problem.suf_frame or self.ee_frame
+        if self.robust:
+            self.robot.frame_id(self.suf_frame)          # ValueError for an unknown frame
         self._index()
         self._bounds()
         self._knot_rows()
@@ -190,7 +294,8 @@ class Transcription:
     # -- variable layout (eq. 4) --
     def _index(self) -> None:
         N = self.N
-        stage = NX + NV + NTAU + NLAM
+        nrob = NROB if self.robust else 0
+        stage = NX + NV + NTAU + NLAM + nrob
         self.nx = stage * N + NX + NV
         base = np.arange(self.M) * stage
         self.ix = base[:, None] + np.arange(NX)                     # (M, 24)
@@ -199,6 +304,11 @@ class Transcription:
         self.ilam = base[:N, None] + NX + NV + NTAU + np.arange(NLAM)  # (N, 12)
         self.zdyn = np.hstack([self.ix[:N], self.iv[:N], self.itau, self.ilam,
                                self.ix[1:], self.iv[1:]])           # (N, 126)
+        if self.robust:
+            o = NX + NV + NTAU + NLAM
+            self.irho = base[:N] + o                                # (N,)
+            self.iK = base[:N, None] + o + 1 + np.arange(NK)        # (N, 36)
+            self.zrob = np.hstack([self.ix[:N], self.itau, self.ilam, self.irho[:, None], self.iK])
 
     def _bounds(self) -> None:
         rb, pb, N = self.robot, self.pb, self.N
@@ -217,6 +327,11 @@ class Transcription:
         lam_free = np.repeat(self.stance, 3, axis=1)
         lb[self.ilam] = np.where(lam_free, -np.inf, 0.0)
         ub[self.ilam] = np.where(lam_free, np.inf, 0.0)
+        if self.robust:
+            lb[self.irho], ub[self.irho] = 0.0, np.inf
+            k_free = np.repeat(self.stance, 9, axis=1)          # K̄ rows of swing feet are zero
+            lb[self.iK] = np.where(k_free, -np.inf, 0.0)
+            ub[self.iK] = np.where(k_free, np.inf, 0.0)
         # start state and rest at both ends
         lb[self.ix[0]] = ub[self.ix[0]] = x0
         lb[self.iv[0]] = ub[self.iv[0]] = 0.0
@@ -325,128 +440,158 @@ class Transcription:
         self.n_fric = n
         self.fric = (np.array(r, dtype=np.int64), np.array(c, dtype=np.int64), np.array(val))
 
-    # -- sizes --
-    @property
-    def n_dyn(self) -> int:
-        return self.N * NG_DYN
+    # -- constraint blocks --------------------------------------------------------------------------
+    def blocks(self) -> list["KernelBlock"]:
+        """The NLP's constraint rows as kernel blocks, in row order (linear friction rows come last)."""
+        K, N, M = self.K, self.N, self.M
+        out = [KernelBlock("dynamics", K.dyn, K.dyn_jac, K.dyn_hess, self.zdyn, np.full((N, 1), self.h),
+                           None, np.zeros(N * NG_DYN), np.zeros(N * NG_DYN)),
+               KernelBlock("kinematics", K.knot, K.knot_jac, K.knot_hess, self.ix, self.knot_params,
+                           self.knot_rows, self.knot_lo, self.knot_hi)]
+        if self.robust:
+            out.append(self._robust_block())
+        return out
 
-    @property
-    def ng(self) -> int:
-        return self.n_dyn + len(self.knot_rows) + self.n_fric
+    def _robust_block(self) -> "KernelBlock":
+        fg, fj, fh = self.K.robust(self.suf_frame)
+        sched = self.pb.schedule
+        ip = sched.interval_phase()
+        params = np.zeros((self.N, NP_ROB))
+        rows = []
+        for k in range(self.N):
+            rows += [(k, r) for r in range(18)]
+            for f in range(NFEET):
+                ph = ip[k, f]
+                if ph < 0:
+                    continue
+                A = friction_pyramid(sched.phases[ph].normal, sched.phases[ph].mu)
+                params[k, 15 * f:15 * f + 15] = A.ravel()
+                rows += [(k, 18 + 5 * f + i) for i in range(5)]
+            rows += [(k, 18 + 5 * NFEET + j) for j in range(2 * NTAU)]
+        rows = np.array(rows, dtype=np.int64)
+        n = len(rows)
+        lo = np.where(rows[:, 1] < 18, 0.0, -np.inf)
+        return KernelBlock("robustness", fg, fj, fh, self.zrob, params, rows, lo, np.zeros(n))
 
-    # -- symbolic NLP with custom derivatives --
     def build(self):
-        """Returns (nlp dict, jac_g Function, hess_lag Function, jac nnz)."""
-        N, M = self.N, self.M
+        """Returns (nlp dict, jac_g Function, hess_lag Function) with exact, assembled derivatives."""
         X = ca.MX.sym("xi", self.nx)
         lam_f = ca.MX.sym("lam_f")
-        lam_g = ca.MX.sym("lam_g", self.ng)
-        h = self.h
-        Zd = ca.reshape(X[self.zdyn.ravel().tolist()], NZ_DYN, N)
-        Zk = ca.reshape(X[self.ix.ravel().tolist()], NX, M)
-        Pk = ca.DM(self.knot_params.T)
-        dyn_map = self.K.dyn.map(N)
-        knot_map = self.K.knot.map(M)
-        g_dyn = ca.vec(dyn_map(Zd, h))
-        kflat = (self.knot_rows[:, 0] * NG_KNOT + self.knot_rows[:, 1]).tolist()
-        g_knot = ca.vec(knot_map(Zk, Pk))[kflat] if kflat else ca.MX(0, 1)
+        blocks = self.blocks()
         fr, fc, fv = self.fric
+        self.ng_blocks = sum(b.n_rows for b in blocks)
+        ng = self.ng_blocks + self.n_fric
+        lam_g = ca.MX.sym("lam_g", ng)
+        lam_full = ca.vertcat(lam_g, 0.0)            # index ng is a zero multiplier
+        g_parts, j_rows, j_cols, j_vals, h_rows, h_cols, h_vals = [], [], [], [], [], [], []
+        row0 = 0
+        for b in blocks:
+            n, nin = b.zidx.shape
+            Z = ca.reshape(X[b.zidx.ravel().tolist()], nin, n)
+            P = ca.DM(b.params.T)
+            nout = b.fun.size1_out(0)
+            sel = b.flat_rows(nout)                  # selected rows, flat index k * nout + r
+            G = ca.vec(b.fun.map(n)(Z, P))
+            g_parts.append(G[sel.tolist()] if b.rows is not None else G)
+            # Jacobian: kernel nonzeros of the selected rows, scattered to (global row, variable)
+            jr, jc = _sp_triplets(b.jac.sparsity_out(0))
+            nnz = jr.size
+            pos = np.full(n * nout, -1, dtype=np.int64)
+            pos[sel] = np.arange(sel.size)
+            inst = np.repeat(np.arange(n), nnz)
+            kr = np.tile(jr, n)
+            kc = np.tile(jc, n)
+            grow = pos[inst * nout + kr]
+            keep = grow >= 0
+            j_rows.append(row0 + grow[keep])
+            j_cols.append(b.zidx[inst[keep], kc[keep]])
+            j_vals.append(_nonzeros(b.jac.map(n)(Z, P))[np.nonzero(keep)[0].tolist()])
+            # Hessian: kernel upper triangles with the block's multipliers (zero for unselected rows)
+            mu_idx = np.full(n * nout, ng, dtype=np.int64)
+            mu_idx[sel] = row0 + np.arange(sel.size)
+            MU = ca.reshape(lam_full[mu_idx.tolist()], nout, n)
+            hr, hc = _sp_triplets(b.hess.sparsity_out(0))
+            h_rows.append(b.zidx[:, hr].ravel())
+            h_cols.append(b.zidx[:, hc].ravel())
+            h_vals.append(_nonzeros(b.hess.map(n)(Z, P, MU)))
+            row0 += sel.size
         A_fric = ca.DM.triplet(fr.tolist(), fc.tolist(), ca.DM(fv), self.n_fric, self.nx)
-        g = ca.vertcat(g_dyn, g_knot, ca.mtimes(A_fric, X))
+        g = ca.vertcat(*g_parts, ca.mtimes(A_fric, X))
+        j_rows.append(row0 + fr)
+        j_cols.append(fc)
+        j_vals.append(ca.DM(fv))
 
-        # objective
-        w = np.zeros(self.nx)
-        if self.pb.objective == "baseline":
-            cfg = load_config("solver")["nlp1"]["weights"]
-            w[self.itau] = cfg["tau"] * h                                  # |τ / τ_max|²
-            w[self.ilam] = cfg["lam"] * h * (self.K.lam_scale / (self.robot.mass * 9.81)) ** 2   # |λ / (m g)|²
-        elif self.pb.objective != "none":
-            raise PlanningError(f"NLP 1 objective must be 'baseline' or 'none', not '{self.pb.objective}'")
-        W = ca.DM(w)
-        f = ca.dot(W * X, X)
+        # objective: quadratic regularisation (baseline) and, for NLP 3, −mean scaled SUF
+        w, c = self.objective_weights()
+        f = ca.dot(ca.DM(w) * X, X) + ca.dot(ca.DM(c), X)
 
-        # ---- Jacobian: kernel nonzeros scattered into the global pattern ----
-        spd = self.K.dyn_jac.sparsity_out(0)
-        dr, dc = _sp_triplets(spd)
-        rows_d = (np.arange(N)[:, None] * NG_DYN + dr[None, :]).ravel()
-        cols_d = self.zdyn[:, dc].ravel()
-        spk = self.K.knot_jac.sparsity_out(0)
-        kr, kc = _sp_triplets(spk)
-        # keep the kernel entries whose row is selected at that knot
-        sel_rows = {}
-        for i, (k, r) in enumerate(self.knot_rows):
-            sel_rows[(int(k), int(r))] = i
-        rows_k, cols_k, src_k = [], [], []
-        nnz_k = spk.nnz()
-        for k in range(M):
-            for e in range(nnz_k):
-                key = (k, int(kr[e]))
-                if key in sel_rows:
-                    rows_k.append(self.n_dyn + sel_rows[key])
-                    cols_k.append(self.ix[k, kc[e]])
-                    src_k.append(k * nnz_k + e)
-        rows_f = self.n_dyn + len(self.knot_rows) + fr
-        all_r = np.concatenate([rows_d, np.array(rows_k, dtype=np.int64), rows_f])
-        all_c = np.concatenate([cols_d, np.array(cols_k, dtype=np.int64), fc])
-        n_d = rows_d.size
-        n_k = len(rows_k)
-        Jsp, mapping = ca.Sparsity.triplet(self.ng, self.nx, all_r.tolist(), all_c.tolist(), True)
+        all_r = np.concatenate(j_rows)
+        all_c = np.concatenate(j_cols)
+        Jsp, mapping = ca.Sparsity.triplet(ng, self.nx, all_r.tolist(), all_c.tolist(), True)
         mapping = np.asarray(mapping, dtype=np.int64)
         if Jsp.nnz() != all_r.size:
             raise RuntimeError("duplicate Jacobian entries in the transcription (bug)")
-        jd = self.K.dyn_jac.map(N)(Zd, h)          # 48 x (126 N), nonzeros block by block
-        jk = self.K.knot_jac.map(M)(Zk, Pk)        # 16 x (24 M)
-        vals = ca.vertcat(_nonzeros(jd),
-                          _nonzeros(jk)[src_k] if src_k else ca.MX(0, 1),
-                          ca.DM(fv))
         perm = np.empty_like(mapping)
         perm[mapping] = np.arange(mapping.size)
-        J = ca.MX(Jsp, vals[perm.tolist()])
-        jac_g = ca.Function("nlp1_jac_g", [X, ca.MX.sym("p", 0)], [g, J], ["x", "p"], ["g", "jac_g_x"])
+        J = ca.MX(Jsp, ca.vertcat(*j_vals)[perm.tolist()])
+        jac_g = ca.Function("nlp_jac_g", [X, ca.MX.sym("p", 0)], [g, J], ["x", "p"], ["g", "jac_g_x"])
 
-        # ---- Hessian of the Lagrangian (upper triangle) ----
-        lam_full = ca.vertcat(lam_g, 0.0)
-        zero_idx = self.ng
-        mu_idx = np.arange(self.n_dyn).reshape(N, NG_DYN).T          # (48, N)
-        MU = ca.reshape(lam_full[mu_idx.T.ravel().tolist()], NG_DYN, N)
-        nu_idx = np.full((M, NG_KNOT), zero_idx, dtype=np.int64)
-        for i, (k, r) in enumerate(self.knot_rows):
-            nu_idx[k, r] = self.n_dyn + i
-        NU = ca.reshape(lam_full[nu_idx.ravel().tolist()], NG_KNOT, M)
-        hd = self.K.dyn_hess.map(N)(Zd, h, MU)
-        hk = self.K.knot_hess.map(M)(Zk, Pk, NU)
-        hdr, hdc = _sp_triplets(self.K.dyn_hess.sparsity_out(0))
-        hkr, hkc = _sp_triplets(self.K.knot_hess.sparsity_out(0))
-        gr_d = self.zdyn[:, hdr].ravel()
-        gc_d = self.zdyn[:, hdc].ravel()
-        gr_k = self.ix[:, hkr].ravel()
-        gc_k = self.ix[:, hkc].ravel()
         obj_idx = np.nonzero(w)[0]
-        r_all = np.concatenate([gr_d, gr_k, obj_idx])
-        c_all = np.concatenate([gc_d, gc_k, obj_idx])
+        r_all = np.concatenate(h_rows + [obj_idx])
+        c_all = np.concatenate(h_cols + [obj_idx])
         lo_, hi_ = np.minimum(r_all, c_all), np.maximum(r_all, c_all)
         Hsp, hmap = ca.Sparsity.triplet(self.nx, self.nx, lo_.tolist(), hi_.tolist(), True)
         hmap = np.asarray(hmap, dtype=np.int64)
         S = ca.DM(ca.Sparsity.triplet(Hsp.nnz(), r_all.size, hmap.tolist(), list(range(r_all.size))),
                   np.ones(r_all.size).tolist())
-        hvals = ca.vertcat(_nonzeros(hd), _nonzeros(hk), lam_f * ca.DM(2.0 * w[obj_idx]))
+        hvals = ca.vertcat(*h_vals, lam_f * ca.DM(2.0 * w[obj_idx]))
         H = ca.MX(Hsp, ca.mtimes(S, hvals))
-        hess_lag = ca.Function("nlp1_hess_lag", [X, ca.MX.sym("p", 0), lam_f, lam_g], [H],
+        hess_lag = ca.Function("nlp_hess_lag", [X, ca.MX.sym("p", 0), lam_f, lam_g], [H],
                                ["x", "p", "lam_f", "lam_g"], ["triu_hess_gamma_x_x"])
-        nlp = {"x": X, "f": f, "g": g}
+        self.ng = ng
         self.jac_nnz = Jsp.nnz()
         self.hess_nnz = Hsp.nnz()
-        return nlp, jac_g, hess_lag
+        self._blocks = blocks
+        return {"x": X, "f": f, "g": g}, jac_g, hess_lag
+
+    def objective_weights(self) -> tuple[np.ndarray, np.ndarray]:
+        """(w, c): the objective is Σ w_i ξ_i² + Σ c_i ξ_i over the scaled variables ξ."""
+        w = np.zeros(self.nx)
+        c = np.zeros(self.nx)
+        cfg = load_config("solver")
+        h = self.h
+        scale_lam = (self.K.lam_scale / (self.robot.mass * 9.81)) ** 2
+        if self.pb.objective == "baseline":
+            wt = cfg["nlp1"]["weights"]
+            w[self.itau] = wt["tau"] * h                       # |τ / τ_max|²
+            w[self.ilam] = wt["lam"] * h * scale_lam           # |λ / (m g)|²
+        elif self.pb.objective == "robust":
+            wt = cfg["nlp3"]["weights"]
+            c[self.irho] = -wt["rho"] / self.N                 # maximise the mean SUF (units of 100 N)
+            w[self.itau] = wt.get("tau", 0.0) * h
+            w[self.ilam] = wt.get("lam", 0.0) * h * scale_lam
+        elif self.pb.objective != "none":
+            raise PlanningError(f"objective must be 'baseline', 'none' or 'robust', not '{self.pb.objective}'")
+        return w, c
 
     def bounds_g(self) -> tuple[np.ndarray, np.ndarray]:
-        lbg = np.concatenate([np.zeros(self.n_dyn), self.knot_lo, np.full(self.n_fric, -np.inf)])
-        ubg = np.concatenate([np.zeros(self.n_dyn), self.knot_hi, np.zeros(self.n_fric)])
+        blocks = getattr(self, "_blocks", None) or self.blocks()
+        lbg = np.concatenate([b.lo for b in blocks] + [np.full(self.n_fric, -np.inf)])
+        ubg = np.concatenate([b.hi for b in blocks] + [np.zeros(self.n_fric)])
         return lbg, ubg
 
     # -- initial guess --
-    def initial_guess(self, guess: Trajectory | None = None) -> np.ndarray:
-        """Static standing guess (start pose, gravity-compensating torques and forces) or a trajectory."""
+    def initial_guess(self, guess: Trajectory | None = None, suf_guess: tuple | None = None) -> np.ndarray:
+        """Static standing guess (start pose, gravity-compensating torques and forces) or a trajectory.
+
+        NLP 3: `suf_guess` = (ρ (N,) [N], K̄_λ (N, 12, 3) [N]) from an SUF analysis of `guess`;
+        without it ρ = 0, K̄ = 0, which is feasible for the robustness rows of any feasible guess.
+        """
         z = np.zeros(self.nx)
+        if self.robust and suf_guess is not None:
+            rho, Kbar = suf_guess
+            z[self.irho] = np.asarray(rho, dtype=float)[:self.N] / self.K.rho_scale
+            z[self.iK] = np.asarray(Kbar, dtype=float)[:self.N].reshape(self.N, NK) / self.K.lam_scale
         if guess is not None and guess.n_intervals == self.N:
             for k in range(self.M):
                 z[self.ix[k]] = mrp.pin_q_to_xq(guess.q[k])
@@ -481,6 +626,8 @@ class Transcription:
             "solver": stats,
         }
         t = np.arange(self.M) * self.h
+        if self.robust:
+            meta["nlp3"] = {"frame": self.suf_frame, "rho": (z[self.irho] * self.K.rho_scale).tolist()}
         tau = z[self.itau] * self.K.tau_scale
         lam = z[self.ilam].reshape(self.N, NFEET, 3) * self.K.lam_scale
         return Trajectory(t, q, v, tau, lam, self.stance, meta)
@@ -575,16 +722,17 @@ def print_progress(it: int, f: float, viol: float, elapsed: float) -> None:
     print(f"{it:5d} {f:13.6e} {viol:12.3e} {elapsed:9.2f}", flush=True)
 
 
-def solver_options(name: str = "ipopt", overrides: dict | None = None) -> dict:
-    """Solver options from config/solver.yaml (`nlp1.<solver>`), with overrides."""
-    cfg = load_config("solver")["nlp1"]
+def solver_options(name: str = "ipopt", overrides: dict | None = None, section: str = "nlp1") -> dict:
+    """Solver options from config/solver.yaml (`<section>.<solver>`), with overrides."""
+    cfg = load_config("solver")[section]
     opts = dict(cfg.get(name, {}) or {})
     opts.update(overrides or {})
     return opts
 
 
 def solve(problem: Problem, guess: Trajectory | None = None, solver: str | None = None,
-          options: dict | None = None, progress=print_progress, kernels: Kernels | None = None) -> SolveResult:
+          options: dict | None = None, progress=print_progress, kernels: Kernels | None = None,
+          suf_guess: tuple | None = None) -> SolveResult:
     """Solve NLP 1. `progress(it, f, viol, elapsed)` is called per iteration (None: silent).
 
     solver: a CasADi nlpsol plugin ("ipopt" default from config; "fatrop" / "sqpmethod" also accepted,
@@ -595,8 +743,9 @@ def solve(problem: Problem, guess: Trajectory | None = None, solver: str | None 
     tr = Transcription(problem, kernels)
     nlp, jac_g, hess_lag = tr.build()
     lbg, ubg = tr.bounds_g()
-    name = solver or load_config("solver")["nlp1"].get("solver", "ipopt")
-    plugin_opts = solver_options(name, options)
+    section = "nlp3" if tr.robust else "nlp1"
+    name = solver or load_config("solver")[section].get("solver", "ipopt")
+    plugin_opts = solver_options(name, options, section)
     opts = {"jac_g": jac_g, "hess_lag": hess_lag, "print_time": False, "calc_lam_p": False}
     if name == "ipopt":
         opts["ipopt"] = plugin_opts
@@ -605,9 +754,9 @@ def solve(problem: Problem, guess: Trajectory | None = None, solver: str | None 
     if progress is not None:
         cb = _Progress(tr.nx, tr.ng, lbg, ubg, progress)
         opts["iteration_callback"] = cb
-    S = ca.nlpsol("nlp1", name, nlp, opts)
+    S = ca.nlpsol(section, name, nlp, opts)
     build_s = time.perf_counter() - t_build
-    z0 = tr.initial_guess(guess)
+    z0 = tr.initial_guess(guess, suf_guess)
     t0 = time.perf_counter()
     sol = S(x0=z0, lbx=tr.lbx, ubx=tr.ubx, lbg=lbg, ubg=ubg)
     wall = time.perf_counter() - t0

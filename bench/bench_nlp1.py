@@ -1,0 +1,90 @@
+"""NLP 1 on the valve task (turn_wheel, 4 s) at 50 and 100 Hz from random base poses, beside the
+paper's Table 1 (solve time, iterations) and Table 2 (problem size).
+
+Usage: roloma bench nlp1 [--json] [--rates 50 100] [--runs 5] [--seed 0] [--solver ipopt]
+
+Each run moves the robot's start pose by a random translation (±5 cm in x and y) and yaw (±10°)
+relative to the wheel, which stays at its nominal pose. Solve time is the wall time of the solver
+call (kernels are compiled once and cached; problem set-up is reported separately as build_s).
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import statistics
+
+import numpy as np
+
+PAPER = {  # Ferrolho et al. 2023, Table 1 (Apple M1, Knitro) and Table 2 (100 Hz)
+    50.0: {"mean_s": 1.69, "iterations": 42},
+    100.0: {"mean_s": 7.5, "iterations": 84, "n_vars": 32448, "n_constraints": 8000 + 25218, "jac_nnz": 548538},
+}
+
+
+def run(rates, runs, seed, solver=None, options=None, quiet=False):
+    import pinocchio as pin
+
+    from roloma_planner.robot import load_robot
+    from roloma_planner.tasks import get_task
+    from roloma_planner.transcription import solve
+    from roloma_planner.types import Pose
+
+    robot = load_robot()
+    task = get_task("turn_wheel")
+    q_nom = robot.q_standing
+    wheel = task.default_target(robot, q_nom, task.resolve_params({}))
+    target = Pose(wheel.translation, pin.Quaternion(wheel.rotation).coeffs())
+    rng = np.random.default_rng(seed)
+    offsets = [(rng.uniform(-0.05, 0.05), rng.uniform(-0.05, 0.05), math.radians(rng.uniform(-10, 10)))
+               for _ in range(runs)]
+    rows = []
+    for rate in rates:
+        times, iters, builds, ok = [], [], [], 0
+        res = None
+        for (x, y, yaw) in offsets:
+            pb = task.problem(robot, robot.standing(x, y, yaw), target, {"rate_hz": rate}, "baseline")
+            res = solve(pb, solver=solver, options=options, progress=None)
+            ok += res.success
+            times.append(res.solve_time_s)
+            iters.append(res.iterations)
+            builds.append(res.stats["build_s"])
+            if not quiet:
+                print(f"  {rate:5.0f} Hz  offset ({x:+.3f} m, {y:+.3f} m, {math.degrees(yaw):+5.1f} deg): "
+                      f"{res.status}, {res.iterations} it, {res.solve_time_s:.2f} s", flush=True)
+        st = res.stats
+        rows.append({"problem": "nlp1", "task": "turn_wheel", "rate_hz": rate, "solver": st["solver"],
+                     "n_vars": st["n_vars"], "n_constraints": st["n_constraints"], "jac_nnz": st["jac_nnz"],
+                     "hess_nnz": st["hess_nnz"], "runs": runs, "solved": ok,
+                     "mean_s": statistics.mean(times), "median_s": statistics.median(times),
+                     "iterations": statistics.median(iters), "mean_iterations": statistics.mean(iters),
+                     "build_s": statistics.median(builds), "paper": PAPER.get(rate, {})})
+    return rows
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(prog="roloma bench nlp1", description=__doc__.splitlines()[0])
+    ap.add_argument("--json", action="store_true")
+    ap.add_argument("--rates", type=float, nargs="+", default=[50.0, 100.0])
+    ap.add_argument("--runs", type=int, default=5)
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--solver", default=None)
+    args = ap.parse_args(argv)
+    rows = run(args.rates, args.runs, args.seed, args.solver, quiet=args.json)
+    if args.json:
+        for r in rows:
+            print(json.dumps(r))
+        return 0
+    print(f"\n{'rate':>6} {'vars':>7} {'constr':>7} {'jac nnz':>8} {'mean s':>7} {'median s':>8} {'iter':>5} "
+          f"{'solved':>6} | paper: {'s':>5} {'iter':>4} {'vars':>6} {'jac nnz':>8}")
+    for r in rows:
+        p = r["paper"]
+        print(f"{r['rate_hz']:6.0f} {r['n_vars']:7d} {r['n_constraints']:7d} {r['jac_nnz']:8d} {r['mean_s']:7.2f} "
+              f"{r['median_s']:8.2f} {r['iterations']:5.0f} {r['solved']:>3}/{r['runs']:<2} | "
+              f"{p.get('mean_s', float('nan')):12.2f} {p.get('iterations', 0):4d} {p.get('n_vars', 0):6d} "
+              f"{p.get('jac_nnz', 0):8d}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
