@@ -1,0 +1,122 @@
+"""The recorder: every topic of the running system to a rosbag2 folder with MCAP storage.
+
+    python -m roloma_planner.ros.recorder OUT_DIR [--exclude REGEX ...]
+
+Subscribes (raw CDR, no deserialisation) to every topic it discovers, re-checking twice a second;
+latched (transient-local) topics are subscribed transient-local so their last message is recorded.
+Output: OUT_DIR/metadata.yaml + OUT_DIR/OUT_DIR.mcap (zstd-compressed chunks), what `ros2 bag`,
+Foxglove, rosbags and the mcap readers expect. Chunks are closed and flushed at least every second,
+so a crash loses at most that; SIGINT/SIGTERM finalise the file (summary, metadata.yaml).
+"""
+from __future__ import annotations
+
+import argparse
+import re
+import signal
+import sys
+import time
+from pathlib import Path
+
+import rclpy
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rosbags.rosbag2 import StoragePlugin, Writer
+from rosbags.rosbag2.enums import CompressionFormat, CompressionMode
+
+from .bag import typestore
+
+
+class Recorder(Node):
+    def __init__(self, out: Path, exclude: list[str], flush_period: float = 1.0):
+        super().__init__("roloma_recorder")
+        self.ts = typestore()
+        self.writer = Writer(out, version=9, storage_plugin=StoragePlugin.MCAP)
+        self.writer.set_compression(CompressionMode.STORAGE, CompressionFormat.ZSTD)
+        self.writer.open()
+        self.exclude = [re.compile(e) for e in exclude]
+        self.conns: dict[str, object] = {}
+        self.subs = []
+        self.count = 0
+        self.create_timer(0.5, self.discover)
+        self.create_timer(flush_period, self.flush)
+        self.discover()
+        self.get_logger().info(f"recording to {out}")
+
+    def discover(self) -> None:
+        for topic, types in self.get_topic_names_and_types():
+            if topic in self.conns or any(e.search(topic) for e in self.exclude):
+                continue
+            msgtype = types[0]
+            if msgtype not in self.ts.fielddefs:
+                self.get_logger().warn(f"not recording {topic}: unknown type {msgtype}")
+                self.conns[topic] = None
+                continue
+            pubs = self.get_publishers_info_by_topic(topic)
+            latched = any(p.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL for p in pubs)
+            reliable = pubs and all(p.qos_profile.reliability == ReliabilityPolicy.RELIABLE for p in pubs)
+            qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
+                             reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
+                             durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE)
+            conn = self.writer.add_connection(topic, msgtype, typestore=self.ts)
+            self.conns[topic] = conn
+            cls = _msg_class(msgtype)
+            self.subs.append(self.create_subscription(cls, topic, lambda raw, c=conn: self._write(c, raw), qos,
+                                                      raw=True))
+            self.get_logger().info(f"recording {topic} [{msgtype}]{' (latched)' if latched else ''}")
+
+    def _write(self, conn, raw: bytes) -> None:
+        self.writer.write(conn, time.time_ns(), raw)
+        self.count += 1
+
+    def flush(self) -> None:
+        """Close the pending chunk and flush it to disk (rosbags only closes chunks at 1 MiB)."""
+        storage = getattr(self.writer, "storage", None)
+        chunk = getattr(storage, "chunk", None)
+        if chunk is not None and chunk.msgs:
+            storage.close_chunk()
+        bio = getattr(storage, "bio", None)
+        if bio is not None:
+            bio.flush()
+
+    def close(self) -> None:
+        self.writer.close()
+
+
+def _msg_class(msgtype: str):
+    pkg, kind, name = msgtype.split("/")
+    mod = __import__(f"{pkg}.{kind}", fromlist=[name])
+    return getattr(mod, name)
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m roloma_planner.ros.recorder")
+    ap.add_argument("out", help="rosbag2 folder to create (must not exist)")
+    ap.add_argument("--exclude", nargs="*", default=[r"^/rosout$", r"^/parameter_events$"],
+                    help="topic regexes not to record")
+    args = ap.parse_args(rclpy.utilities.remove_ros_args(argv if argv is not None else sys.argv)[1:])
+    out = Path(args.out)
+    if out.exists():
+        print(f"error: {out} exists", file=sys.stderr)
+        return 2
+    rclpy.init(args=argv)
+    rec = Recorder(out, args.exclude)
+    stop = {"flag": False}
+
+    def on_signal(signum, frame):
+        stop["flag"] = True
+
+    signal.signal(signal.SIGINT, on_signal)
+    signal.signal(signal.SIGTERM, on_signal)
+    try:
+        while not stop["flag"] and rclpy.ok():
+            rclpy.spin_once(rec, timeout_sec=0.05)
+    finally:
+        rec.close()
+        rec.get_logger().info(f"closed {out} ({rec.count} messages)")
+        rec.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
