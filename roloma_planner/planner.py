@@ -17,18 +17,71 @@ from .types import Pose
 def plan(task: str, q_start: np.ndarray | None = None, target: Pose | None = None,
          params: dict | None = None, objective: str = "baseline", robot: RobotDescription | None = None,
          solver: str | None = None, solver_options: dict | None = None, progress=print_progress,
-         guess=None) -> SolveResult:
+         guess=None, start: str = "fixed", suf_floor: bool = True) -> SolveResult:
     """Plan `task` from the configuration `q_start` (25, Pinocchio; default: standing).
 
     objective: "baseline" (NLP 1, min torque/force), "none" (NLP 1, feasibility) or "robust" (NLP 3).
+    start: "fixed" (knot 0 is q_start, for execution from the current state) or "free" (only the
+    footholds come from q_start; the initial posture at rest is optimised too, as in the paper).
+    suf_floor (robust only): the baseline's SUF is a per-mesh-point lower bound of NLP 3's, so the
+    robust plan is never less robust than the baseline anywhere.
     Raises PlanningError (ValueError) for a request that cannot be posed (unknown task, bad parameter,
     unreachable target); a solver failure is returned as `success=False` with the last iterate.
     """
     robot = robot or load_robot()
     q_start = robot.q_standing if q_start is None else np.asarray(q_start, dtype=float)
     t = get_task(task)
-    if objective == "robust":
-        from .transcription import PlanningError
-        raise PlanningError("objective 'robust' (NLP 3) is not available yet")
-    problem = t.problem(robot, q_start, target, params, objective)
-    return solve(problem, guess=guess, solver=solver, options=solver_options, progress=progress)
+    problem = t.problem(robot, q_start, target, params, objective, start=start)
+    if objective != "robust":
+        return solve(problem, guess=guess, solver=solver, options=solver_options, progress=progress)
+    return solve_robust(problem, guess=guess, solver=solver, solver_options=solver_options, progress=progress,
+                        floor=suf_floor)
+
+
+# NLP 3 starts from the baseline's SUF solution scaled into the interior of the cones (the robustness
+# rows are homogeneous in (ρ, K̄_λ)): an interior-point method converges far faster from there than
+# from the optimal, active boundary.
+WARM = 0.8
+
+
+def solve_robust(problem, guess=None, solver=None, solver_options=None, progress=print_progress,
+                 suf_frame: str | None = None, floor: bool = True, warm: float | None = None) -> SolveResult:
+    """NLP 3, warm-started as the paper suggests: NLP 1 (baseline) first, its SUF analysis (conic,
+    global per mesh point) gives ρ and K̄_λ, then NLP 3 from that point. The result's meta carries
+    the baseline's solve statistics and SUF (`meta["baseline"]`)."""
+    import copy
+    import time
+
+    from .robustness import suf_profile
+
+    t0 = time.perf_counter()
+    base_pb = copy.copy(problem)
+    base_pb.objective = "baseline"
+    if guess is None:
+        r1 = solve(base_pb, solver=solver, options=solver_options, progress=progress)
+        if not r1.success:
+            r1.reason = "baseline (NLP 1) for the warm start failed: " + r1.reason
+            return r1
+        guess = r1.trajectory
+        base_stats = r1.stats
+    else:
+        base_stats = guess.meta.get("solver", {})
+    frame = suf_frame or problem.suf_frame or problem.ee_frame or problem.robot.ee_frame
+    s1 = suf_profile(problem.robot, guess, frame)
+    N = problem.n_intervals
+    rob_pb = copy.copy(problem)
+    rob_pb.objective = "robust"
+    rob_pb.suf_frame = frame
+    if floor:
+        rob_pb.suf_floor = s1.suf[:N]
+    w = (1.0 if floor else WARM) if warm is None else warm
+    res = solve(rob_pb, guess=guess, solver=solver, options=solver_options, progress=progress,
+                suf_guess=(w * s1.suf[:N], w * s1.K_lambda[:N].reshape(N, 12, 3)))
+    total = time.perf_counter() - t0
+    res.stats["total_s"] = total
+    res.stats["baseline_solve_s"] = base_stats.get("solve_s")
+    if res.trajectory is not None:
+        res.trajectory.meta["baseline"] = {"solver": base_stats, "suf": s1.suf.tolist(), "frame": frame,
+                                           "suf_solve_s": s1.solve_s}
+        res.trajectory.meta["solver"]["total_s"] = total
+    return res

@@ -90,6 +90,9 @@ class Problem:
     task_params: dict = field(default_factory=dict)
     ee_frame: str | None = None              # default robot.ee_frame
     suf_frame: str | None = None             # disturbance frame of NLP 3 (default: ee_frame)
+    start: str = "fixed"                     # "fixed": knot 0 is q_start; "free": only the feet are at
+                                             # their start footholds, the posture at rest is optimised
+    suf_floor: np.ndarray | None = None      # (N,) [N] NLP 3: ρ_k >= floor_k (e.g. the baseline's SUF)
 
     @property
     def n_intervals(self) -> int:
@@ -332,8 +335,14 @@ class Transcription:
             k_free = np.repeat(self.stance, 9, axis=1)          # K̄ rows of swing feet are zero
             lb[self.iK] = np.where(k_free, -np.inf, 0.0)
             ub[self.iK] = np.where(k_free, np.inf, 0.0)
+        if self.robust and pb.suf_floor is not None:
+            floor = np.asarray(pb.suf_floor, dtype=float).reshape(-1)[:N]
+            lb[self.irho] = np.maximum(floor, 0.0) / self.K.rho_scale
         # start state and rest at both ends
-        lb[self.ix[0]] = ub[self.ix[0]] = x0
+        if pb.start not in ("fixed", "free"):
+            raise PlanningError(f"start must be 'fixed' or 'free', not '{pb.start}'")
+        if pb.start == "fixed":
+            lb[self.ix[0]] = ub[self.ix[0]] = x0
         lb[self.iv[0]] = ub[self.iv[0]] = 0.0
         lb[self.iv[N]] = ub[self.iv[N]] = 0.0
         if np.any(x0[6:] < rb.q_lower - 1e-9) or np.any(x0[6:] > rb.q_upper + 1e-9):
@@ -346,7 +355,8 @@ class Transcription:
         kp = sched.knot_phase()                                      # (M, 4)
         rows, lo, hi = [], [], []                                    # rows: (knot, row-in-kernel)
         params = np.zeros((self.M, NP_KNOT))
-        for k in range(1, self.M):          # knot 0 is fixed: its constraints are constants
+        k_first = 1 if pb.start == "fixed" else 0      # a fixed knot 0 has constant constraints
+        for k in range(k_first, self.M):
             for f in range(NFEET):
                 ph = kp[k, f]
                 if ph >= 0:
@@ -370,7 +380,7 @@ class Transcription:
         for t in pb.ee_targets:
             if not 0 <= t.knot <= N:
                 raise PlanningError(f"end-effector target at knot {t.knot} outside 0..{N}")
-            if t.knot == 0:
+            if t.knot == 0 and pb.start == "fixed":
                 continue   # checked against the start state by the task
             k = t.knot
             if t.position is not None:

@@ -83,7 +83,7 @@ class Task:
 
     # -- building the problem --
     def problem(self, robot: RobotDescription, q_start: np.ndarray, target: Pose | None = None,
-                params: dict | None = None, objective: str = "baseline") -> Problem:
+                params: dict | None = None, objective: str = "baseline", start: str = "fixed") -> Problem:
         """The NLP for this task. Raises PlanningError / UnreachableTarget with a clear reason."""
         p = self.resolve_params(params)
         self.validate_params(p)
@@ -121,7 +121,7 @@ class Task:
         params_meta["target_position"] = T.translation.tolist()
         params_meta["target_rotation"] = T.rotation.tolist()
         return Problem(robot, q_start, dur, rate, schedule, targets, objective, task=self.name,
-                       task_params=params_meta)
+                       task_params=params_meta, start=start)
 
     def check_reachable(self, ctx: TaskContext, points: np.ndarray, base_motion: float = 0.15) -> None:
         """UnreachableTarget if a target point is farther from the arm's shoulder than the arm's
