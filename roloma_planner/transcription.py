@@ -93,6 +93,10 @@ class Problem:
     start: str = "fixed"                     # "fixed": knot 0 is q_start; "free": only the feet are at
                                              # their start footholds, the posture at rest is optimised
     suf_floor: np.ndarray | None = None      # (N,) [N] NLP 3: ρ_k >= floor_k (e.g. the baseline's SUF)
+    optimize_footholds: bool = False         # Sec. 5: the xy of every stance phase's foothold is a
+                                             # decision variable (flat ground), within foothold_box
+    foothold_box: float = 0.15               # [m] max |Δx|, |Δy| from the given foothold
+    fixed_joints: dict = field(default_factory=dict)   # joint index (0..17) -> angle [rad] at every knot
 
     @property
     def n_intervals(self) -> int:
@@ -253,6 +257,7 @@ class KernelBlock:
     rows: np.ndarray | None
     lo: np.ndarray
     hi: np.ndarray
+    linear: list = field(default_factory=list)    # (block row, variable, coefficient) added to the rows
 
     def flat_rows(self, nout: int) -> np.ndarray:
         if self.rows is None:
@@ -300,6 +305,10 @@ class Transcription:
         nrob = NROB if self.robust else 0
         stage = NX + NV + NTAU + NLAM + nrob
         self.nx = stage * N + NX + NV
+        n_ph = len(self.pb.schedule.phases)
+        self.ifoot = (self.nx + np.arange(2 * n_ph).reshape(n_ph, 2)) if self.pb.optimize_footholds \
+            else np.zeros((0, 2), dtype=np.int64)
+        self.nx += self.ifoot.size
         base = np.arange(self.M) * stage
         self.ix = base[:, None] + np.arange(NX)                     # (M, 24)
         self.iv = base[:, None] + NX + np.arange(NV)                # (M, 24)
@@ -335,6 +344,12 @@ class Transcription:
             k_free = np.repeat(self.stance, 9, axis=1)          # K̄ rows of swing feet are zero
             lb[self.iK] = np.where(k_free, -np.inf, 0.0)
             ub[self.iK] = np.where(k_free, np.inf, 0.0)
+        box = pb.foothold_box
+        for i, ph in enumerate(pb.schedule.phases if pb.optimize_footholds else []):
+            lb[self.ifoot[i]] = ph.foothold[:2] - box
+            ub[self.ifoot[i]] = ph.foothold[:2] + box
+        for j, angle in pb.fixed_joints.items():
+            lb[self.ix[:, 6 + int(j)]] = ub[self.ix[:, 6 + int(j)]] = float(angle)
         if self.robust and pb.suf_floor is not None:
             floor = np.asarray(pb.suf_floor, dtype=float).reshape(-1)[:N]
             lb[self.irho] = np.maximum(floor, 0.0) / self.K.rho_scale
@@ -354,6 +369,7 @@ class Transcription:
         pb, sched, N = self.pb, self.pb.schedule, self.N
         kp = sched.knot_phase()                                      # (M, 4)
         rows, lo, hi = [], [], []                                    # rows: (knot, row-in-kernel)
+        lin = []                                                     # (row, variable, coefficient)
         params = np.zeros((self.M, NP_KNOT))
         k_first = 1 if pb.start == "fixed" else 0      # a fixed knot 0 has constant constraints
         for k in range(k_first, self.M):
@@ -365,9 +381,15 @@ class Transcription:
                         continue
                     fh = sched.phases[ph].foothold
                     for a in range(3):
+                        if pb.optimize_footholds and a < 2:
+                            # FK_a(x_k) − p_a = 0 with the foothold p a decision variable
+                            lin.append((len(rows), int(self.ifoot[ph, a]), -1.0))
+                            lo.append(0.0)
+                            hi.append(0.0)
+                        else:
+                            lo.append(fh[a])
+                            hi.append(fh[a])
                         rows.append((k, 3 * f + a))
-                        lo.append(fh[a])
-                        hi.append(fh[a])
                 else:
                     s0, s1 = self._swing_span(kp[:, f], k)
                     frac = (k - s0) / max(1, s1 - s0)
@@ -406,6 +428,9 @@ class Transcription:
                 lo.append(math.cos(t.angle_tol))
                 hi.append(np.inf)
         order = np.lexsort(([r for _, r in rows], [k for k, _ in rows])) if rows else np.array([], int)
+        inv = np.empty_like(order)
+        inv[order] = np.arange(order.size)
+        self.knot_lin = [(int(inv[r]), v, c) for r, v, c in lin]     # rows renumbered after sorting
         self.knot_rows = np.array(rows, dtype=np.int64).reshape(-1, 2)[order]
         self.knot_lo = np.array(lo)[order] if rows else np.zeros(0)
         self.knot_hi = np.array(hi)[order] if rows else np.zeros(0)
@@ -457,7 +482,7 @@ class Transcription:
         out = [KernelBlock("dynamics", K.dyn, K.dyn_jac, K.dyn_hess, self.zdyn, np.full((N, 1), self.h),
                            None, np.zeros(N * NG_DYN), np.zeros(N * NG_DYN)),
                KernelBlock("kinematics", K.knot, K.knot_jac, K.knot_hess, self.ix, self.knot_params,
-                           self.knot_rows, self.knot_lo, self.knot_hi)]
+                           self.knot_rows, self.knot_lo, self.knot_hi, self.knot_lin)]
         if self.robust:
             out.append(self._robust_block())
         return out
@@ -502,7 +527,14 @@ class Transcription:
             nout = b.fun.size1_out(0)
             sel = b.flat_rows(nout)                  # selected rows, flat index k * nout + r
             G = ca.vec(b.fun.map(n)(Z, P))
-            g_parts.append(G[sel.tolist()] if b.rows is not None else G)
+            G = G[sel.tolist()] if b.rows is not None else G
+            if b.linear:
+                lr, lv, lc = (np.array(a) for a in zip(*b.linear))
+                G = G + ca.mtimes(ca.DM.triplet(lr.tolist(), lv.tolist(), ca.DM(lc), sel.size, self.nx), X)
+                j_rows.append(row0 + lr)
+                j_cols.append(lv)
+                j_vals.append(ca.DM(lc))
+            g_parts.append(G)
             # Jacobian: kernel nonzeros of the selected rows, scattered to (global row, variable)
             jr, jc = _sp_triplets(b.jac.sparsity_out(0))
             nnz = jr.size
@@ -613,7 +645,15 @@ class Transcription:
             z[self.ix] = self.x_start
             z[self.itau] = tau / self.K.tau_scale
             z[self.ilam] = lam.reshape(self.N, NLAM) / self.K.lam_scale
+        for i, ph in enumerate(self.pb.schedule.phases if self.pb.optimize_footholds else []):
+            z[self.ifoot[i]] = ph.foothold[:2]
         return np.clip(z, self.lbx, self.ubx)
+
+    def _foothold(self, z: np.ndarray, phase: int) -> np.ndarray:
+        fh = self.pb.schedule.phases[phase].foothold.copy()
+        if self.pb.optimize_footholds:
+            fh[:2] = z[self.ifoot[phase]]
+        return fh
 
     # -- result --
     def unpack(self, z: np.ndarray, stats: dict) -> Trajectory:
@@ -626,8 +666,10 @@ class Transcription:
             "tau_max": rb.tau_max.tolist(), "armature": rb.armature.tolist(),
             "joint_names": list(rb.joint_names), "feet": list(rb.foot_frames), "legs": list(rb.legs),
             "ee_frame": self.ee_frame,
-            "stance_phases": [{"foot": p.foot, "start": p.start, "end": p.end, "foothold": p.foothold.tolist(),
-                               "normal": p.normal.tolist(), "mu": p.mu} for p in pb.schedule.phases],
+            "stance_phases": [{"foot": p.foot, "start": p.start, "end": p.end,
+                               "foothold": self._foothold(z, i).tolist(), "given_foothold": p.foothold.tolist(),
+                               "normal": p.normal.tolist(), "mu": p.mu} for i, p in enumerate(pb.schedule.phases)],
+            "optimize_footholds": pb.optimize_footholds, "start": pb.start,
             "ee_targets": [{"knot": t.knot, "position": None if t.position is None else np.asarray(t.position).tolist(),
                             "pos_tol": t.pos_tol,
                             "axis": None if t.axis is None else np.asarray(t.axis).tolist(),

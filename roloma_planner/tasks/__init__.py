@@ -8,9 +8,10 @@ from __future__ import annotations
 from ..transcription import PlanningError
 from .base import Task, UnreachableTarget
 from .pull_lever import PullLever
+from .reach_point import ReachPoint
 from .turn_wheel import TurnWheel
 
-TASKS: dict[str, type[Task]] = {"turn_wheel": TurnWheel, "pull_lever": PullLever}
+TASKS: dict[str, type[Task]] = {"turn_wheel": TurnWheel, "pull_lever": PullLever, "reach_point": ReachPoint}
 
 
 def get_task(name: str) -> Task:
@@ -21,4 +22,4 @@ def get_task(name: str) -> Task:
         raise PlanningError(f"unknown task '{name}' (available: {', '.join(sorted(TASKS))})") from None
 
 
-__all__ = ["Task", "TASKS", "get_task", "UnreachableTarget", "TurnWheel", "PullLever"]
+__all__ = ["Task", "TASKS", "get_task", "UnreachableTarget", "TurnWheel", "PullLever", "ReachPoint"]

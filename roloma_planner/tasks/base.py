@@ -75,7 +75,8 @@ class Task:
         for key in ("duration", "rate_hz", "reach_time", "hold_time"):
             if not (isinstance(params[key], (int, float)) and math.isfinite(params[key])):
                 raise PlanningError(f"{key} must be a finite number")
-        if params["duration"] <= params["reach_time"] + params["hold_time"]:
+        if params["duration"] <= params["reach_time"] + params["hold_time"] - 1e-9 or \
+                (params["hold_time"] > 0 and params["duration"] <= params["reach_time"] + params["hold_time"]):
             raise PlanningError(f"duration {params['duration']} s leaves no time after reach "
                                 f"({params['reach_time']} s) and hold ({params['hold_time']} s)")
         if not 5.0 <= params["rate_hz"] <= 1000.0:
@@ -103,16 +104,19 @@ class Task:
         N = int(round(dur * rate))
         h = dur / N
         t = np.arange(N + 1) * h
-        s = (t - p["reach_time"]) / (dur - p["reach_time"] - p["hold_time"])
+        s = (t - p["reach_time"]) / max(dur - p["reach_time"] - p["hold_time"], 1e-9)
         knots = np.nonzero(t >= p["reach_time"] - 1e-9)[0]
         sk = smooth_step(s[knots])
         pts = self.path(ctx, sk)
         dirs = self.approach(ctx, sk)
         self.check_reachable(ctx, pts)
-        axis = np.asarray(p["ee_approach_axis"], dtype=float)
-        tol = math.radians(float(p["angle_tol_deg"]))
-        targets = [EndEffectorTarget(int(k), pts[i], float(p["pos_tol"]), axis, dirs[i], tol)
-                   for i, k in enumerate(knots)]
+        if p.get("ee_approach_axis") is None or dirs is None:
+            targets = [EndEffectorTarget(int(k), pts[i], float(p["pos_tol"])) for i, k in enumerate(knots)]
+        else:
+            axis = np.asarray(p["ee_approach_axis"], dtype=float)
+            tol = math.radians(float(p["angle_tol_deg"]))
+            targets = [EndEffectorTarget(int(k), pts[i], float(p["pos_tol"]), axis, dirs[i], tol)
+                       for i, k in enumerate(knots)]
         feet = robot.foot_positions(q_start)
         if np.max(np.abs(feet[:, 2] - feet[:, 2].mean())) > 0.02:
             raise PlanningError("the start configuration does not have all four feet on flat ground")
