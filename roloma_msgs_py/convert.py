@@ -120,3 +120,35 @@ def joint_reference_from_msg(m: JointReference) -> JointReferenceSample:
                                 position=np.array(m.position), velocity=np.array(m.velocity),
                                 effort=np.array(m.effort), index=m.index, count=m.count,
                                 trajectory_id=m.trajectory_id)
+
+
+def trajectory_to_msg(traj, trajectory_id: str = "", stamp: float = 0.0):
+    """roloma_planner.trajectory.Trajectory -> roloma_msgs/WholeBodyTrajectory (row-major arrays)."""
+    from roloma_msgs.msg import WholeBodyTrajectory
+
+    from roloma_planner.trajectory import _json_default
+
+    m = WholeBodyTrajectory()
+    m.header.stamp = time_to_msg(stamp)
+    m.header.frame_id = "world"
+    m.trajectory_id = trajectory_id
+    m.task = str(traj.meta.get("task", ""))
+    m.t = traj.t.astype(float).tolist()
+    m.q = traj.q.ravel().tolist()
+    m.v = traj.v.ravel().tolist()
+    m.tau = traj.tau.ravel().tolist()
+    m.lam = traj.lam.ravel().tolist()
+    m.stance = [bool(x) for x in traj.stance.ravel()]
+    m.meta_json = json.dumps(traj.meta, default=_json_default)
+    return m
+
+
+def trajectory_from_msg(m):
+    """roloma_msgs/WholeBodyTrajectory (or the rosbags-decoded equivalent) -> Trajectory."""
+    from roloma_planner.trajectory import Trajectory
+
+    t = np.asarray(m.t, dtype=float)
+    M, N = t.size, t.size - 1
+    return Trajectory(t, np.asarray(m.q, float).reshape(M, 25), np.asarray(m.v, float).reshape(M, 24),
+                      np.asarray(m.tau, float).reshape(N, 18), np.asarray(m.lam, float).reshape(N, 4, 3),
+                      np.asarray(m.stance, bool).reshape(N, 4), json.loads(m.meta_json) if m.meta_json else {})

@@ -12,6 +12,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/JointReference.msg"
   "msg/SufProfile.msg"
   "msg/SolverProgress.msg"
+  "msg/WholeBodyTrajectory.msg"
   "srv/TaskRequest.srv"
   "srv/AnalyzeTrajectory.srv"
   DEPENDENCIES builtin_interfaces std_msgs geometry_msgs

@@ -1,0 +1,120 @@
+"""Operator tools: `roloma call TASK` (the `ros2 service call` equivalent) and `roloma joy`."""
+from __future__ import annotations
+
+import json
+import math
+import sys
+import time
+
+from ..config import load_config
+from ..processes import isolated_ros_env
+
+
+def _init(domain: int | None):
+    import rclpy
+
+    from .launch import system_domain
+
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx, domain_id=system_domain() if domain is None else domain)
+    return rclpy, ctx
+
+
+def call_task(task: str, target=None, objective: str = "baseline", execute: bool = True, duration: float = 0.0,
+              rate_hz: float = 0.0, params: dict | None = None, wait: bool = False, timeout: float = 600.0,
+              domain: int | None = None) -> dict:
+    """Call /roloma/<task>; with `wait`, also wait until the motion has run (mode back to teleop).
+    Returns the response as a dict (plus `executed` when waiting)."""
+    import os
+
+    os.environ.update({k: v for k, v in isolated_ros_env(0).items() if k == "ROS_AUTOMATIC_DISCOVERY_RANGE"})
+    rclpy, ctx = _init(domain)
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.qos import DurabilityPolicy, QoSProfile
+    from roloma_msgs.srv import TaskRequest as Srv
+    from std_msgs.msg import String
+
+    from roloma_msgs_py.convert import task_request_to_msg, task_result_from_msg
+    from roloma_planner.types import TaskRequest
+
+    cfg = load_config("system")
+    node = rclpy.create_node("roloma_call", context=ctx)
+    ex = SingleThreadedExecutor(context=ctx)
+    ex.add_node(node)
+    modes = []
+    node.create_subscription(String, cfg["topics"]["mode"], lambda m: modes.append(m.data),
+                             QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL))
+    try:
+        client = node.create_client(Srv, cfg["services"]["task"].format(task=task))
+        if not client.wait_for_service(timeout_sec=30.0):
+            return {"success": False, "reason": f"service for task '{task}' not available (is the system running?)"}
+        req = TaskRequest(task, target, duration, rate_hz, objective, execute, params or {})
+        fut = client.call_async(task_request_to_msg(req))
+        deadline = time.monotonic() + timeout
+        while not fut.done() and time.monotonic() < deadline:
+            ex.spin_once(timeout_sec=0.1)
+        if not fut.done():
+            return {"success": False, "reason": f"no response within {timeout} s"}
+        res = task_result_from_msg(fut.result()).__dict__
+        if wait and res["success"] and execute:
+            t_end = time.monotonic() + res["duration"] + 60.0
+            seen_auto = False
+            while time.monotonic() < t_end:
+                ex.spin_once(timeout_sec=0.05)
+                if modes and modes[-1] == "autonomous":
+                    seen_auto = True
+                if seen_auto and modes and modes[-1] == "teleop":
+                    break
+            res["executed"] = seen_auto and bool(modes) and modes[-1] == "teleop"
+        return res
+    finally:
+        ex.shutdown()
+        node.destroy_node()
+        ctx.try_shutdown()
+
+
+def joy(script: str | None, rate_hz: float = 20.0, domain: int | None = None) -> int:
+    """Publish sensor_msgs/Joy. `script`: 'vx=0.5,yaw=0:2.0;vx=0:1' — axis values (-1..1, names from
+    config/controller.yaml joystick.axes) held for the given seconds. Without a script, read keys from
+    stdin: w/s forward/back, a/d left/right, q/e turn, space stop, x quit."""
+    rclpy, ctx = _init(domain)
+    from sensor_msgs.msg import Joy
+
+    cfg = load_config("system")
+    axes_cfg = load_config("controller")["joystick"]["axes"]
+    n_axes = 1 + max(int(a["axis"]) for a in axes_cfg.values())
+    node = rclpy.create_node("roloma_joy", context=ctx)
+    pub = node.create_publisher(Joy, cfg["topics"]["joy"], 10)
+
+    def send(values: dict, seconds: float) -> None:
+        axes = [0.0] * n_axes
+        for name, val in values.items():
+            if name not in axes_cfg:
+                raise ValueError(f"unknown joystick axis '{name}' (known: {', '.join(axes_cfg)})")
+            axes[int(axes_cfg[name]["axis"])] = max(-1.0, min(1.0, float(val)))
+        end = time.monotonic() + seconds
+        while time.monotonic() < end:
+            m = Joy(axes=axes, buttons=[0] * 4)
+            m.header.stamp = node.get_clock().now().to_msg()
+            pub.publish(m)
+            time.sleep(1.0 / rate_hz)
+
+    try:
+        if script:
+            for step in script.split(";"):
+                vals, _, secs = step.partition(":")
+                send({k: v for k, v in (kv.split("=") for kv in vals.split(",") if kv)}, float(secs or 1.0))
+            send({}, 0.5)
+            return 0
+        keys = {"w": {"vx": 1.0}, "s": {"vx": -1.0}, "a": {"vy": 1.0}, "d": {"vy": -1.0},
+                "q": {"yaw_rate": 1.0}, "e": {"yaw_rate": -1.0}, " ": {}}
+        print("keys: w/s forward/back, a/d left/right, q/e turn, space stop, x quit (then Enter)")
+        for line in sys.stdin:
+            for ch in line.rstrip("\n") or " ":
+                if ch == "x":
+                    return 0
+                send(keys.get(ch, {}), 0.5)
+        return 0
+    finally:
+        node.destroy_node()
+        ctx.try_shutdown()

@@ -1,0 +1,75 @@
+"""Subcommands of the running system: launch, call, joy, replay (heavy imports inside handlers)."""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+
+
+def _launch(args) -> int:
+    from .launch import launch
+
+    return launch(headless=args.headless, record=args.record, config=args.config)
+
+
+def _call(args) -> int:
+    from ..cli import _parse_pose
+    from .client import call_task
+
+    try:
+        target = _parse_pose(args.target)
+        params = json.loads(args.params) if args.params else {}
+    except ValueError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    res = call_task(args.task, target, args.objective, not args.no_execute, args.duration or 0.0,
+                    args.rate or 0.0, params, wait=args.wait, timeout=args.timeout)
+    print(json.dumps(res))
+    return 0 if res.get("success") else 1
+
+
+def _joy(args) -> int:
+    from .client import joy
+
+    return joy(args.script, args.rate)
+
+
+def _replay(args) -> int:
+    from .replay import main as replay_main
+
+    return replay_main(args)
+
+
+def register(sub) -> None:
+    s = sub.add_parser("launch", help="start simulator, planner and recorder (isolated DDS domain)")
+    s.add_argument("--headless", action="store_true", help="no viewer (offscreen rendering only)")
+    s.add_argument("--record", metavar="DIR", help="record every topic to this rosbag2/MCAP folder")
+    s.add_argument("--config", default="system", help="system config (config/<name>.yaml or a path)")
+    s.set_defaults(func=_launch)
+
+    s = sub.add_parser("call", help="ask the running planner for a task (plans, then executes)")
+    s.add_argument("task")
+    s.add_argument("--target", help="target pose x,y,z[,qx,qy,qz,qw] in the world (default: motion capture)")
+    s.add_argument("--objective", default="baseline", choices=["baseline", "robust", "none"])
+    s.add_argument("--no-execute", action="store_true", help="plan only")
+    s.add_argument("--duration", type=float)
+    s.add_argument("--rate", type=float)
+    s.add_argument("--params", help="task parameters as JSON")
+    s.add_argument("--wait", action="store_true", help="wait until the motion has been executed")
+    s.add_argument("--timeout", type=float, default=600.0)
+    s.set_defaults(func=_call)
+
+    s = sub.add_parser("joy", help="send joystick commands from the keyboard or a script")
+    s.add_argument("--script", help="e.g. 'vx=0.5:3;vx=0,yaw_rate=0.5:2' (axis=value,...:seconds;...)")
+    s.add_argument("--rate", type=float, default=20.0)
+    s.set_defaults(func=_joy)
+
+    s = sub.add_parser("replay", help="republish, render or analyse a recording")
+    s.add_argument("log", help="rosbag2 folder")
+    s.add_argument("--rate", type=float, default=1.0, help="playback speed factor")
+    s.add_argument("--topics", nargs="*", help="only these topics")
+    s.add_argument("--render", metavar="OUT.mp4", help="render the recorded motion offscreen")
+    s.add_argument("--analyze", metavar="OUT.png", nargs="?", const="replay_report.png",
+                   help="tracking error and SUF from the recorded trajectory, as a PNG report")
+    s.add_argument("--publish", action="store_true", help="also republish when rendering or analysing")
+    s.set_defaults(func=_replay)

@@ -1,0 +1,79 @@
+"""`roloma launch`: the whole system as separate processes on an isolated DDS domain.
+
+Starts the recorder (with --record, first, so it sees everything), the simulator node (physics,
+controller and mode switcher), and the planner node; streams their output with prefixes; Ctrl-C or
+SIGTERM stops them in reverse order (the recorder last, so the log is finalised). The domain is
+`$ROS_DOMAIN_ID` if set, else config/system.yaml `domain_id`; discovery stays on this machine.
+"""
+from __future__ import annotations
+
+import os
+import signal
+import sys
+import time
+from pathlib import Path
+
+from ..config import config_dir, load_config
+from ..processes import ProcessGroup, isolated_ros_env
+
+
+def system_domain(cfg: dict | None = None) -> int:
+    cfg = cfg if cfg is not None else load_config("system")
+    return int(os.environ.get("ROS_DOMAIN_ID", cfg.get("domain_id", 42)))
+
+
+def launch(headless: bool = True, record: str | None = None, config: str = "system", sim_args: list[str] = (),
+           ready_timeout: float = 120.0, until=None) -> int:
+    """Run the system until Ctrl-C / SIGTERM (or until `until()` returns True). Returns 0 on a clean stop."""
+    cfg = load_config(config)
+    env = isolated_ros_env(system_domain(cfg))
+    if headless:
+        env.setdefault("MUJOCO_GL", "egl")
+    group = ProcessGroup(env, echo=sys.stdout)
+    stop = {"flag": False}
+
+    def on_signal(signum, frame):
+        stop["flag"] = True
+
+    old = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
+    print(f"[launch] ROS_DOMAIN_ID={env['ROS_DOMAIN_ID']} (localhost only); config {config}", flush=True)
+    procs = []
+    try:
+        if record:
+            if Path(record).exists():
+                print(f"[launch] error: {record} exists", file=sys.stderr)
+                return 2
+            rec = group.start_python("recorder", "roloma_planner.ros.recorder", str(record))
+            procs.append(rec)
+            if not group.wait_for_line(rec, "recording to", 30):
+                raise RuntimeError("recorder did not start")
+        sim = group.start_python("sim", "roloma_sim.node", "--ros-args", "-p", "realtime:=true", *sim_args)
+        planner = group.start_python("planner", "roloma_planner.ros.planner_node", "--ros-args",
+                                     "-p", f"config:={config}")
+        procs += [sim, planner]
+        for p, text in ((planner, "planner ready"), (sim, "ready")):
+            if not group.wait_for_line(p, text, ready_timeout):
+                raise RuntimeError(f"{p.name} did not become ready:\n" + "\n".join(p.lines[-20:]))
+        print("[launch] system ready", flush=True)
+        while not stop["flag"]:
+            dead = [p for p in procs if not p.alive()]
+            if dead:
+                print(f"[launch] {dead[0].name} exited with {dead[0].popen.returncode}; stopping", flush=True)
+                break
+            if until is not None and until():
+                break
+            time.sleep(0.1)
+    except RuntimeError as e:
+        print(f"[launch] error: {e}", file=sys.stderr)
+        return 1
+    finally:
+        # reverse order: planner, sim, then the recorder
+        for p in reversed(procs):
+            sub = ProcessGroup(env)
+            sub.procs = [p]
+            sub.stop(timeout=10.0)
+        group.stop(timeout=5.0)
+        for s, h in old.items():
+            signal.signal(s, h)
+        print("[launch] stopped", flush=True)
+    return 0

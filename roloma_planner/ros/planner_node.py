@@ -1,0 +1,383 @@
+"""The planner node: task services that plan (and execute) whole-body motions. A thin rclpy adapter
+over `roloma_planner.planner` — all planning logic lives in the ROS-free core.
+
+    python -m roloma_planner.ros.planner_node [--ros-args -p config:=system]
+
+Services (names from config/system.yaml):
+  /roloma/<task>     roloma_msgs/TaskRequest   one per task (turn_wheel, pull_lever, reach_point, ...)
+  /roloma/plan       roloma_msgs/TaskRequest   any task, named in the request
+  /roloma/analyze    roloma_msgs/AnalyzeTrajectory   SUF of the last (or a given .npz) trajectory
+Published: SolverProgress while solving; after a successful solve the JointTrajectory, SufProfile and
+SUF sphere MarkerArray (all latched); during execution a 400 Hz JointReference stream; a latched
+JSON status. Subscribed: joint states + odometry (start state), mocap poses (targets), the mode.
+
+Requests are validated before anything else; a request while another plans or executes, an unknown
+task, NaN or a non-unit quaternion, an unreachable target, a robot that is not at rest, or a solver
+failure returns success=false with the reason; nothing is executed from a failed solve.
+"""
+from __future__ import annotations
+
+import json
+import math
+import sys
+import threading
+import time
+import uuid
+from concurrent.futures import Future, ThreadPoolExecutor
+
+import numpy as np
+import rclpy
+from geometry_msgs.msg import PoseStamped
+from nav_msgs.msg import Odometry
+from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
+from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from roloma_msgs.msg import JointReference, SolverProgress, SufProfile, WholeBodyTrajectory
+from roloma_msgs.srv import AnalyzeTrajectory, TaskRequest
+from sensor_msgs.msg import JointState
+from std_msgs.msg import String
+from std_srvs.srv import SetBool, Trigger
+from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+from visualization_msgs.msg import Marker, MarkerArray
+
+from roloma_msgs_py.convert import (suf_profile_to_msg, task_request_from_msg, task_result_to_msg,
+                                    time_to_msg, trajectory_to_msg)
+from roloma_planner.config import load_config
+from roloma_planner.planner import plan
+from roloma_planner.robot import load_robot
+from roloma_planner.tasks import TASKS
+from roloma_planner.trajectory import Trajectory
+from roloma_planner.transcription import PlanningError
+from roloma_planner.types import Pose, TaskResult
+
+LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL, reliability=ReliabilityPolicy.RELIABLE,
+                     history=HistoryPolicy.KEEP_LAST)
+
+
+class PlannerNode(Node):
+    def __init__(self):
+        super().__init__("roloma_planner")
+        self.declare_parameter("config", "system")
+        cfg = load_config(str(self.get_parameter("config").value))
+        self.cfg = cfg
+        T, S, P = cfg["topics"], cfg["services"], cfg["planner"]
+        self.pcfg = P
+        self.robot = load_robot()
+        self.lock = threading.Lock()
+        self.busy = ""                          # "" | "planning" | "executing"
+        self.js: JointState | None = None
+        self.js_time = 0.0
+        self.odom: Odometry | None = None
+        self.odom_time = 0.0
+        self.mode = ""
+        self.mocap: dict[str, PoseStamped] = {}
+        self.last: Trajectory | None = None
+        self.worker = ThreadPoolExecutor(max_workers=1, thread_name_prefix="solver")
+        self.stream_thread: threading.Thread | None = None
+        self.stop_stream = threading.Event()
+        state = MutuallyExclusiveCallbackGroup()
+        services = ReentrantCallbackGroup()
+        self.create_subscription(JointState, T["joint_states"], self._on_js, 10, callback_group=state)
+        self.create_subscription(Odometry, T["odom"], self._on_odom, 10, callback_group=state)
+        self.create_subscription(String, T["mode"], self._on_mode, LATCHED, callback_group=state)
+        for task, prop in P["mocap_props"].items():
+            if prop:
+                self.create_subscription(PoseStamped, T["mocap"].format(prop=prop),
+                                         lambda m, p=prop: self.mocap.__setitem__(p, m), 10, callback_group=state)
+        self.pub_ref = self.create_publisher(JointReference, T["reference"], 100)
+        self.pub_traj = self.create_publisher(JointTrajectory, T["trajectory"], LATCHED)
+        self.pub_wbt = self.create_publisher(WholeBodyTrajectory, T["whole_body_trajectory"], LATCHED)
+        self.pub_suf = self.create_publisher(SufProfile,
+                                             T["suf"], LATCHED)
+        self.pub_markers = self.create_publisher(MarkerArray, T["suf_markers"], LATCHED)
+        self.pub_progress = self.create_publisher(SolverProgress, T["progress"], 10)
+        self.pub_status = self.create_publisher(String, T["planner_status"], LATCHED)
+        self.cli_mode = self.create_client(SetBool, S["set_autonomous"], callback_group=services)
+        self.cli_grasp = self.create_client(Trigger, S["grasp"], callback_group=services)
+        self.cli_release = self.create_client(Trigger, S["release"], callback_group=services)
+        for task in TASKS:
+            self.create_service(TaskRequest, S["task"].format(task=task),
+                                lambda req, res, t=task: self._on_task(req, res, t), callback_group=services)
+        self.create_service(TaskRequest, S["plan"], lambda req, res: self._on_task(req, res, None),
+                            callback_group=services)
+        self.create_service(AnalyzeTrajectory, S["analyze"], self._on_analyze, callback_group=services)
+        self._status("idle")
+        self.get_logger().info(f"planner ready: tasks {', '.join(TASKS)}")
+
+    # ---- state ------------------------------------------------------------------------------------
+    def _on_js(self, m: JointState) -> None:
+        self.js, self.js_time = m, time.monotonic()
+
+    def _on_odom(self, m: Odometry) -> None:
+        self.odom, self.odom_time = m, time.monotonic()
+
+    def _on_mode(self, m: String) -> None:
+        self.mode = m.data
+
+    def _status(self, state: str, **kw) -> None:
+        self.pub_status.publish(String(data=json.dumps({"state": state, **kw})))
+
+    def current_state(self) -> tuple[np.ndarray, float]:
+        """(q (25, Pinocchio), max |v|) from the latest joint states and odometry; PlanningError if stale."""
+        now = time.monotonic()
+        timeout = float(self.pcfg["state_timeout"])
+        if self.js is None or self.odom is None or now - self.js_time > timeout or now - self.odom_time > timeout:
+            raise PlanningError("no current robot state (joint states / odometry missing or stale)")
+        idx = {n: i for i, n in enumerate(self.js.name)}
+        missing = [n for n in self.robot.joint_names if n not in idx]
+        if missing:
+            raise PlanningError(f"joint states lack {missing}")
+        qj = np.array([self.js.position[idx[n]] for n in self.robot.joint_names])
+        vj = np.array([self.js.velocity[idx[n]] if len(self.js.velocity) > idx[n] else 0.0
+                       for n in self.robot.joint_names])
+        p, o = self.odom.pose.pose.position, self.odom.pose.pose.orientation
+        tw = self.odom.twist.twist
+        q = np.concatenate([[p.x, p.y, p.z], [o.x, o.y, o.z, o.w], qj])
+        speed = float(np.max(np.abs(np.concatenate([vj, [tw.linear.x, tw.linear.y, tw.linear.z,
+                                                         tw.angular.x, tw.angular.y, tw.angular.z]]))))
+        return q, speed
+
+    # ---- services -----------------------------------------------------------------------------------
+    def _fail(self, res, reason: str):
+        self.get_logger().warn(f"request rejected: {reason}")
+        return task_result_to_msg(TaskResult(False, reason), res)
+
+    def _on_task(self, req, res, task: str | None):
+        try:
+            request = task_request_from_msg(req, task)
+        except ValueError as e:
+            return self._fail(res, str(e))
+        if not request.task:
+            return self._fail(res, "no task named in the request")
+        if request.task not in TASKS:
+            return self._fail(res, f"unknown task '{request.task}' (available: {', '.join(sorted(TASKS))})")
+        reason = request.validate()
+        if reason:
+            return self._fail(res, reason)
+        with self.lock:
+            if self.busy:
+                return self._fail(res, f"busy: another motion is {self.busy}")
+            self.busy = "planning"
+        try:
+            result, traj = self._plan(request)
+        except Exception as e:          # never let a bad request take the node down
+            self.get_logger().error(f"planning crashed: {e!r}")
+            result, traj = TaskResult(False, f"internal error: {e}"), None
+        if not result.success or not request.execute:
+            with self.lock:
+                self.busy = ""
+            self._status("idle", last=result.reason or "planned")
+            return task_result_to_msg(result, res)
+        ok, why = self._start_execution(request.task, traj)
+        if not ok:
+            with self.lock:
+                self.busy = ""
+            result.success, result.reason = False, f"planned but not executed: {why}"
+            self._status("idle", last=result.reason)
+        return task_result_to_msg(result, res)
+
+    def _plan(self, request) -> tuple[TaskResult, Trajectory | None]:
+        try:
+            q0, speed = self.current_state()
+            if speed > float(self.pcfg["max_start_speed"]):
+                raise PlanningError(f"the robot is moving ({speed:.2f} > {self.pcfg['max_start_speed']} m/s or "
+                                    "rad/s): plan from rest")
+            target = request.target
+            if target is None:
+                prop = self.pcfg["mocap_props"].get(request.task, "")
+                if prop:
+                    m = self.mocap.get(prop)
+                    if m is None:
+                        raise PlanningError(f"no target pose in the request and no motion-capture pose of "
+                                            f"'{prop}' received")
+                    o = m.pose.orientation
+                    target = Pose([m.pose.position.x, m.pose.position.y, m.pose.position.z], [o.x, o.y, o.z, o.w])
+            params = dict(request.params)
+            if request.duration > 0:
+                params["duration"] = request.duration
+            rate = request.rate_hz if request.rate_hz > 0 else float(self.pcfg["default_rate_hz"])
+            if rate > 0:
+                params["rate_hz"] = rate
+        except (PlanningError, ValueError) as e:
+            return TaskResult(False, str(e)), None
+        self._status("planning", task=request.task)
+        t0 = time.perf_counter()
+        fut: Future = self.worker.submit(self._solve, request, q0, target, params)
+        try:
+            res = fut.result()
+        except (PlanningError, ValueError) as e:
+            return TaskResult(False, str(e), solve_time_s=time.perf_counter() - t0), None
+        if not res.success:
+            return TaskResult(False, res.reason, solve_time_s=res.solve_time_s, iterations=res.iterations), None
+        traj = res.trajectory
+        tid = uuid.uuid4().hex[:8]
+        traj.meta["trajectory_id"] = tid
+        suf_min, suf_mean = self._publish_plan(traj, tid)
+        self.last = traj
+        return TaskResult(True, "", tid, res.solve_time_s, res.iterations, suf_min, suf_mean, traj.duration), traj
+
+    def _solve(self, request, q0, target, params):
+        every = int(self.pcfg.get("progress_every", 1))
+        t_start = time.perf_counter()
+
+        def progress(it, f, viol, elapsed):
+            if it % every == 0:
+                m = SolverProgress(task=request.task, objective=request.objective, iteration=it, objective_value=f,
+                                   constraint_violation=viol, elapsed_s=time.perf_counter() - t_start,
+                                   status="running")
+                m.header.stamp = self.get_clock().now().to_msg()
+                self.pub_progress.publish(m)
+
+        res = plan(request.task, q_start=q0, target=target, params=params, objective=request.objective,
+                   robot=self.robot, progress=progress)
+        done = SolverProgress(task=request.task, objective=request.objective, iteration=res.iterations,
+                              elapsed_s=time.perf_counter() - t_start,
+                              status="solved" if res.success else f"failed: {res.reason}")
+        done.header.stamp = self.get_clock().now().to_msg()
+        self.pub_progress.publish(done)
+        return res
+
+    def _publish_plan(self, traj: Trajectory, tid: str) -> tuple[float, float]:
+        """Latched JointTrajectory, SUF profile and SUF spheres; returns (SUF min, mean) [N]."""
+        from roloma_planner.robustness import suf_profile
+        from roloma_planner.verify import frame_positions
+
+        jt = JointTrajectory(joint_names=list(self.robot.joint_names))
+        jt.header.stamp = self.get_clock().now().to_msg()
+        for k, t in enumerate(traj.t):
+            pt = JointTrajectoryPoint(positions=traj.q[k, 7:].tolist(), velocities=traj.v[k, 6:].tolist(),
+                                      effort=traj.tau[min(k, traj.n_intervals - 1)].tolist())
+            pt.time_from_start = time_to_msg(float(t))
+            jt.points.append(pt)
+        self.pub_traj.publish(jt)
+        try:
+            s = suf_profile(self.robot, traj)
+        except Exception as e:     # analysis must not stop execution of a valid plan
+            self.get_logger().warn(f"SUF analysis failed: {e!r}")
+            self.pub_wbt.publish(trajectory_to_msg(traj, tid, time.time()))
+            return math.nan, math.nan
+        prof = s.to_profile(tid)
+        self.pub_suf.publish(suf_profile_to_msg(prof, time.time()))
+        ee = frame_positions(self.robot, traj, self.robot.ee_frame)
+        ma = MarkerArray()
+        step = max(1, len(traj.t) // 20)
+        for i, k in enumerate(range(0, len(traj.t), step)):
+            mk = Marker(ns="suf", id=i, type=Marker.SPHERE, action=Marker.ADD)
+            mk.header.frame_id = "world"
+            mk.pose.position.x, mk.pose.position.y, mk.pose.position.z = (float(x) for x in ee[k])
+            mk.pose.orientation.w = 1.0
+            d = float(s.suf[k]) / 500.0            # sphere diameter [m]: 100 N -> 0.2 m
+            mk.scale.x = mk.scale.y = mk.scale.z = max(d, 1e-3)
+            mk.color.r, mk.color.g, mk.color.b, mk.color.a = 1.0 - min(s.suf[k] / 100, 1.0), min(s.suf[k] / 100, 1.0), 0.2, 0.5
+            ma.markers.append(mk)
+        self.pub_markers.publish(ma)
+        traj.meta["suf"] = s.suf.tolist()
+        self.pub_wbt.publish(trajectory_to_msg(traj, tid, time.time()))
+        return prof.suf_min, prof.suf_mean
+
+    def _on_analyze(self, req, res):
+        from roloma_planner.robustness import leg_fault_profiles, suf_profile
+
+        try:
+            traj = Trajectory.load(req.trajectory_path) if req.trajectory_path else self.last
+            if traj is None:
+                raise ValueError("no trajectory planned yet and no trajectory_path given")
+            frame = req.frame or None
+            if req.legs:
+                s = leg_fault_profiles(self.robot, traj, frame).full
+            else:
+                s = suf_profile(self.robot, traj, frame)
+            res.profile = suf_profile_to_msg(s.to_profile(traj.meta.get("trajectory_id", "")), time.time())
+            res.success = True
+        except (ValueError, OSError) as e:
+            res.success, res.reason = False, str(e)
+        return res
+
+    # ---- execution -----------------------------------------------------------------------------------
+    def _call(self, client, request, timeout: float = 5.0):
+        if not client.wait_for_service(timeout_sec=timeout):
+            return None
+        done = threading.Event()
+        fut = client.call_async(request)
+        fut.add_done_callback(lambda f: done.set())
+        if not done.wait(timeout):
+            return None
+        return fut.result()
+
+    def _start_execution(self, task: str, traj: Trajectory) -> tuple[bool, str]:
+        r = self._call(self.cli_mode, SetBool.Request(data=True))
+        if r is None:
+            return False, "the mode switcher did not answer"
+        if not r.success:
+            return False, f"autonomous mode refused: {r.message}"
+        with self.lock:
+            self.busy = "executing"
+        self.stop_stream.clear()
+        self.stream_thread = threading.Thread(target=self._stream, args=(task, traj), daemon=True)
+        self.stream_thread.start()
+        return True, ""
+
+    def _stream(self, task: str, traj: Trajectory) -> None:
+        """Publish the trajectory as 400 Hz JointReference samples, paced by the wall clock."""
+        rate = float(self.pcfg["stream_rate_hz"])
+        ref = traj.resample(rate)
+        names = list(self.robot.joint_names)
+        tid = traj.meta.get("trajectory_id", "")
+        n = len(ref["t"])
+        grasp_at = int(traj.meta["task_params"].get("reach_time", 0.0) * rate) \
+            if task in self.pcfg["grasp_tasks"] else -1
+        self._status("executing", task=task, trajectory_id=tid, samples=n)
+        t0 = time.perf_counter()
+        try:
+            for i in range(n):
+                if self.stop_stream.is_set():
+                    break
+                m = JointReference(name=names, position=ref["q_joints"][i].tolist(),
+                                   velocity=ref["v_joints"][i].tolist(), effort=ref["tau"][i].tolist(),
+                                   index=i, count=n, trajectory_id=tid)
+                m.header.stamp = self.get_clock().now().to_msg()
+                self.pub_ref.publish(m)
+                if i == grasp_at:
+                    self.cli_grasp.call_async(Trigger.Request())
+                delay = t0 + (i + 1) / rate - time.perf_counter()
+                if delay > 0:
+                    time.sleep(delay)
+            if grasp_at >= 0:
+                self.cli_release.call_async(Trigger.Request())
+            # the mode switcher returns to teleop when the last sample has been applied
+            deadline = time.monotonic() + 3.0
+            while self.mode == "autonomous" and time.monotonic() < deadline:
+                time.sleep(0.02)
+        finally:
+            with self.lock:
+                self.busy = ""
+            self._status("idle", last=f"executed {tid}")
+
+    def shutdown(self) -> None:
+        self.stop_stream.set()
+        if self.stream_thread is not None:
+            self.stream_thread.join(timeout=2.0)
+        self.worker.shutdown(wait=False, cancel_futures=True)
+
+
+def main(argv: list[str] | None = None) -> int:
+    rclpy.init(args=sys.argv if argv is None else [sys.argv[0]] + list(argv))
+    node = None
+    try:
+        node = PlannerNode()
+        ex = MultiThreadedExecutor(num_threads=4)
+        ex.add_node(node)
+        ex.spin()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.shutdown()
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

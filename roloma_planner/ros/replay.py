@@ -1,0 +1,214 @@
+"""`roloma replay LOG`: republish a recording with its original timing, render it, or analyse it.
+
+- republish: every message as recorded (raw CDR, same topics and types), paced by the log times
+  scaled by `--rate`, optionally only `--topics`;
+- `--render OUT.mp4`: the recorded robot (joint states + odometry) and prop angles, offscreen;
+- `--analyze [OUT.png]`: tracking error (reference vs joint states) and the SUF recomputed from the
+  recorded whole-body trajectory, beside the recorded SUF profile and the mode timeline.
+A recording cut short (no metadata.yaml) is recovered first (`bag.recover`).
+"""
+from __future__ import annotations
+
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from .bag import read_messages, recover, topic_types
+
+
+def _usable(log: Path) -> Path:
+    if not (log / "metadata.yaml").is_file():
+        fixed = log.with_name(log.name + "-recovered")
+        if not fixed.exists():
+            print(f"[replay] {log} has no metadata.yaml (cut short?): recovering whole chunks into {fixed}")
+            recover(log, fixed)
+        return fixed
+    return log
+
+
+def republish(log: Path, rate: float = 1.0, topics: list[str] | None = None, domain: int | None = None) -> int:
+    """Publish every recorded message again with the recorded inter-message timing / rate."""
+    from rosbags.highlevel import AnyReader
+
+    from .bag import typestore
+    from .client import _init
+    from .recorder import _msg_class
+
+    rclpy, ctx = _init(domain)
+    node = rclpy.create_node("roloma_replay", context=ctx)
+    from rclpy.qos import DurabilityPolicy, QoSProfile
+
+    pubs = {}
+    n = 0
+    try:
+        with AnyReader([log], default_typestore=typestore()) as reader:
+            conns = [c for c in reader.connections if topics is None or c.topic in topics]
+            latched = {"/roloma/mode", "/roloma/suf", "/roloma/suf_markers", "/roloma/planned_trajectory",
+                       "/roloma/planned_whole_body", "/roloma/planner/status"}
+            for c in conns:
+                qos = QoSProfile(depth=100, durability=DurabilityPolicy.TRANSIENT_LOCAL if c.topic in latched
+                                 else DurabilityPolicy.VOLATILE)
+                pubs[c.topic] = node.create_publisher(_msg_class(c.msgtype), c.topic, qos)
+            time.sleep(1.0)                           # discovery
+            t_log0, t_wall0 = None, time.perf_counter()
+            for conn, t, raw in reader.messages(connections=conns):
+                if t_log0 is None:
+                    t_log0 = t
+                delay = t_wall0 + (t - t_log0) * 1e-9 / rate - time.perf_counter()
+                if delay > 0:
+                    time.sleep(delay)
+                pubs[conn.topic].publish(bytes(raw))   # serialized CDR, exactly as recorded
+                n += 1
+        time.sleep(0.5)
+        print(f"[replay] republished {n} messages from {log}")
+        return 0
+    finally:
+        node.destroy_node()
+        ctx.try_shutdown()
+
+
+def _robot_states(log: Path, fps: float):
+    """(times [s], q (S, 25), prop angles per sample) sampled at fps from joint states + odometry."""
+    from roloma_planner.robot import load_robot
+
+    robot = load_robot()
+    js, od, props = [], [], []
+    for topic, t, m in read_messages(log, ["/joint_states", "/roloma/odom", "/roloma/prop_joints"]):
+        if topic == "/joint_states":
+            idx = {n: i for i, n in enumerate(m.name)}
+            js.append((t, np.array([m.position[idx[n]] for n in robot.joint_names])))
+        elif topic == "/roloma/odom":
+            p, o = m.pose.pose.position, m.pose.pose.orientation
+            od.append((t, np.array([p.x, p.y, p.z, o.x, o.y, o.z, o.w])))
+        else:
+            props.append((t, dict(zip(m.name, m.position))))
+    if not js or not od:
+        raise ValueError(f"{log}: no /joint_states or /roloma/odom recorded")
+    t0 = max(js[0][0], od[0][0])
+    t1 = min(js[-1][0], od[-1][0])
+    ts = np.arange(t0, t1, 1e9 / fps)
+    jt = np.array([t for t, _ in js])
+    ot = np.array([t for t, _ in od])
+    pt = np.array([t for t, _ in props]) if props else np.zeros(0)
+    qs, pa = [], []
+    for t in ts:
+        j = js[min(np.searchsorted(jt, t), len(js) - 1)][1]
+        o = od[min(np.searchsorted(ot, t), len(od) - 1)][1]
+        qs.append(np.concatenate([o, j]))
+        pa.append(props[min(np.searchsorted(pt, t), len(props) - 1)][1] if props else {})
+    return (ts - ts[0]) * 1e-9, np.array(qs), pa
+
+
+def render(log: Path, out: Path, fps: float = 30.0, task: str | None = "turn_wheel") -> Path:
+    """MP4 of the recorded motion with the props at their recorded angles."""
+    import mujoco
+
+    from roloma_sim.render import SceneRenderer, write_mp4
+    from roloma_sim.simulator import Simulator
+
+    ts, qs, pa = _robot_states(log, fps)
+    sim = Simulator(task=task, visual=True)
+    adr = sim._prop_joint_adr
+    frames = []
+    with SceneRenderer(sim.scene, 640, 480) as r:
+        for q, angles in zip(qs, pa):
+            sim.scene.set_state(r.data, q, None, model=sim.scene.model, forward=False)
+            for name, val in angles.items():
+                if name in adr:
+                    r.data.qpos[adr[name]] = val
+            mujoco.mj_kinematics(sim.scene.model, r.data)
+            frames.append(r.render_data(r.data))
+    write_mp4(frames, out, fps)
+    print(f"[replay] rendered {len(frames)} frames to {out}")
+    return out
+
+
+def analyze(log: Path, out: Path) -> dict:
+    """Tracking error and recomputed SUF into a PNG report; returns the figures as a dict."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from roloma_msgs_py.convert import trajectory_from_msg
+    from roloma_planner.robot import load_robot
+    from roloma_planner.robustness import suf_profile
+
+    robot = load_robot()
+    refs, js, modes, sufs, plans = [], [], [], [], []
+    for topic, t, m in read_messages(log, ["/roloma/reference", "/joint_states", "/roloma/mode",
+                                           "/roloma/suf", "/roloma/planned_whole_body"]):
+        if topic == "/roloma/reference":
+            refs.append((t, m.trajectory_id, np.array(m.position)))
+        elif topic == "/joint_states":
+            idx = {n: i for i, n in enumerate(m.name)}
+            js.append((t, np.array([m.position[idx[n]] for n in robot.joint_names])))
+        elif topic == "/roloma/mode":
+            modes.append((t, m.data))
+        elif topic == "/roloma/suf":
+            sufs.append(m)
+        else:
+            plans.append(m)
+    report = {"n_references": len(refs), "modes": [m for _, m in modes]}
+    t0 = min([t for t, *_ in refs] + [t for t, _ in js] or [0])
+    fig, axes = plt.subplots(3, 1, figsize=(9, 9))
+    if refs and js:
+        jt = np.array([t for t, _ in js])
+        err = []
+        for t, _, qr in refs:
+            i = min(np.searchsorted(jt, t), len(js) - 1)
+            err.append(np.abs(js[i][1] - qr).max())
+        err = np.array(err)
+        report["tracking_error_max_rad"] = float(err.max())
+        report["tracking_error_median_rad"] = float(np.median(err))
+        axes[1].plot([(t - t0) * 1e-9 for t, *_ in refs], np.degrees(err), lw=0.8)
+    axes[1].set_ylabel("max joint tracking error [deg]")
+    report["trajectories"] = []
+    for m in plans:
+        traj = trajectory_from_msg(m)
+        s = suf_profile(robot, traj)
+        rec = next((p for p in sufs if p.trajectory_id == m.trajectory_id), None)
+        entry = {"trajectory_id": m.trajectory_id, "task": m.task, "suf_min": s.suf_min, "suf_mean": s.suf_mean}
+        if rec is not None:
+            entry["recorded_suf_max_diff"] = float(np.abs(np.array(rec.suf) - s.suf).max())
+        report["trajectories"].append(entry)
+        axes[0].plot(s.t, s.suf, label=f"{m.task} {m.trajectory_id} (recomputed)")
+        if rec is not None:
+            axes[0].plot(rec.time, rec.suf, "--", label=f"{m.task} (recorded)")
+    axes[0].set_ylabel("SUF [N]")
+    axes[0].set_xlabel("time in trajectory [s]")
+    if plans:
+        axes[0].legend(fontsize=8)
+    if modes:
+        tm = [(t - t0) * 1e-9 for t, _ in modes]
+        axes[2].step(tm, [1 if m == "autonomous" else 0 for _, m in modes], where="post")
+    axes[2].set_yticks([0, 1], ["teleop", "autonomous"])
+    axes[2].set_xlabel("log time [s]")
+    fig.suptitle(f"roloma replay report: {log.name}")
+    fig.tight_layout()
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out, dpi=110)
+    plt.close(fig)
+    print(f"[replay] report {out}: {report}")
+    return report
+
+
+def main(args) -> int:
+    log = Path(args.log)
+    if not log.is_dir():
+        print(f"error: {log} is not a rosbag2 folder", file=sys.stderr)
+        return 2
+    try:
+        log = _usable(log)
+        if args.render:
+            render(log, Path(args.render))
+        if args.analyze:
+            analyze(log, Path(args.analyze))
+        if args.publish or not (args.render or args.analyze):
+            return republish(log, args.rate, args.topics)
+    except (ValueError, FileNotFoundError) as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    return 0
