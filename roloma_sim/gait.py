@@ -1,0 +1,293 @@
+"""Teleop walking: a simple trot that turns a joystick command into joint references (pure logic).
+
+Physical by construction: the gait only produces joint references (position, velocity, feed-forward
+torque) for the same joint controller the planned motions use; the simulator applies joint torques only
+and never sets the base pose.
+
+How it works (per control tick, from the measured state q, v):
+- The command (vx, vy forward/left [m/s], yaw rate [rad/s]) is rate limited.
+- Feet are planned in the *horizontal frame* (yaw only, origin at the base) around a nominal stance:
+  the standing footprint shifted under the centre of mass (the parked arm puts it ~5 cm ahead of the
+  base origin; a trot's diagonal support lines cross at the footprint centre). Stance feet move
+  backwards at the commanded velocity (feet fixed on the ground, base moving forwards) at height
+  -base_height. Swing feet follow a smooth arc with `step_height` from lift-off to a Raibert touchdown
+  point: nominal + v_cmd T_stance / 2 + k_velocity (v - v_cmd), with v the measured base velocity.
+- These positions are used directly as base-frame targets (= a level base is desired), so the legs'
+  joint stiffness also restores roll and pitch.
+- Leg inverse kinematics: Newton steps with Pinocchio's foot Jacobians (base at identity), warm-started.
+- Feed-forward torques: gravity of the whole robot at the measured configuration, balanced by the
+  stance feet (least-squares forces) — `static_torques_forces`-style.
+- Trot: diagonal pairs (LF, RH) and (RF, LH) half a period apart, stance fraction `duty`; stepping stops
+  (in an all-stance window) after `stop_after` s of zero command and restarts with the next command.
+- `activate()` starts from the joint controller's current reference and blends the feet (in the
+  horizontal frame) to the walking stance and the arm to its parked pose, so switching from an
+  autonomous motion to teleop never jumps; commands are held back until the blend is done.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+
+from .controller import Reference, smooth_step
+
+TROT_OFFSETS = {"LF": 0.0, "RH": 0.0, "RF": 0.5, "LH": 0.5}
+
+
+@dataclass
+class Command:
+    """Base velocity command in the horizontal (yaw) frame: forward, left [m/s], yaw rate [rad/s]."""
+
+    vx: float = 0.0
+    vy: float = 0.0
+    yaw_rate: float = 0.0
+
+    def as_array(self) -> np.ndarray:
+        return np.array([self.vx, self.vy, self.yaw_rate], dtype=float)
+
+    def is_zero(self, eps: float = 1e-3) -> bool:
+        return bool(np.all(np.abs(self.as_array()) < eps))
+
+
+def joy_to_command(axes, joystick_cfg: dict) -> Command:
+    """sensor_msgs/Joy axes -> Command with the axis mapping, scales and deadband of config/controller.yaml."""
+    axes = list(axes or [])
+    db = float(joystick_cfg.get("deadband", 0.0))
+    out = {}
+    for key in ("vx", "vy", "yaw_rate"):
+        m = (joystick_cfg.get("axes") or {}).get(key)
+        val = 0.0
+        if m is not None and 0 <= int(m["axis"]) < len(axes):
+            a = float(axes[int(m["axis"])])
+            if not math.isfinite(a):
+                a = 0.0
+            a = max(-1.0, min(1.0, a))
+            a = 0.0 if abs(a) < db else math.copysign((abs(a) - db) / (1.0 - db), a) if db < 1 else 0.0
+            val = float(m.get("scale", 1.0)) * a
+        out[key] = val
+    return Command(**out)
+
+
+def _yaw(R: np.ndarray) -> float:
+    return math.atan2(R[1, 0], R[0, 0])
+
+
+def _rz(a: float) -> np.ndarray:
+    c, s = math.cos(a), math.sin(a)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+class TeleopGait:
+    """Trot generator producing `Reference`s for the joint controller (18 joints, robot order)."""
+
+    def __init__(self, robot, config: dict | None = None, transition_speed: float = 0.5):
+        cfg = dict(config or {})
+        self.robot = robot
+        self.period = float(cfg.get("period", 0.5))
+        self.duty = float(cfg.get("duty", 0.55))
+        self.step_height = float(cfg.get("step_height", 0.07))
+        self.k_velocity = float(cfg.get("k_velocity", 0.06))
+        if not 0.5 < self.duty < 1.0:
+            raise ValueError(f"gait duty {self.duty} must be in (0.5, 1): the trot needs all-stance windows")
+        self.max_accel = float(cfg.get("max_accel", 0.5))
+        self.stop_after = float(cfg.get("stop_after", 0.6))
+        self.ik_iterations = int(cfg.get("ik_iterations", 3))
+        self.transition_speed = float(transition_speed)
+        self.model = robot.model
+        self.data = robot.model.createData()
+        self.foot_ids = [robot.frame_id(f) for f in robot.foot_frames]
+        self.leg_idx = [np.array(robot.leg_joint_indices(leg)) for leg in robot.legs]
+        self.arm_idx = np.array(robot.arm_joint_indices)
+        self.offsets = np.array([TROT_OFFSETS.get(leg, 0.0) for leg in robot.legs])
+        # nominal stance in the horizontal frame: the standing footprint
+        qs = robot.q_standing
+        feet = robot.foot_positions(qs)
+        self.p_nom = feet - qs[:3]
+        self.p_nom[:, 1] += np.sign(self.p_nom[:, 1]) * float(cfg.get("stance_width_extra", 0.0))
+        # centre the footprint under the centre of mass (arm parked): a trot's diagonal support lines
+        # cross at the footprint centre, so an offset CoM would topple the robot at every step
+        q_walk = qs.copy()
+        q_walk[7:] = robot.q_arm_parked
+        com = pin.centerOfMass(robot.model, robot.model.createData(), q_walk) - qs[:3]
+        self.com_offset = np.array([com[0], com[1], 0.0]) if cfg.get("centre_on_com", True) else np.zeros(3)
+        self.p_nom += self.com_offset
+        bh = cfg.get("base_height")
+        self.base_height = float(-self.p_nom[:, 2].mean() if bh is None else bh)
+        self.p_nom[:, 2] = -self.base_height
+        self.q_parked = np.asarray(robot.q_arm_parked, dtype=float)
+        self.reset()
+
+    # ---- state -------------------------------------------------------------------------------------------
+    def reset(self) -> None:
+        self.active = False
+        self.phase = 0.0
+        self.stepping = False
+        self.cmd = np.zeros(3)
+        self.zero_since = 0.0
+        self.t_prev: float | None = None
+        self.p_h = self.p_nom.copy()           # feet in the horizontal frame
+        self.p_lo = self.p_nom.copy()          # lift-off positions
+        self.swing = np.zeros(4, dtype=bool)
+        self.q_ik = self.robot.q_standing[7:].copy()
+        self.q_prev: np.ndarray | None = None
+        self.v_filt = np.zeros(len(self.robot.joint_names))
+        self.blend: dict | None = None
+        self.stance_mask = np.ones(4, dtype=bool)
+
+    def activate(self, t: float, q: np.ndarray, q_ref: np.ndarray) -> None:
+        """Take over from the joint reference `q_ref` (18) at time t with the robot at q (25)."""
+        self.reset()
+        self.active = True
+        self.t_prev = t
+        q_ref = np.asarray(q_ref, dtype=float)
+        self.q_ik = q_ref.copy()
+        p0 = self._fk_feet(q_ref)           # feet in the base frame (= desired horizontal frame)
+        dist = float(np.max(np.linalg.norm(p0 - self.p_nom, axis=1)))
+        dq_arm = float(np.max(np.abs(self.q_parked[self.arm_idx] - q_ref[self.arm_idx])))
+        T_feet = max(0.5, dist / 0.08)
+        T_arm = max(0.5, 1.875 * dq_arm / max(self.transition_speed, 1e-6))
+        self.blend = {"t0": t, "Tf": T_feet, "Ta": T_arm, "p0": p0, "arm0": q_ref[self.arm_idx].copy()}
+        self.p_h = p0.copy()
+        self.q_prev = q_ref.copy()
+
+    def deactivate(self) -> None:
+        self.active = False
+
+    @property
+    def busy(self) -> bool:
+        """Still blending into the walking stance (commands are held back)."""
+        return self.blend is not None
+
+    # ---- kinematics ------------------------------------------------------------------------------------------
+    def _q_full(self, q18: np.ndarray) -> np.ndarray:
+        return np.concatenate([[0, 0, 0, 0, 0, 0, 1.0], q18])
+
+    def _fk_feet(self, q18: np.ndarray) -> np.ndarray:
+        m, d = self.model, self.data
+        pin.forwardKinematics(m, d, self._q_full(q18))
+        return np.array([pin.updateFramePlacement(m, d, f).translation.copy() for f in self.foot_ids])
+
+    def ik(self, p_b: np.ndarray, q_guess: np.ndarray) -> np.ndarray:
+        """Leg joints putting the feet at base-frame positions p_b (4, 3); arm joints copied from q_guess."""
+        m, d = self.model, self.data
+        q18 = np.asarray(q_guess, dtype=float).copy()
+        for _ in range(self.ik_iterations):
+            qf = self._q_full(q18)
+            pin.computeJointJacobians(m, d, qf)
+            pin.updateFramePlacements(m, d)
+            done = True
+            for i, (fid, idx) in enumerate(zip(self.foot_ids, self.leg_idx)):
+                err = p_b[i] - d.oMf[fid].translation
+                if abs(err[0]) + abs(err[1]) + abs(err[2]) < 1e-6:
+                    continue
+                done = False
+                J = pin.getFrameJacobian(m, d, fid, pin.LOCAL_WORLD_ALIGNED)[:3, 6 + idx]
+                dq = np.linalg.solve(J.T @ J + 1e-4 * np.eye(3), J.T @ err)
+                n = np.max(np.abs(dq))
+                if n > 0.3:
+                    dq *= 0.3 / n
+                q18[idx] += dq
+            if done:
+                break
+        return q18
+
+    def feedforward(self, q: np.ndarray, stance: np.ndarray) -> np.ndarray:
+        """Joint torques (18) balancing gravity at the measured configuration q (25) on the stance feet."""
+        m, d = self.model, self.data
+        g = pin.computeGeneralizedGravity(m, d, q)
+        feet = [i for i in range(4) if stance[i]]
+        if not feet:
+            return g[6:].copy()
+        pin.computeJointJacobians(m, d, q)
+        pin.updateFramePlacements(m, d)
+        Jc = np.vstack([pin.getFrameJacobian(m, d, self.foot_ids[i], pin.LOCAL_WORLD_ALIGNED)[:3] for i in feet])
+        A = Jc[:, :6].T                              # (6, 3 nf): base rows
+        # minimum-norm foot forces balancing the base rows of gravity (regularised: 2 feet are singular)
+        sol = A.T @ np.linalg.solve(A @ A.T + 1e-6 * np.eye(6), g[:6])
+        return g[6:] - Jc[:, 6:].T @ sol
+
+    # ---- the tick ---------------------------------------------------------------------------------------------
+    def update(self, t: float, q: np.ndarray, v: np.ndarray, command: Command | None) -> Reference:
+        """Joint reference at time t for the measured state q (25), v (24) and the joystick command."""
+        if not self.active:
+            raise RuntimeError("TeleopGait.update before activate()")
+        dt = 0.0 if self.t_prev is None else max(0.0, t - self.t_prev)
+        self.t_prev = t
+        want = np.zeros(3) if (command is None or self.busy) else command.as_array()
+        step = self.max_accel * dt
+        self.cmd = self.cmd + np.clip(want - self.cmd, -step, step)
+        Rb = pin.Quaternion(np.asarray(q[3:7])).toRotationMatrix()
+        yaw = _yaw(Rb)
+        Rh = _rz(yaw).T @ Rb                  # base -> horizontal frame
+        v_h = Rh @ np.asarray(v[:3])          # measured base velocity, horizontal frame
+
+        arm_q = self.q_parked[self.arm_idx].copy()
+        if self.blend is not None:
+            b = self.blend
+            sf, _ = smooth_step((t - b["t0"]) / b["Tf"])
+            sa, _ = smooth_step((t - b["t0"]) / b["Ta"])
+            self.p_h = b["p0"] + sf * (self.p_nom - b["p0"])
+            arm_q = b["arm0"] + sa * (self.q_parked[self.arm_idx] - b["arm0"])
+            if t - b["t0"] >= max(b["Tf"], b["Ta"]):
+                self.blend = None
+                self.p_h = self.p_nom.copy()
+            self.swing[:] = False
+        else:
+            self._advance(dt, v_h, want)
+        # desired: a level base, so the feet go where they would be in the base frame with zero roll and
+        # pitch; the joint PD then also restores the attitude (the legs' stiffness acts on roll/pitch)
+        p_b = self.p_h
+        q_ref = self.q_ik.copy()
+        q_ref[self.arm_idx] = arm_q
+        q_ref = self.ik(p_b, q_ref)
+        self.q_ik = q_ref
+        if self.q_prev is None or dt <= 0:
+            v_ref = np.zeros_like(q_ref)
+        else:
+            v_ref = (q_ref - self.q_prev) / dt
+        self.v_filt = 0.5 * self.v_filt + 0.5 * v_ref
+        self.q_prev = q_ref.copy()
+        self.stance_mask = ~self.swing
+        ff = self.feedforward(np.asarray(q, dtype=float), self.stance_mask)
+        return Reference(q_ref, self.v_filt.copy(), ff, stamp=t, trajectory_id="teleop")
+
+    def _advance(self, dt: float, v_h: np.ndarray, want: np.ndarray) -> None:
+        cmd = self.cmd
+        moving = not (np.all(np.abs(cmd) < 1e-3) and np.all(np.abs(want) < 1e-3))
+        if moving:
+            self.zero_since = 0.0
+        else:
+            self.zero_since += dt
+        if not self.stepping and moving:
+            self.stepping = True
+        if self.stepping:
+            self.phase = (self.phase + dt / self.period) % 1.0
+            all_stance = (self.phase % 0.5) < (self.duty - 0.5)
+            if not moving and self.zero_since > self.stop_after and all_stance:
+                self.stepping = False
+        vxy = np.array([cmd[0], cmd[1], 0.0])
+        w = cmd[2]
+        T_st = self.duty * self.period
+        for i in range(4):
+            ph = (self.phase + self.offsets[i]) % 1.0
+            sw = self.stepping and ph >= self.duty
+            if sw and not self.swing[i]:
+                self.p_lo[i] = self.p_h[i].copy()
+            if not sw:
+                # stance: the foot moves backwards relative to the base
+                p = self.p_h[i]
+                self.p_h[i, 0] = p[0] - (vxy[0] - w * p[1]) * dt      # v + w z x p
+                self.p_h[i, 1] = p[1] - (vxy[1] + w * p[0]) * dt
+                self.p_h[i, 2] = -self.base_height
+            else:
+                s = (ph - self.duty) / (1.0 - self.duty)
+                target = _rz(0.5 * w * T_st) @ self.p_nom[i] + vxy * 0.5 * T_st
+                target[:2] += self.k_velocity * (v_h[:2] - vxy[:2])
+                target[2] = -self.base_height
+                ss, _ = smooth_step(min(1.0, s * 1.15))
+                xy = self.p_lo[i, :2] + ss * (target[:2] - self.p_lo[i, :2])
+                z = -self.base_height + self.step_height * 64.0 * (s * (1 - s)) ** 3
+                self.p_h[i] = np.array([xy[0], xy[1], z])
+            self.swing[i] = sw

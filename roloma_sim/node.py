@@ -1,0 +1,352 @@
+"""ROS 2 simulator node: a thin adapter between ROS topics/services and `roloma_sim.simulator.Simulator`.
+
+    python -m roloma_sim.node --ros-args -p task:=turn_wheel -p realtime:=true
+    roloma sim-node --ros-args --params-file sim.yaml
+
+The physics + controller loop runs in its own thread (paced at real time unless `realtime:=false`);
+ROS callbacks only enqueue inputs or take the simulator's lock briefly. All stamps are simulation
+time (also published on /clock, so other nodes can run with use_sim_time:=true).
+
+Published (names relative to the node's namespace unless absolute):
+  /joint_states            sensor_msgs/JointState   18 joints, position/velocity/effort (applied torque),
+                                                    every control tick (400 Hz) or `joint_state_rate_hz`
+  /roloma/odom             nav_msgs/Odometry        base pose (frame `world`, child `base`), twist in the
+                                                    base frame, at the joint-state rate
+  /clock                   rosgraph_msgs/Clock      sim time, at the joint-state rate
+  /roloma/mode             std_msgs/String          "teleop" | "autonomous"; latched (transient local)
+  /roloma/mocap/<prop>/pose          geometry_msgs/PoseStamped  target frame in `world`
+  /roloma/mocap/<prop>/pose_in_base  geometry_msgs/PoseStamped  target frame in `base` (`mocap_rate_hz`)
+  /roloma/prop_joints      sensor_msgs/JointState   prop hinge angles (wheel_hinge, lever_hinge, ...)
+  /roloma/sim/status       std_msgs/String          JSON: sim time, mode, task, controller status and
+                                                    counters (accepted / rejected / refused references,
+                                                    last rejection, ignored joystick messages), grasp,
+                                                    prop angles, real-time factor (`status_rate_hz`)
+  /roloma/sim/events       std_msgs/String          one line per event (rejections, mode changes, grasps)
+Subscribed:
+  /roloma/reference        roloma_msgs/JointReference  400 Hz reference samples (param `reference_topic`);
+                                                    invalid ones (NaN, wrong names, ...) are rejected,
+                                                    counted and logged; index 0 of a new trajectory in
+                                                    teleop starts a task (autonomous)
+  /joy                     sensor_msgs/Joy          teleop commands (axis mapping in config/controller.yaml)
+  /roloma/mode_request     std_msgs/String          "teleop" | "autonomous" | "abort" | "start[:<task id>]"
+                                                    | "grasp[:<prop>]" | "release"
+Services (std_srvs):
+  /roloma/sim/start_task   Trigger   start a task: autonomous mode
+  /roloma/sim/abort        Trigger   abort the running task: teleop
+  /roloma/sim/set_autonomous SetBool true: autonomous, false: teleop (aborts a task)
+  /roloma/sim/grasp        Trigger   grasp the nearest handle within the grasp tolerance
+  /roloma/sim/release      Trigger   release the held handle
+"""
+from __future__ import annotations
+
+import json
+import math
+import sys
+import threading
+import time
+
+import rclpy
+from builtin_interfaces.msg import Time
+from geometry_msgs.msg import PoseStamped
+from nav_msgs.msg import Odometry
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState, Joy
+from std_msgs.msg import String
+from std_srvs.srv import SetBool, Trigger
+
+from roloma_msgs.msg import JointReference
+from roloma_planner.types import JointReferenceSample
+
+from .simulator import Simulator
+
+LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL, reliability=ReliabilityPolicy.RELIABLE,
+                     history=HistoryPolicy.KEEP_LAST)
+
+
+def _stamp(t: float) -> Time:
+    sec = math.floor(t)
+    return Time(sec=int(sec), nanosec=int(round((t - sec) * 1e9)) % 1_000_000_000)
+
+
+def _sample_from_msg(m: JointReference) -> JointReferenceSample:
+    return JointReferenceSample(t=m.header.stamp.sec + m.header.stamp.nanosec * 1e-9, names=list(m.name),
+                                position=list(m.position), velocity=list(m.velocity), effort=list(m.effort),
+                                index=int(m.index), count=int(m.count), trajectory_id=str(m.trajectory_id))
+
+
+class SimNode(Node):
+    """The simulator as a ROS node (see the module docstring for the interface)."""
+
+    def __init__(self, **overrides):
+        super().__init__("roloma_sim", automatically_declare_parameters_from_overrides=False)
+        P = {"task": "turn_wheel", "physics_rate_hz": 1000.0, "control_rate_hz": 0.0,
+             "joint_state_rate_hz": 0.0, "mocap_rate_hz": 100.0, "status_rate_hz": 10.0,
+             "mocap_noise_position": 0.0, "mocap_noise_rotation": 0.0, "realtime": True,
+             "real_time_factor": 1.0, "initial_mode": "", "reference_topic": "/roloma/reference",
+             "joy_topic": "/joy", "controller_config": "controller", "seed": 0, "props": True,
+             "publish_clock": True}
+        P.update(overrides)
+        from rcl_interfaces.msg import ParameterDescriptor
+
+        for k, v in P.items():   # dynamic typing: `-p control_rate_hz:=400` (an int) is fine too
+            self.declare_parameter(k, v, ParameterDescriptor(dynamic_typing=True))
+        g = lambda k: self.get_parameter(k).value  # noqa: E731
+        task = str(g("task")) or None
+        self.sim = Simulator(task=task if g("props") else None,
+                             placements=None if g("props") else [],
+                             mode=str(g("initial_mode")) or None,
+                             physics_rate_hz=float(g("physics_rate_hz")),
+                             control_rate_hz=float(g("control_rate_hz")) or None,
+                             controller_config=str(g("controller_config")),
+                             mocap_noise=(float(g("mocap_noise_position")), float(g("mocap_noise_rotation"))),
+                             seed=int(g("seed")))
+        sim = self.sim
+        self.realtime = bool(g("realtime"))
+        self.rtf = float(g("real_time_factor"))
+        ctrl_hz = sim.ctrl_config.rate_hz
+        js_hz = float(g("joint_state_rate_hz")) or ctrl_hz
+        self.js_every = max(1, int(round(ctrl_hz / js_hz)))
+        self.mocap_every = max(1, int(round(ctrl_hz / max(float(g("mocap_rate_hz")), 1e-3))))
+        self.status_every = max(1, int(round(ctrl_hz / max(float(g("status_rate_hz")), 1e-3))))
+        self.publish_clock = bool(g("publish_clock"))
+        # ---- publishers ----------------------------------------------------------------------------------
+        self.pub_js = self.create_publisher(JointState, "/joint_states", 10)
+        self.pub_odom = self.create_publisher(Odometry, "/roloma/odom", 10)
+        self.pub_clock = self.create_publisher(Clock, "/clock", 10)
+        self.pub_mode = self.create_publisher(String, "/roloma/mode", LATCHED)
+        self.pub_status = self.create_publisher(String, "/roloma/sim/status", 10)
+        self.pub_events = self.create_publisher(String, "/roloma/sim/events", 50)
+        self.pub_props = self.create_publisher(JointState, "/roloma/prop_joints", 10)
+        self.pub_mocap = {}
+        for info in sim.prop_infos:
+            self.pub_mocap[info.name] = (
+                self.create_publisher(PoseStamped, f"/roloma/mocap/{info.name}/pose", 10),
+                self.create_publisher(PoseStamped, f"/roloma/mocap/{info.name}/pose_in_base", 10))
+        # ---- inputs ----------------------------------------------------------------------------------------
+        self.create_subscription(JointReference, str(g("reference_topic")), self._on_reference,
+                                 QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE))
+        self.create_subscription(Joy, str(g("joy_topic")), self._on_joy, 10)
+        self.create_subscription(String, "/roloma/mode_request", self._on_mode_request, 10)
+        self.create_service(Trigger, "/roloma/sim/start_task", self._srv_start)
+        self.create_service(Trigger, "/roloma/sim/abort", self._srv_abort)
+        self.create_service(SetBool, "/roloma/sim/set_autonomous", self._srv_set_autonomous)
+        self.create_service(Trigger, "/roloma/sim/grasp", self._srv_grasp)
+        self.create_service(Trigger, "/roloma/sim/release", self._srv_release)
+        # ---- wiring ----------------------------------------------------------------------------------------
+        self._js = JointState()
+        self._js.name = list(sim.robot.joint_names)
+        self._last_mode = None
+        self._event_lock = threading.Lock()
+        self._events: list[tuple[str, str]] = []
+        self._reject_log_t = -math.inf
+        self._reject_suppressed = 0
+        sim.log_sink = self._on_sim_log
+        sim.tick_hooks.append(self._on_tick)
+        self._running = False
+        self.failed = False
+        self._thread: threading.Thread | None = None
+        self._wall0 = time.perf_counter()
+        self._sim0 = 0.0
+        self._publish_mode()
+        self.get_logger().info(
+            f"roloma_sim ready: task {task}, props {[i.name for i in sim.prop_infos]}, physics "
+            f"{1.0 / sim.dt:.0f} Hz, control {ctrl_hz:.0f} Hz, joint states every {self.js_every} tick(s), "
+            f"mode {sim.mode}, references on {g('reference_topic')}, "
+            f"{'real time x' + format(self.rtf, 'g') if self.realtime else 'as fast as possible'}")
+
+    # ---- the simulation thread ---------------------------------------------------------------------------
+    def start(self) -> None:
+        self._running = True
+        self._thread = threading.Thread(target=self._loop, name="roloma_sim_loop", daemon=True)
+        self._thread.start()
+
+    def stop(self) -> None:
+        self._running = False
+        if self._thread is not None:
+            self._thread.join(timeout=5.0)
+
+    def _loop(self) -> None:
+        sim = self.sim
+        self._wall0, self._sim0 = time.perf_counter(), sim.t
+        try:
+            while self._running:
+                sim.run(sim.control_dt)
+                if self.realtime:
+                    ahead = (sim.t - self._sim0) / self.rtf - (time.perf_counter() - self._wall0)
+                    if ahead > 0:
+                        time.sleep(ahead)
+                    elif ahead < -0.5:          # far behind (overloaded machine): do not try to catch up
+                        self._wall0 = time.perf_counter() - (sim.t - self._sim0) / self.rtf
+        except Exception as e:  # pragma: no cover - reported, and the node exits (status 1)
+            import traceback
+
+            self.get_logger().error(f"simulation loop stopped: {type(e).__name__}: {e}\n{traceback.format_exc()}")
+            self._running = False
+            self.failed = True
+            self.context.try_shutdown()
+
+    # ---- per tick (sim thread) ----------------------------------------------------------------------------
+    def _on_tick(self, sim: Simulator) -> None:
+        n = sim.ticks
+        stamp = _stamp(sim.t)
+        if n % self.js_every == 0:
+            q, v = sim._q, sim._v
+            js = self._js
+            js.header.stamp = stamp
+            js.position = q[7:].tolist()
+            js.velocity = v[6:].tolist()
+            js.effort = sim.controller.tau.tolist()
+            self.pub_js.publish(js)
+            od = Odometry()
+            od.header.stamp = stamp
+            od.header.frame_id = "world"
+            od.child_frame_id = "base"
+            p, o = od.pose.pose.position, od.pose.pose.orientation
+            p.x, p.y, p.z = (float(x) for x in q[:3])
+            o.x, o.y, o.z, o.w = (float(x) for x in q[3:7])
+            tl, ta = od.twist.twist.linear, od.twist.twist.angular
+            tl.x, tl.y, tl.z = (float(x) for x in v[:3])
+            ta.x, ta.y, ta.z = (float(x) for x in v[3:6])
+            self.pub_odom.publish(od)
+            if self.publish_clock:
+                self.pub_clock.publish(Clock(clock=stamp))
+        if n % self.mocap_every == 0:
+            for name, mp in sim.mocap().items():
+                pw, pb = self.pub_mocap[name]
+                for pub, frame, pos, quat in ((pw, "world", mp.position, mp.quaternion),
+                                              (pb, "base", mp.base_position, mp.base_quaternion)):
+                    m = PoseStamped()
+                    m.header.stamp = stamp
+                    m.header.frame_id = frame
+                    m.pose.position.x, m.pose.position.y, m.pose.position.z = (float(x) for x in pos)
+                    o = m.pose.orientation
+                    o.x, o.y, o.z, o.w = (float(x) for x in quat)
+                    pub.publish(m)
+            pj = JointState()
+            pj.header.stamp = stamp
+            angles = sim.prop_angles()
+            pj.name = list(angles)
+            pj.position = [float(a) for a in angles.values()]
+            self.pub_props.publish(pj)
+        if sim.mode != self._last_mode:
+            self._publish_mode()
+        if n % self.status_every == 0:
+            self._publish_status()
+        self._flush_events()
+
+    def _publish_mode(self) -> None:
+        self._last_mode = self.sim.mode
+        self.pub_mode.publish(String(data=self.sim.mode))
+
+    def _publish_status(self) -> None:
+        sim = self.sim
+        wall = time.perf_counter() - self._wall0
+        st = {"t": round(sim.t, 4), "mode": sim.mode, "task": sim.modes.task.task_id if sim.modes.task else "",
+              "controller": sim.controller.summary(), "references": dict(sim.counters),
+              "modes": sim.modes.summary(), "grasp": sim.grasps.active or "",
+              "props": {k: round(v, 5) for k, v in sim.prop_angles().items()}, "fell": sim.fell,
+              "real_time_factor": round((sim.t - self._sim0) / wall, 3) if wall > 0.1 else None}
+        self.pub_status.publish(String(data=json.dumps(st)))
+
+    def _on_sim_log(self, level: str, msg: str) -> None:
+        with self._event_lock:
+            self._events.append((level, msg))
+
+    def _flush_events(self) -> None:
+        with self._event_lock:
+            events, self._events = self._events, []
+        log = self.get_logger()
+        for level, msg in events:
+            self.pub_events.publish(String(data=msg))
+            if msg.startswith("reference rejected"):
+                now = time.monotonic()
+                if now - self._reject_log_t < 1.0:       # throttle: at most one line per second
+                    self._reject_suppressed += 1
+                    continue
+                if self._reject_suppressed:
+                    msg += f" (+{self._reject_suppressed} more rejected since the last report)"
+                    self._reject_suppressed = 0
+                self._reject_log_t = now
+            # (rclpy keys its loggers by call site: one call site per severity)
+            if level == "error":
+                log.error(msg)
+            elif level == "warn":
+                log.warning(msg)
+            else:
+                log.info(msg)
+
+    # ---- callbacks (executor thread) ----------------------------------------------------------------------
+    def _on_reference(self, m: JointReference) -> None:
+        self.sim.submit_reference(_sample_from_msg(m))
+
+    def _on_joy(self, m: Joy) -> None:
+        self.sim.submit_joy(list(m.axes), list(m.buttons))
+
+    def _on_mode_request(self, m: String) -> None:
+        cmd, _, arg = m.data.strip().partition(":")
+        cmd = cmd.lower()
+        if cmd in ("teleop", "autonomous"):
+            ok, msg = self.sim.request_mode(cmd, "mode_request topic")
+        elif cmd == "abort":
+            ok, msg = self.sim.abort("abort requested (mode_request topic)")
+        elif cmd == "start":
+            ok, msg = self.sim.start_task(arg or "task")
+        elif cmd == "grasp":
+            ok, msg = self.sim.grasp(prop=arg or None)
+        elif cmd == "release":
+            ok, msg = self.sim.release()
+        else:
+            ok, msg = False, f"unknown request '{m.data}' (teleop|autonomous|abort|start[:id]|grasp[:prop]|release)"
+        if ok:
+            self.get_logger().info(f"mode_request '{m.data}': {msg}")
+        else:
+            self.get_logger().warning(f"mode_request '{m.data}': {msg}")
+
+    def _srv_start(self, req, res):
+        res.success, res.message = self.sim.start_task("service")
+        return res
+
+    def _srv_abort(self, req, res):
+        res.success, res.message = self.sim.abort("abort service")
+        return res
+
+    def _srv_set_autonomous(self, req, res):
+        res.success, res.message = self.sim.request_mode("autonomous" if req.data else "teleop", "set_autonomous service")
+        return res
+
+    def _srv_grasp(self, req, res):
+        res.success, res.message = self.sim.grasp()
+        return res
+
+    def _srv_release(self, req, res):
+        res.success, res.message = self.sim.release()
+        return res
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = sys.argv if argv is None else [sys.argv[0]] + list(argv)
+    rclpy.init(args=args)
+    node = None
+    failed = False
+    try:
+        node = SimNode()
+        node.start()
+        ex = SingleThreadedExecutor()
+        ex.add_node(node)
+        ex.spin()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            failed = node.failed
+            node.stop()
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return 1 if failed else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,266 @@
+"""The pure pieces of the simulator stack: joint controller, reference supervision, modes, joystick, gait IK."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from roloma_planner.robot import load_robot
+from roloma_planner.types import JointReferenceSample
+from roloma_sim.controller import (BLEND_TO_STAND, HOLDING, STAND, TRACKING, TRANSITION, ControllerConfig,
+                                   JointController, ReferenceRejected, StandFeedforward, make_controller,
+                                   validate_sample)
+from roloma_sim.gait import Command, TeleopGait, joy_to_command
+from roloma_sim.modes import AUTONOMOUS, TELEOP, ModeManager
+
+pytestmark = pytest.mark.timeout(90)
+
+
+@pytest.fixture(scope="module")
+def robot():
+    return load_robot()
+
+
+@pytest.fixture(scope="module")
+def cfg(robot):
+    return ControllerConfig.from_yaml(robot)
+
+
+def _sample(robot, q, v=None, tau=None, names=None, t=0.0, index=0, count=0, tid="test"):
+    n = len(robot.joint_names)
+    return JointReferenceSample(t=t, names=list(names or robot.joint_names), position=np.asarray(q, float),
+                                velocity=np.zeros(n) if v is None else np.asarray(v, float),
+                                effort=np.zeros(n) if tau is None else np.asarray(tau, float),
+                                index=index, count=count, trajectory_id=tid)
+
+
+def _controller(robot, cfg, ff=False):
+    c = JointController(cfg, robot.q_standing[7:], robot.arm_joint_indices,
+                        StandFeedforward(robot) if ff else None, parked_q=robot.q_arm_parked)
+    c.reset(robot.q_standing[7:])
+    return c
+
+
+def test_gains_from_yaml_per_group(robot, cfg):
+    from roloma_planner.config import load_config
+
+    raw = load_config("controller")
+    i_kfe = robot.joint_names.index("RH_KFE")
+    assert cfg.kp[i_kfe] == raw["gains"]["KFE"]["kp"] and cfg.kd[i_kfe] == raw["gains"]["KFE"]["kd"]
+    j6 = robot.joint_names.index("j2s6s200_joint_6")
+    assert cfg.kp[j6] == raw["gains"]["arm"]["kp"][5]
+    assert np.all(cfg.kp > 0) and np.all(cfg.kd > 0)
+    assert np.allclose(cfg.tau_max, robot.tau_max * raw.get("effort_limit_scale", 1.0))
+    with pytest.raises(ValueError, match="unknown joint"):
+        ControllerConfig.from_yaml(robot, {**raw, "gains": {**raw["gains"], "arm": {**raw["gains"]["arm"],
+                                                                                     "joints": ["nope"] * 6}}})
+
+
+def test_pd_law_and_effort_clamp(robot, cfg):
+    c = _controller(robot, cfg)
+    n = c.n
+    rng = np.random.default_rng(0)
+    q_ref = robot.q_standing[7:] + rng.uniform(-0.01, 0.01, n)
+    v_ref = rng.uniform(-0.1, 0.1, n)
+    ff = rng.uniform(-5, 5, n)
+    assert c.set_reference(_sample(robot, q_ref, v_ref, ff), 0.0)
+    q = robot.q_standing[7:].copy()
+    v = rng.uniform(-0.05, 0.05, n)
+    tau = c.update(0.0, q, v)
+    expect = np.clip(ff + cfg.kp * (q_ref - q) + cfg.kd * (v_ref - v), -cfg.tau_max, cfg.tau_max)
+    assert np.allclose(tau, expect)
+    assert c.status == TRACKING
+    # a large error saturates at the effort limits
+    tau = c.update(0.0025, q - 0.14, v)          # within max_step of the reference: no transition
+    assert np.all(np.abs(tau) <= cfg.tau_max + 1e-12)
+    assert c.counters["saturated_ticks"] >= 1
+
+
+def test_invalid_references_rejected_and_counted(robot, cfg):
+    c = _controller(robot, cfg)
+    q = robot.q_standing[7:].copy()
+    bad_q = q.copy()
+    bad_q[4] = math.nan
+    cases = {
+        "nan position": _sample(robot, bad_q),
+        "nan effort": _sample(robot, q, tau=np.r_[np.zeros(17), np.inf]),
+        "unknown name": _sample(robot, q, names=list(robot.joint_names[:-1]) + ["wrist_7"]),
+        "duplicate name": _sample(robot, q, names=list(robot.joint_names[:-1]) + [robot.joint_names[0]]),
+        "missing joints": _sample(robot, q[:12], v=np.zeros(12), tau=np.zeros(12), names=robot.joint_names[:12]),
+        "length": _sample(robot, q, v=np.zeros(5)),
+        "bounds": _sample(robot, q, v=np.full(18, 1e3)),
+    }
+    for k, (what, s) in enumerate(cases.items()):
+        assert not c.set_reference(s, 0.0), what
+        assert c.counters["rejected"] == k + 1
+        assert c.last_rejection
+    assert c.counters["accepted"] == 0
+    assert "non-finite" in validate_error(cfg, cases["nan position"])
+    assert "unknown joints" in validate_error(cfg, cases["unknown name"])
+    tau = c.update(0.0, q, np.zeros(18))
+    assert np.all(np.isfinite(tau)) and c.status == STAND
+    assert np.allclose(c.applied.q, q)
+
+
+def validate_error(cfg, s) -> str:
+    with pytest.raises(ReferenceRejected) as e:
+        validate_sample(s, cfg)
+    return str(e.value)
+
+
+def test_permuted_names_and_empty_arrays(robot, cfg):
+    perm = np.random.default_rng(1).permutation(18)
+    q = robot.q_standing[7:] + 0.01 * np.arange(18) / 18
+    names = [robot.joint_names[i] for i in perm]
+    s = JointReferenceSample(t=0.0, names=names, position=q[perm], velocity=[], effort=[])
+    ref = validate_sample(s, cfg)
+    assert np.allclose(ref.q, q) and np.all(ref.v == 0) and np.all(ref.tau_ff == 0)
+
+
+def test_late_stamp_rejected_in_stamp_mode(robot, cfg):
+    import dataclasses
+
+    c2 = dataclasses.replace(cfg, timing="stamp", late_tolerance=0.05)
+    s = _sample(robot, robot.q_standing[7:], t=1.0)
+    with pytest.raises(ReferenceRejected, match="late"):
+        validate_sample(s, c2, now=1.2)
+    validate_sample(s, c2, now=1.02)
+    validate_sample(s, cfg, now=5.0)       # arrival timing ignores stamps
+
+
+def test_stream_loss_holds_then_blends_to_stand_without_jumps(robot, cfg):
+    c = _controller(robot, cfg)
+    dt = cfg.dt
+    q0 = robot.q_standing[7:].copy()
+    legs = np.ones(18, bool)
+    legs[robot.arm_joint_indices] = False
+    # stream a slow motion (legs drifting, arm moving) for 0.5 s, then stop
+    target = q0.copy()
+    t = 0.0
+    last_q = c.applied.q.copy()
+    max_step = 0.0
+    statuses = []
+    for k in range(int(4.0 / dt)):
+        t = k * dt
+        if t < 0.5:
+            qk = q0 + np.where(legs, 0.1, 0.3) * (t / 0.5)
+            vk = np.where(legs, 0.1, 0.3) / 0.5
+            target = qk
+            c.set_reference(_sample(robot, qk, vk, index=k, count=10_000), t)
+        c.update(t, c.applied.q, np.zeros(18))
+        max_step = max(max_step, float(np.max(np.abs(c.applied.q - last_q))))
+        last_q = c.applied.q.copy()
+        statuses.append(c.status)
+    assert TRACKING in statuses and HOLDING in statuses and BLEND_TO_STAND in statuses
+    assert statuses[-1] == STAND
+    i_hold = statuses.index(HOLDING)
+    assert abs(i_hold * dt - (0.5 + cfg.hold_timeout)) < 3 * dt
+    i_blend = statuses.index(BLEND_TO_STAND)
+    assert abs(i_blend * dt - (0.5 + cfg.stand_timeout)) < 3 * dt
+    # never a jump: per tick at most the stream's own step or the blend speed
+    assert max_step < max(0.3 / 0.5 * dt, 1.875 * cfg.transition_speed * dt) * 1.5 + 1e-9, max_step
+    # ends at the safe stand: legs standing, arm held where the stream stopped
+    assert np.allclose(c.applied.q[legs], robot.q_standing[7:][legs], atol=1e-9)
+    assert np.allclose(c.applied.q[~legs], target[~legs], atol=1e-9)
+    assert np.all(c.applied.v == 0)
+    assert c.counters["stand_blends"] == 1
+
+
+def test_far_sample_is_reached_by_a_transition(robot, cfg):
+    c = _controller(robot, cfg)
+    dt = cfg.dt
+    far = robot.q_standing[7:].copy()
+    far[robot.arm_joint_indices[1]] += 0.8
+    last = c.applied.q.copy()
+    steps = []
+    for k in range(int(5.0 / dt)):
+        c.set_reference(_sample(robot, far, index=k), k * dt)
+        c.update(k * dt, c.applied.q, np.zeros(18))
+        steps.append(float(np.max(np.abs(c.applied.q - last))))
+        last = c.applied.q.copy()
+        if k == 1:
+            assert c.status == TRANSITION
+    assert c.counters["transitions"] == 1
+    assert max(steps) <= 1.875 * cfg.transition_speed * dt * 1.01
+    assert c.status == TRACKING and np.allclose(c.applied.q, far)
+
+
+def test_stand_feedforward_balances_gravity(robot):
+    import pinocchio as pin
+
+    ff = StandFeedforward(robot)
+    q = robot.q_standing.copy()
+    tau = ff(q[7:])
+    m, d = robot.model, robot.model.createData()
+    g = pin.computeGeneralizedGravity(m, d, q)
+    assert np.all(np.isfinite(tau)) and np.linalg.norm(tau) > 10
+    # legs carry the weight: knee torques large, consistent sign left/right
+    assert np.all(np.abs(g[6:][robot.arm_joint_indices] - tau[robot.arm_joint_indices]) < 1e-9)
+    c = make_controller(robot)
+    assert np.allclose(c.applied.q, robot.q_arm_parked)
+
+
+def test_mode_manager_rules():
+    m = ModeManager(complete_after=0.3)
+    assert m.mode == TELEOP
+    assert m.accept_joystick()
+    ok, _ = m.start_task("wheel", 1.0, count=10)
+    assert ok and m.mode == AUTONOMOUS
+    assert not m.accept_joystick() and m.counters["joystick_ignored"] == 1
+    assert m.accept_reference(0, 10, "wheel", 1.0)[0]
+    for i in range(10):
+        m.on_applied(i, 10, "wheel", 1.0 + 0.0025 * i)
+    assert m.update(1.1) is None and m.mode == AUTONOMOUS
+    tr = m.update(1.0225 + 0.31)
+    assert tr is not None and m.mode == TELEOP and m.last_task.outcome == "completed"
+    # abort by a teleop request
+    m.start_task("lever", 2.0)
+    m.request(TELEOP, 2.5)
+    assert m.mode == TELEOP and m.last_task.outcome == "aborted"
+    # failure (fell) and a dying stream
+    m.start_task("x", 3.0)
+    m.on_applied(5, 100, "x", 3.1)
+    assert m.update(3.2, stream_dead=True) is not None and m.last_task.outcome == "failed"
+    m.request(AUTONOMOUS, 4.0)
+    assert m.update(4.1, fallen=True) is not None and m.mode == TELEOP
+    # references in teleop: index 0 starts a task, others are refused
+    ok, why = m.accept_reference(7, 100, "y", 5.0)
+    assert not ok and "teleop" in why and m.counters["references_refused"] == 1
+    assert m.accept_reference(0, 100, "y", 5.0)[0] and m.mode == AUTONOMOUS and m.task.task_id == "y"
+    strict = ModeManager(auto_start_on_reference=False)
+    assert not strict.accept_reference(0, 10, "z", 0.0)[0]
+    assert [t.new for t in m.history].count(AUTONOMOUS) >= 3
+    assert m.summary()["tasks_completed"] == 1
+
+
+def test_joystick_mapping():
+    jcfg = {"axes": {"vx": {"axis": 1, "scale": 0.25}, "vy": {"axis": 0, "scale": 0.15},
+                     "yaw_rate": {"axis": 3, "scale": 0.5}}, "deadband": 0.1}
+    c = joy_to_command([0.0, 1.0, 0.0, -1.0], jcfg)
+    assert c.vx == pytest.approx(0.25) and c.yaw_rate == pytest.approx(-0.5) and c.vy == 0.0
+    assert joy_to_command([0.05, 0.05, 0, 0.05], jcfg).is_zero()
+    assert joy_to_command([math.nan, 2.0], jcfg).vx == pytest.approx(0.25)     # clipped, NaN ignored
+    assert joy_to_command([], jcfg).is_zero()
+
+
+def test_gait_ik_and_continuity(robot):
+    gait = TeleopGait(robot, {"period": 0.5, "duty": 0.55})
+    q = robot.q_standing.copy()
+    q[7:] = robot.q_arm_parked
+    feet = gait._fk_feet(q[7:])
+    guess = q[7:].copy()
+    guess[:12] += 0.05
+    gait.ik_iterations = 10
+    sol = gait.ik(feet, guess)
+    assert np.allclose(sol[:12], q[7:][:12], atol=1e-6)
+    gait.ik_iterations = 2
+    # activation from an arbitrary reference: the first output equals it (no jump)
+    q_ref = q[7:].copy()
+    q_ref[robot.arm_joint_indices] = robot.q_standing[7:][robot.arm_joint_indices]
+    gait.activate(0.0, q, q_ref)
+    ref = gait.update(0.0025, q, np.zeros(24), Command(0.2, 0, 0))
+    assert np.max(np.abs(ref.q - q_ref)) < 0.01
+    assert gait.busy                   # commands wait for the blend into the walking stance
+    with pytest.raises(ValueError):
+        TeleopGait(robot, {"duty": 0.5})
