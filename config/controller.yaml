@@ -15,7 +15,7 @@ gains:
   arm:
     joints: [j2s6s200_joint_1, j2s6s200_joint_2, j2s6s200_joint_3,
              j2s6s200_joint_4, j2s6s200_joint_5, j2s6s200_joint_6]
-    kp: [400.0, 500.0, 400.0, 150.0, 150.0, 60.0]
+    kp: [500.0, 600.0, 500.0, 200.0, 200.0, 60.0]
     kd: [8.0, 10.0, 6.0, 2.0, 2.0, 0.6]
 
 # Torque limits: the URDF's effort limits scaled by this factor (1 = full range).

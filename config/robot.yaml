@@ -20,6 +20,15 @@ arm:
 armature:
   legs: 0.0
   arm: [0.0, 0.0, 0.0, 0.005, 0.005, 0.005]
+# Leg joint ranges [rad]. The URDF allows ±9.42 rad (no limit), which lets an optimiser fold a leg
+# through a full turn or crouch the base onto the ground; these keep the knees bent the ANYmal way.
+# Keys are joint-name suffixes per leg side (front/hind); values [lower, upper].
+leg_limits:
+  front: {HAA: [-0.7, 0.7], HFE: [-0.6, 1.8], KFE: [-2.6, -0.1]}
+  hind:  {HAA: [-0.7, 0.7], HFE: [-1.8, 0.6], KFE: [0.1, 2.6]}
+# Planner-only posture bounds: base height [m] above the start footholds.
+planning:
+  base_height: [0.30, 0.70]
 # Arm "parked" configuration used in teleop (stowed on the base).
 arm_parked: [4.71238898038469, 2.8, 0.6, 0.0, 1.5, 0.0]
 contact:

@@ -144,6 +144,13 @@ def _resolve(model: pin.Model, cfg: dict) -> RobotDescription:
         raise ValueError(f"config/robot.yaml joints {expected} do not match the URDF's {joint_names}")
     idx_v = [model.joints[model.getJointId(n)].idx_v for n in joint_names]
     idx_q = [model.joints[model.getJointId(n)].idx_q for n in joint_names]
+    for leg in legs:
+        side = cfg.get("leg_limits", {}).get("front" if leg.endswith("F") else "hind", {})
+        for j in leg_cfg[leg]["joints"]:
+            lim = side.get(j.split("_")[-1])
+            if lim is not None:
+                iq = model.joints[model.getJointId(j)].idx_q
+                model.lowerPositionLimit[iq], model.upperPositionLimit[iq] = float(lim[0]), float(lim[1])
     arm = cfg["armature"]
     armature = np.zeros(len(joint_names))
     for leg in legs:

@@ -63,7 +63,8 @@ NG_ROB = 18 + NFEET * 5 + 2 * NTAU            # 74: eq. 18, eq. 16, eq. 19 (both
 @dataclass
 class EndEffectorTarget:
     """At knot `knot`: EE origin within `pos_tol` [m] (per axis) of `position` (world), and/or its
-    local `axis` aligned with the world `direction` to within `angle_tol` [rad]."""
+    local `axis` aligned with the world `direction` to within `angle_tol` [rad] (mode "align"), or
+    perpendicular to it to within `angle_tol` (mode "perpendicular", e.g. a grasp around a bar)."""
 
     knot: int
     position: np.ndarray | None = None
@@ -71,6 +72,7 @@ class EndEffectorTarget:
     axis: np.ndarray | None = None
     direction: np.ndarray | None = None
     angle_tol: float = 0.0
+    mode: str = "align"
 
 
 @dataclass
@@ -328,8 +330,10 @@ class Transcription:
         ub = np.full(self.nx, np.inf)
         x0 = mrp.pin_q_to_xq(pb.q_start)
         # base position: generous box; MRP: |σ_i| <= 1.5 keeps away from the 360° singularity
-        lo_x = np.concatenate([x0[:3] - [2.0, 2.0, 0.5], -1.5 * np.ones(3), rb.q_lower])
-        hi_x = np.concatenate([x0[:3] + [2.0, 2.0, 0.5], 1.5 * np.ones(3), rb.q_upper])
+        ground = float(np.mean([p.foothold[2] for p in pb.schedule.phases])) if pb.schedule.phases else 0.0
+        zmin, zmax = rb.config.get("planning", {}).get("base_height", [0.0, 2.0])
+        lo_x = np.concatenate([x0[:2] - 2.0, [ground + zmin], -1.5 * np.ones(3), rb.q_lower])
+        hi_x = np.concatenate([x0[:2] + 2.0, [ground + zmax], 1.5 * np.ones(3), rb.q_upper])
         lb[self.ix] = lo_x
         ub[self.ix] = hi_x
         vmax = np.concatenate([[2.0, 2.0, 2.0, 3.0, 3.0, 3.0], rb.v_max])
@@ -425,8 +429,12 @@ class Transcription:
                 a = np.asarray(t.axis, dtype=float)
                 params[k] = np.concatenate([a / np.linalg.norm(a), d / np.linalg.norm(d)])
                 rows.append((k, 3 * NFEET + 3))
-                lo.append(math.cos(t.angle_tol))
-                hi.append(np.inf)
+                if t.mode == "perpendicular":
+                    lo.append(-math.sin(t.angle_tol))
+                    hi.append(math.sin(t.angle_tol))
+                else:
+                    lo.append(math.cos(t.angle_tol))
+                    hi.append(np.inf)
         order = np.lexsort(([r for _, r in rows], [k for k, _ in rows])) if rows else np.array([], int)
         inv = np.empty_like(order)
         inv[order] = np.arange(order.size)
@@ -674,7 +682,7 @@ class Transcription:
                             "pos_tol": t.pos_tol,
                             "axis": None if t.axis is None else np.asarray(t.axis).tolist(),
                             "direction": None if t.direction is None else np.asarray(t.direction).tolist(),
-                            "angle_tol": t.angle_tol} for t in pb.ee_targets],
+                            "angle_tol": t.angle_tol, "mode": t.mode} for t in pb.ee_targets],
             "solver": stats,
         }
         t = np.arange(self.M) * self.h

@@ -103,7 +103,10 @@ def check_trajectory(robot: RobotDescription, traj: Trajectory) -> dict:
         if t["axis"] is not None:
             a = M.rotation @ np.asarray(t["axis"])
             cosang = float(np.clip(a @ np.asarray(t["direction"]) / np.linalg.norm(t["direction"]), -1, 1))
-            ang_err = max(ang_err, np.arccos(cosang) - t["angle_tol"])
+            if t.get("mode", "align") == "perpendicular":
+                ang_err = max(ang_err, abs(np.arcsin(cosang)) - t["angle_tol"])
+            else:
+                ang_err = max(ang_err, np.arccos(cosang) - t["angle_tol"])
     out["ee_pos_err"] = pos_err
     out["ee_angle_err"] = float(ang_err)
     integ = 0.0

@@ -451,11 +451,15 @@ def task_placement(robot, task: str, q_start: np.ndarray | None = None, params: 
     raise ValueError(f"no prop for task '{task}' (known: {sorted(TASK_PROPS)})")
 
 
+MIN_PROP_GAP = 0.35     # [m] horizontal distance below which two hinge props would overlap
+
+
 def default_layout(robot, task: str | None = "turn_wheel", primary: PropPlacement | None = None,
                    props: Sequence[str] = ("wheel", "lever", "gate", "bucket", "object")) -> list[PropPlacement]:
     """All props at stations around the origin. The prop of `task` (or `primary`) is in front of the
-    robot standing at the origin; the others at stations >= 2.5 m away (so nothing overlaps the robot):
-    lever/wheel at y = +2.5 m (at its task's default target for a robot standing at (0, 2.5)), gate and
+    robot standing at the origin; the other of wheel/lever at its own default target when that is clear of
+    it (the defaults put them side by side), else at y = +2.5 m (its task's default target for a robot
+    standing at (0, 2.5)); gate and
     ramp at y = -3 m, bucket handle at x = -2.4 m (pulley and bucket beyond it), object at (2.5, 2.5)."""
     placements: list[PropPlacement] = []
     if primary is None and task is not None:
@@ -470,8 +474,13 @@ def default_layout(robot, task: str | None = "turn_wheel", primary: PropPlacemen
         if kind in ("wheel", "lever"):
             task_name = "turn_wheel" if kind == "wheel" else "pull_lever"
             pl = task_placement(robot, task_name)
-            pl.position = np.asarray(pl.position) + side
-            side = side + np.array([0.0, 2.5, 0.0])
+            # at its own default target if that is clear of the props already placed (the default wheel and
+            # lever targets stand side by side in front of the robot); else at a station further left
+            clear = all(np.linalg.norm(np.asarray(pl.position)[:2] - np.asarray(o.position)[:2]) > MIN_PROP_GAP
+                        for o in placements if o.kind in ("wheel", "lever"))
+            if not clear:
+                pl.position = np.asarray(pl.position) + side
+                side = side + np.array([0.0, 2.5, 0.0])
             placements.append(pl)
         elif kind == "gate":
             placements.append(PropPlacement("gate", "gate", [0.6, -3.0, 0.0], np.eye(3), {}))

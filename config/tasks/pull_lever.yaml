@@ -9,8 +9,8 @@ length: 0.30             # [m] pivot to handle
 rest_angle_deg: 60.0
 final_angle_deg: -20.0
 pos_tol: 0.0
-angle_tol_deg: 20.0      # gripper approach axis within this angle of the lever (handle -> pivot)
+angle_tol_deg: 15.0      # gripper approach axis within this angle of perpendicular to the hinge axis
 ee_approach_axis: [1.0, 0.0, 0.0]
 target_in_base:          # pivot pose relative to the robot's start base frame
-  position: [0.95, 0.0, 0.45]
+  position: [0.95, -0.40, 0.60]   # to the right of the wheel, so both props stand in front of the robot
   rpy_deg: [90.0, 0.0, 180.0]    # z_l = +y (hinge sideways), x_l = towards the robot, y_l = up

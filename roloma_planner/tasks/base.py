@@ -40,6 +40,7 @@ class Task:
     function of the task phase s in [0, 1]."""
 
     name = ""
+    approach_mode = "align"      # "align": EE axis along approach(); "perpendicular": EE axis ⊥ approach()
 
     def defaults(self) -> dict:
         return dict(load_config(f"tasks/{self.name}"))
@@ -115,8 +116,8 @@ class Task:
         else:
             axis = np.asarray(p["ee_approach_axis"], dtype=float)
             tol = math.radians(float(p["angle_tol_deg"]))
-            targets = [EndEffectorTarget(int(k), pts[i], float(p["pos_tol"]), axis, dirs[i], tol)
-                       for i, k in enumerate(knots)]
+            targets = [EndEffectorTarget(int(k), pts[i], float(p["pos_tol"]), axis, dirs[i], tol,
+                                         self.approach_mode) for i, k in enumerate(knots)]
         feet = robot.foot_positions(q_start)
         if np.max(np.abs(feet[:, 2] - feet[:, 2].mean())) > 0.02:
             raise PlanningError("the start configuration does not have all four feet on flat ground")

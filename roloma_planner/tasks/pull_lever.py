@@ -10,6 +10,7 @@ from .base import Task, TaskContext
 
 class PullLever(Task):
     name = "pull_lever"
+    approach_mode = "perpendicular"     # the gripper closes around the handle bar (along the hinge axis)
 
     def validate_params(self, params: dict) -> None:
         super().validate_params(params)
@@ -29,7 +30,5 @@ class PullLever(Task):
         return c + L * (np.cos(ph)[:, None] * R[:, 0] + np.sin(ph)[:, None] * R[:, 1])
 
     def approach(self, ctx: TaskContext, s: np.ndarray) -> np.ndarray:
-        """The gripper points along the lever from the handle towards the pivot."""
-        ph = self._angle(ctx, s)
-        R = ctx.target.rotation
-        return -(np.cos(ph)[:, None] * R[:, 0] + np.sin(ph)[:, None] * R[:, 1])
+        """The hinge axis: the gripper's approach axis stays perpendicular to it (grasp around the bar)."""
+        return np.tile(ctx.target.rotation[:, 2], (len(s), 1))
