@@ -12,6 +12,8 @@ topics:
   suf: /roloma/suf                       # roloma_msgs/SufProfile, latched
   suf_markers: /roloma/suf_markers       # visualization_msgs/MarkerArray, latched
   progress: /roloma/progress             # roloma_msgs/SolverProgress
+  execute: /roloma/execute               # roloma_msgs/WholeBodyTrajectory (planner -> streamer)
+  streamer_status: /roloma/streamer/status  # std_msgs/String (JSON), latched
   planner_status: /roloma/planner/status # std_msgs/String (JSON), latched
   mocap: /roloma/mocap/{prop}/pose       # geometry_msgs/PoseStamped, world frame
   joy: /joy                              # sensor_msgs/Joy
@@ -22,11 +24,13 @@ services:
   set_autonomous: /roloma/sim/set_autonomous   # std_srvs/SetBool
   grasp: /roloma/sim/grasp               # std_srvs/Trigger
   release: /roloma/sim/release           # std_srvs/Trigger
+  stream_stop: /roloma/streamer/stop     # std_srvs/Trigger
 planner:
   stream_rate_hz: 400.0
   default_objective: baseline
   default_rate_hz: 0.0                   # <= 0: the task's own default
   max_start_speed: 0.05                  # [m/s, rad/s] the robot must be at rest to plan from its state
+  rest_timeout: 15.0                     # [s] wait this long for it to come to rest before refusing
   state_timeout: 2.0                     # [s] joint states / odometry older than this are stale
   mocap_props: {turn_wheel: wheel, pull_lever: lever, reach_point: ""}
   grasp_tasks: [turn_wheel, pull_lever]  # grasp the prop at the end of the reach phase

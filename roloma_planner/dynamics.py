@@ -261,7 +261,6 @@ class SymbolicDynamics:
         vel = [None] * nj
         acc = [None] * nj
         force = [None] * nj
-        zero = ca.SX.zeros(3, 1)
         for j in joints[1:]:
             if j.kind == "freeflyer":
                 a0 = (_dm(-self.gravity), _dm(-self.gravity_ang))

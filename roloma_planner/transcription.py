@@ -486,7 +486,7 @@ class Transcription:
     # -- constraint blocks --------------------------------------------------------------------------
     def blocks(self) -> list["KernelBlock"]:
         """The NLP's constraint rows as kernel blocks, in row order (linear friction rows come last)."""
-        K, N, M = self.K, self.N, self.M
+        K, N = self.K, self.N
         out = [KernelBlock("dynamics", K.dyn, K.dyn_jac, K.dyn_hess, self.zdyn, np.full((N, 1), self.h),
                            None, np.zeros(N * NG_DYN), np.zeros(N * NG_DYN)),
                KernelBlock("kinematics", K.knot, K.knot_jac, K.knot_hess, self.ix, self.knot_params,

@@ -193,7 +193,7 @@ def add_lever(scene, name: str, position, rotation, length: float = 0.30, rest_a
     R = np.asarray(rotation, dtype=float)
     c = np.asarray(position, dtype=float)
     L = float(length)
-    x, y, z = R[:, 0], R[:, 1], R[:, 2]
+    x, z = R[:, 0], R[:, 2]
 
     def build_base(sc, body):
         # pivot housing on the far side of the lever plane (-z), a pillar behind it down to the floor

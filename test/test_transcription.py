@@ -5,7 +5,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from roloma_planner.contacts import ContactSchedule, friction_pyramid
+from roloma_planner.contacts import ContactSchedule
 from roloma_planner.planner import plan
 from roloma_planner.robot import load_robot
 from roloma_planner.tasks import UnreachableTarget, get_task

@@ -1,8 +1,6 @@
 """Operator tools: `roloma call TASK` (the `ros2 service call` equivalent) and `roloma joy`."""
 from __future__ import annotations
 
-import json
-import math
 import sys
 import time
 

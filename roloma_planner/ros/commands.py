@@ -1,7 +1,6 @@
 """Subcommands of the running system: launch, call, joy, replay (heavy imports inside handlers)."""
 from __future__ import annotations
 
-import argparse
 import json
 import sys
 

@@ -1,7 +1,7 @@
 """`roloma launch`: the whole system as separate processes on an isolated DDS domain.
 
 Starts the recorder (with --record, first, so it sees everything), the simulator node (physics,
-controller and mode switcher), and the planner node; streams their output with prefixes; Ctrl-C or
+controller and mode switcher), the reference streamer and the planner node; streams their output with prefixes; Ctrl-C or
 SIGTERM stops them in reverse order (the recorder last, so the log is finalised). The domain is
 `$ROS_DOMAIN_ID` if set, else config/system.yaml `domain_id`; discovery stays on this machine.
 """
@@ -13,7 +13,7 @@ import sys
 import time
 from pathlib import Path
 
-from ..config import config_dir, load_config
+from ..config import load_config
 from ..processes import ProcessGroup, isolated_ros_env
 
 
@@ -48,10 +48,12 @@ def launch(headless: bool = True, record: str | None = None, config: str = "syst
             if not group.wait_for_line(rec, "recording to", 30):
                 raise RuntimeError("recorder did not start")
         sim = group.start_python("sim", "roloma_sim.node", "--ros-args", "-p", "realtime:=true", *sim_args)
+        streamer = group.start_python("streamer", "roloma_planner.ros.streamer", "--ros-args",
+                                      "-p", f"config:={config}")
         planner = group.start_python("planner", "roloma_planner.ros.planner_node", "--ros-args",
                                      "-p", f"config:={config}")
-        procs += [sim, planner]
-        for p, text in ((planner, "planner ready"), (sim, "ready")):
+        procs += [sim, streamer, planner]
+        for p, text in ((planner, "planner ready"), (streamer, "streamer ready"), (sim, "ready")):
             if not group.wait_for_line(p, text, ready_timeout):
                 raise RuntimeError(f"{p.name} did not become ready:\n" + "\n".join(p.lines[-20:]))
         print("[launch] system ready", flush=True)

@@ -14,6 +14,7 @@ JSON status. Subscribed: joint states + odometry (start state), mocap poses (tar
 Requests are validated before anything else; a request while another plans or executes, an unknown
 task, NaN or a non-unit quaternion, an unreachable target, a robot that is not at rest, or a solver
 failure returns success=false with the reason; nothing is executed from a failed solve.
+`params_json` may carry `"solver_options": {...}` (e.g. {"max_iter": 100}) passed to the NLP solver.
 """
 from __future__ import annotations
 
@@ -33,11 +34,10 @@ from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallb
 from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
-from roloma_msgs.msg import JointReference, SolverProgress, SufProfile, WholeBodyTrajectory
+from roloma_msgs.msg import SolverProgress, SufProfile, WholeBodyTrajectory
 from roloma_msgs.srv import AnalyzeTrajectory, TaskRequest
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
-from std_srvs.srv import SetBool, Trigger
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 from visualization_msgs.msg import Marker, MarkerArray
 
@@ -66,26 +66,31 @@ class PlannerNode(Node):
         self.robot = load_robot()
         self.lock = threading.Lock()
         self.busy = ""                          # "" | "planning" | "executing"
-        self.js: JointState | None = None
+        self.js: bytes | None = None               # latest serialized JointState
         self.js_time = 0.0
-        self.odom: Odometry | None = None
+        self.odom: bytes | None = None             # latest serialized Odometry
         self.odom_time = 0.0
         self.mode = ""
         self.mocap: dict[str, PoseStamped] = {}
         self.last: Trajectory | None = None
         self.worker = ThreadPoolExecutor(max_workers=1, thread_name_prefix="solver")
-        self.stream_thread: threading.Thread | None = None
-        self.stop_stream = threading.Event()
+        self.executing = ""                     # trajectory id being executed by the streamer
+        self.stream_started = threading.Event()
+        self.stream_done = threading.Event()
+        self.stream_refused = ""
         state = MutuallyExclusiveCallbackGroup()
         services = ReentrantCallbackGroup()
-        self.create_subscription(JointState, T["joint_states"], self._on_js, 10, callback_group=state)
-        self.create_subscription(Odometry, T["odom"], self._on_odom, 10, callback_group=state)
+        # raw (serialized) subscriptions: the 400 Hz state topics cost a pointer copy each; they are
+        # deserialized only when a request needs the current state
+        self.create_subscription(JointState, T["joint_states"], self._on_js, 1, callback_group=state, raw=True)
+        self.create_subscription(Odometry, T["odom"], self._on_odom, 1, callback_group=state, raw=True)
         self.create_subscription(String, T["mode"], self._on_mode, LATCHED, callback_group=state)
         for task, prop in P["mocap_props"].items():
             if prop:
                 self.create_subscription(PoseStamped, T["mocap"].format(prop=prop),
                                          lambda m, p=prop: self.mocap.__setitem__(p, m), 10, callback_group=state)
-        self.pub_ref = self.create_publisher(JointReference, T["reference"], 100)
+        self.pub_execute = self.create_publisher(WholeBodyTrajectory, T["execute"], 10)
+        self.create_subscription(String, T["streamer_status"], self._on_stream_status, LATCHED, callback_group=state)
         self.pub_traj = self.create_publisher(JointTrajectory, T["trajectory"], LATCHED)
         self.pub_wbt = self.create_publisher(WholeBodyTrajectory, T["whole_body_trajectory"], LATCHED)
         self.pub_suf = self.create_publisher(SufProfile,
@@ -93,9 +98,6 @@ class PlannerNode(Node):
         self.pub_markers = self.create_publisher(MarkerArray, T["suf_markers"], LATCHED)
         self.pub_progress = self.create_publisher(SolverProgress, T["progress"], 10)
         self.pub_status = self.create_publisher(String, T["planner_status"], LATCHED)
-        self.cli_mode = self.create_client(SetBool, S["set_autonomous"], callback_group=services)
-        self.cli_grasp = self.create_client(Trigger, S["grasp"], callback_group=services)
-        self.cli_release = self.create_client(Trigger, S["release"], callback_group=services)
         for task in TASKS:
             self.create_service(TaskRequest, S["task"].format(task=task),
                                 lambda req, res, t=task: self._on_task(req, res, t), callback_group=services)
@@ -106,11 +108,11 @@ class PlannerNode(Node):
         self.get_logger().info(f"planner ready: tasks {', '.join(TASKS)}")
 
     # ---- state ------------------------------------------------------------------------------------
-    def _on_js(self, m: JointState) -> None:
-        self.js, self.js_time = m, time.monotonic()
+    def _on_js(self, raw: bytes) -> None:
+        self.js, self.js_time = raw, time.monotonic()
 
-    def _on_odom(self, m: Odometry) -> None:
-        self.odom, self.odom_time = m, time.monotonic()
+    def _on_odom(self, raw: bytes) -> None:
+        self.odom, self.odom_time = raw, time.monotonic()
 
     def _on_mode(self, m: String) -> None:
         self.mode = m.data
@@ -124,15 +126,18 @@ class PlannerNode(Node):
         timeout = float(self.pcfg["state_timeout"])
         if self.js is None or self.odom is None or now - self.js_time > timeout or now - self.odom_time > timeout:
             raise PlanningError("no current robot state (joint states / odometry missing or stale)")
-        idx = {n: i for i, n in enumerate(self.js.name)}
+        from rclpy.serialization import deserialize_message
+
+        js = deserialize_message(self.js, JointState)
+        odom = deserialize_message(self.odom, Odometry)
+        idx = {n: i for i, n in enumerate(js.name)}
         missing = [n for n in self.robot.joint_names if n not in idx]
         if missing:
             raise PlanningError(f"joint states lack {missing}")
-        qj = np.array([self.js.position[idx[n]] for n in self.robot.joint_names])
-        vj = np.array([self.js.velocity[idx[n]] if len(self.js.velocity) > idx[n] else 0.0
-                       for n in self.robot.joint_names])
-        p, o = self.odom.pose.pose.position, self.odom.pose.pose.orientation
-        tw = self.odom.twist.twist
+        qj = np.array([js.position[idx[n]] for n in self.robot.joint_names])
+        vj = np.array([js.velocity[idx[n]] if len(js.velocity) > idx[n] else 0.0 for n in self.robot.joint_names])
+        p, o = odom.pose.pose.position, odom.pose.pose.orientation
+        tw = odom.twist.twist
         q = np.concatenate([[p.x, p.y, p.z], [o.x, o.y, o.z, o.w], qj])
         speed = float(np.max(np.abs(np.concatenate([vj, [tw.linear.x, tw.linear.y, tw.linear.z,
                                                          tw.angular.x, tw.angular.y, tw.angular.z]]))))
@@ -180,6 +185,10 @@ class PlannerNode(Node):
     def _plan(self, request) -> tuple[TaskResult, Trajectory | None]:
         try:
             q0, speed = self.current_state()
+            deadline = time.monotonic() + float(self.pcfg.get("rest_timeout", 0.0))
+            while speed > float(self.pcfg["max_start_speed"]) and time.monotonic() < deadline:
+                time.sleep(0.05)                    # e.g. the arm still parking after the last task
+                q0, speed = self.current_state()
             if speed > float(self.pcfg["max_start_speed"]):
                 raise PlanningError(f"the robot is moving ({speed:.2f} > {self.pcfg['max_start_speed']} m/s or "
                                     "rad/s): plan from rest")
@@ -194,6 +203,10 @@ class PlannerNode(Node):
                     o = m.pose.orientation
                     target = Pose([m.pose.position.x, m.pose.position.y, m.pose.position.z], [o.x, o.y, o.z, o.w])
             params = dict(request.params)
+            solver_options = params.pop("solver_options", None)
+            if solver_options is not None and not (isinstance(solver_options, dict) and all(
+                    isinstance(k, str) and isinstance(v, (int, float, str)) for k, v in solver_options.items())):
+                raise PlanningError("params_json 'solver_options' must map option names to numbers or strings")
             if request.duration > 0:
                 params["duration"] = request.duration
             rate = request.rate_hz if request.rate_hz > 0 else float(self.pcfg["default_rate_hz"])
@@ -203,7 +216,7 @@ class PlannerNode(Node):
             return TaskResult(False, str(e)), None
         self._status("planning", task=request.task)
         t0 = time.perf_counter()
-        fut: Future = self.worker.submit(self._solve, request, q0, target, params)
+        fut: Future = self.worker.submit(self._solve, request, q0, target, params, solver_options)
         try:
             res = fut.result()
         except (PlanningError, ValueError) as e:
@@ -217,7 +230,7 @@ class PlannerNode(Node):
         self.last = traj
         return TaskResult(True, "", tid, res.solve_time_s, res.iterations, suf_min, suf_mean, traj.duration), traj
 
-    def _solve(self, request, q0, target, params):
+    def _solve(self, request, q0, target, params, solver_options=None):
         every = int(self.pcfg.get("progress_every", 1))
         t_start = time.perf_counter()
 
@@ -230,7 +243,7 @@ class PlannerNode(Node):
                 self.pub_progress.publish(m)
 
         res = plan(request.task, q_start=q0, target=target, params=params, objective=request.objective,
-                   robot=self.robot, progress=progress)
+                   robot=self.robot, progress=progress, solver_options=solver_options)
         done = SolverProgress(task=request.task, objective=request.objective, iteration=res.iterations,
                               elapsed_s=time.perf_counter() - t_start,
                               status="solved" if res.success else f"failed: {res.reason}")
@@ -295,69 +308,48 @@ class PlannerNode(Node):
         return res
 
     # ---- execution -----------------------------------------------------------------------------------
-    def _call(self, client, request, timeout: float = 5.0):
-        if not client.wait_for_service(timeout_sec=timeout):
-            return None
-        done = threading.Event()
-        fut = client.call_async(request)
-        fut.add_done_callback(lambda f: done.set())
-        if not done.wait(timeout):
-            return None
-        return fut.result()
-
     def _start_execution(self, task: str, traj: Trajectory) -> tuple[bool, str]:
-        r = self._call(self.cli_mode, SetBool.Request(data=True))
-        if r is None:
-            return False, "the mode switcher did not answer"
-        if not r.success:
-            return False, f"autonomous mode refused: {r.message}"
+        """Hand the trajectory to the streamer process (it switches to autonomous mode right before the
+        first sample); busy until it is done."""
+        tid = traj.meta.get("trajectory_id", "")
+        self.stream_refused = ""
         with self.lock:
             self.busy = "executing"
-        self.stop_stream.clear()
-        self.stream_thread = threading.Thread(target=self._stream, args=(task, traj), daemon=True)
-        self.stream_thread.start()
+            self.executing = tid
+        self.stream_started.clear()
+        self.stream_done.clear()
+        self.pub_execute.publish(trajectory_to_msg(traj, tid, time.time()))
+        if not self.stream_started.wait(15.0) or self.stream_refused:
+            with self.lock:
+                self.busy, self.executing = "", ""
+            return False, self.stream_refused or "the reference streamer did not start"
+        self._status("executing", task=task, trajectory_id=tid)
+        threading.Thread(target=self._watch_execution, args=(tid, traj.duration), daemon=True).start()
         return True, ""
 
-    def _stream(self, task: str, traj: Trajectory) -> None:
-        """Publish the trajectory as 400 Hz JointReference samples, paced by the wall clock."""
-        rate = float(self.pcfg["stream_rate_hz"])
-        ref = traj.resample(rate)
-        names = list(self.robot.joint_names)
-        tid = traj.meta.get("trajectory_id", "")
-        n = len(ref["t"])
-        grasp_at = int(traj.meta["task_params"].get("reach_time", 0.0) * rate) \
-            if task in self.pcfg["grasp_tasks"] else -1
-        self._status("executing", task=task, trajectory_id=tid, samples=n)
-        t0 = time.perf_counter()
-        try:
-            for i in range(n):
-                if self.stop_stream.is_set():
-                    break
-                m = JointReference(name=names, position=ref["q_joints"][i].tolist(),
-                                   velocity=ref["v_joints"][i].tolist(), effort=ref["tau"][i].tolist(),
-                                   index=i, count=n, trajectory_id=tid)
-                m.header.stamp = self.get_clock().now().to_msg()
-                self.pub_ref.publish(m)
-                if i == grasp_at:
-                    self.cli_grasp.call_async(Trigger.Request())
-                delay = t0 + (i + 1) / rate - time.perf_counter()
-                if delay > 0:
-                    time.sleep(delay)
-            if grasp_at >= 0:
-                self.cli_release.call_async(Trigger.Request())
-            # the mode switcher returns to teleop when the last sample has been applied
-            deadline = time.monotonic() + 3.0
-            while self.mode == "autonomous" and time.monotonic() < deadline:
-                time.sleep(0.02)
-        finally:
-            with self.lock:
-                self.busy = ""
-            self._status("idle", last=f"executed {tid}")
+    def _on_stream_status(self, m: String) -> None:
+        st = json.loads(m.data)
+        if st.get("trajectory_id") and st["trajectory_id"] == self.executing:
+            if st["state"] == "streaming":
+                self.stream_started.set()
+            elif st["state"] == "refused":
+                self.stream_refused = st.get("reason", "refused")
+                self.stream_started.set()
+            elif st["state"] in ("done", "aborted"):
+                self.stream_done.set()
+                self.get_logger().info(f"stream {st['state']}: {st}")
+
+    def _watch_execution(self, tid: str, duration: float) -> None:
+        """Busy until the streamer is done and the mode switcher has returned to teleop."""
+        ok = self.stream_done.wait(duration + 30.0)
+        deadline = time.monotonic() + 5.0
+        while self.mode == "autonomous" and time.monotonic() < deadline:
+            time.sleep(0.02)
+        with self.lock:
+            self.busy, self.executing = "", ""
+        self._status("idle", last=f"executed {tid}" if ok else f"stream of {tid} timed out")
 
     def shutdown(self) -> None:
-        self.stop_stream.set()
-        if self.stream_thread is not None:
-            self.stream_thread.join(timeout=2.0)
         self.worker.shutdown(wait=False, cancel_futures=True)
 
 

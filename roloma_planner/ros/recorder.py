@@ -52,6 +52,8 @@ class Recorder(Node):
                 self.conns[topic] = None
                 continue
             pubs = self.get_publishers_info_by_topic(topic)
+            if not pubs:
+                continue    # only a subscriber so far: wait for a publisher to learn its QoS (latched?)
             latched = any(p.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL for p in pubs)
             reliable = pubs and all(p.qos_profile.reliability == ReliabilityPolicy.RELIABLE for p in pubs)
             qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,

@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .bag import read_messages, recover, topic_types
+from .bag import read_messages, recover
 
 
 def _usable(log: Path) -> Path:
@@ -51,7 +51,10 @@ def republish(log: Path, rate: float = 1.0, topics: list[str] | None = None, dom
                 qos = QoSProfile(depth=100, durability=DurabilityPolicy.TRANSIENT_LOCAL if c.topic in latched
                                  else DurabilityPolicy.VOLATILE)
                 pubs[c.topic] = node.create_publisher(_msg_class(c.msgtype), c.topic, qos)
-            time.sleep(1.0)                           # discovery
+            deadline = time.monotonic() + 5.0          # discovery: wait for subscribers (recorders, nodes)
+            while time.monotonic() < deadline and any(p.get_subscription_count() == 0 for p in pubs.values()):
+                time.sleep(0.05)
+            time.sleep(0.2)
             t_log0, t_wall0 = None, time.perf_counter()
             for conn, t, raw in reader.messages(connections=conns):
                 if t_log0 is None:

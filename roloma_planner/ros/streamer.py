@@ -1,0 +1,167 @@
+"""The reference streamer: turns a planned trajectory into the controller's 400 Hz reference stream.
+
+    python -m roloma_planner.ros.streamer
+
+A process of its own (started by `roloma launch`), so nothing else competes with its 400 Hz loop for the
+Python interpreter: it receives a roloma_msgs/WholeBodyTrajectory on /roloma/execute, resamples it
+(`Trajectory.resample`: positions/velocities linear, torques held), asks the mode switcher for
+autonomous mode right before the first sample, and publishes JointReference samples
+paced by absolute wall-clock deadlines from a real-time (SCHED_FIFO, where permitted) thread. It asks the
+simulator to grasp the task's prop at the end of the reach phase and to release it at the end.
+Status (JSON on /roloma/streamer/status, latched): {"state": "idle"|"streaming"|"done"|"aborted"|"refused", ...}
+with the worst wake-up lateness and publish time of the last stream. /roloma/streamer/stop aborts.
+"""
+from __future__ import annotations
+
+import gc
+import json
+import os
+import sys
+import threading
+import time
+
+import rclpy
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from roloma_msgs.msg import JointReference, WholeBodyTrajectory
+from std_msgs.msg import String
+from std_srvs.srv import SetBool, Trigger
+
+from roloma_msgs_py.convert import trajectory_from_msg
+from roloma_planner.config import load_config
+
+LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL, reliability=ReliabilityPolicy.RELIABLE,
+                     history=HistoryPolicy.KEEP_LAST)
+
+
+# reliable: the controller and the recorder get every sample (best effort lost ~10 % at the recorder)
+REFERENCE_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST)
+
+
+class Streamer(Node):
+    def __init__(self):
+        super().__init__("roloma_streamer")
+        self.declare_parameter("config", "system")
+        cfg = load_config(str(self.get_parameter("config").value))
+        T, S, P = cfg["topics"], cfg["services"], cfg["planner"]
+        self.rate = float(P["stream_rate_hz"])
+        self.grasp_tasks = set(P["grasp_tasks"])
+        self.pub_ref = self.create_publisher(JointReference, T["reference"], REFERENCE_QOS)
+        self.pub_status = self.create_publisher(String, T["streamer_status"], LATCHED)
+        self.create_subscription(WholeBodyTrajectory, T["execute"], self._on_execute, 10)
+        self.create_service(Trigger, S["stream_stop"], self._on_stop)
+        self.cli_mode = self.create_client(SetBool, S["set_autonomous"])
+        self.cli_grasp = self.create_client(Trigger, S["grasp"])
+        self.cli_release = self.create_client(Trigger, S["release"])
+        self.thread: threading.Thread | None = None
+        self.stop = threading.Event()
+        self._status("idle")
+        self.get_logger().info("streamer ready")
+
+    def _status(self, state: str, **kw) -> None:
+        self.pub_status.publish(String(data=json.dumps({"state": state, **kw})))
+
+    def _on_stop(self, req, res):
+        self.stop.set()
+        res.success, res.message = True, "stopping"
+        return res
+
+    def _on_execute(self, m: WholeBodyTrajectory) -> None:
+        if self.thread is not None and self.thread.is_alive():
+            self._status("streaming", trajectory_id=self.current, refused=m.trajectory_id)
+            self.get_logger().warn(f"refused {m.trajectory_id}: still streaming {self.current}")
+            return
+        try:
+            traj = trajectory_from_msg(m)
+        except (ValueError, KeyError) as e:
+            self._status("refused", trajectory_id=m.trajectory_id, reason=str(e))
+            return
+        self.current = m.trajectory_id
+        self.stop.clear()
+        self.thread = threading.Thread(target=self._stream, args=(traj, m.trajectory_id, m.task), daemon=True)
+        self.thread.start()
+
+    def _request_autonomous(self, timeout: float = 5.0) -> tuple[bool, str]:
+        if not self.cli_mode.wait_for_service(timeout_sec=timeout):
+            return False, "the mode switcher did not answer"
+        done = threading.Event()
+        fut = self.cli_mode.call_async(SetBool.Request(data=True))
+        fut.add_done_callback(lambda f: done.set())
+        if not done.wait(timeout):
+            return False, "the mode switcher did not answer"
+        r = fut.result()
+        return (True, "") if r.success else (False, f"autonomous mode refused: {r.message}")
+
+    def _stream(self, traj, tid: str, task: str) -> None:
+        try:
+            os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(10))   # this thread only (Linux)
+        except (AttributeError, PermissionError, OSError):
+            pass
+        ref = traj.resample(self.rate)
+        names = list(traj.meta.get("joint_names", []))
+        n = len(ref["t"])
+        msgs = [JointReference(name=names, position=ref["q_joints"][i].tolist(), velocity=ref["v_joints"][i].tolist(),
+                               effort=ref["tau"][i].tolist(), index=i, count=n, trajectory_id=tid) for i in range(n)]
+        grasp_at = int(traj.meta.get("task_params", {}).get("reach_time", 0.0) * self.rate) \
+            if task in self.grasp_tasks else -1
+        # everything is prepared: switch to autonomous right before the first sample, so the controller
+        # never waits for references (it would blend to its safe stand after a timeout)
+        ok, why = self._request_autonomous()
+        if not ok:
+            self._status("refused", trajectory_id=tid, reason=why)
+            self.get_logger().warn(f"not executing {tid}: {why}")
+            return
+        self._status("streaming", trajectory_id=tid, samples=n)
+        gc.collect()
+        gc.disable()                   # no collector pauses inside the 2.5 ms cycle
+        late_max = pub_max = 0.0
+        sent = 0
+        t0 = time.perf_counter()
+        try:
+            for i, msg in enumerate(msgs):
+                if self.stop.is_set():
+                    break
+                now = time.perf_counter()
+                late_max = max(late_max, now - (t0 + i / self.rate))
+                msg.header.stamp = self.get_clock().now().to_msg()
+                self.pub_ref.publish(msg)
+                pub_max = max(pub_max, time.perf_counter() - now)
+                sent += 1
+                if i == grasp_at:
+                    self.cli_grasp.call_async(Trigger.Request())
+                delay = t0 + (i + 1) / self.rate - time.perf_counter()
+                if delay > 0:
+                    time.sleep(delay)
+        finally:
+            gc.enable()
+            if grasp_at >= 0:
+                self.cli_release.call_async(Trigger.Request())
+            state = "done" if sent == n else "aborted"
+            self._status(state, trajectory_id=tid, samples=sent, late_max_ms=late_max * 1e3,
+                         publish_max_ms=pub_max * 1e3)
+            self.get_logger().info(f"{state} {tid}: {sent}/{n} samples at {self.rate:.0f} Hz, latest wake-up "
+                                   f"{late_max * 1e3:.1f} ms, longest publish {pub_max * 1e3:.1f} ms")
+
+
+def main(argv: list[str] | None = None) -> int:
+    sys.setswitchinterval(0.0005)
+    rclpy.init(args=sys.argv if argv is None else [sys.argv[0]] + list(argv))
+    node = None
+    try:
+        node = Streamer()
+        ex = SingleThreadedExecutor()
+        ex.add_node(node)
+        ex.spin()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.stop.set()
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

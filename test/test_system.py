@@ -1,0 +1,180 @@
+"""Headless, bag-recorded launch test of the whole system: `roloma launch --headless --record`, the
+operator calls turn_wheel and pull_lever, then every assertion is made on the MCAP recording alone."""
+import json
+import math
+import os
+import signal
+import time
+
+import numpy as np
+import pytest
+
+pytestmark = [pytest.mark.ros, pytest.mark.timeout(900)]
+RATE = 25.0          # planning rate [Hz] for the test (the default is 50 Hz)
+
+
+@pytest.fixture(scope="module")
+def system(tmp_path_factory):
+    """The launched stack; yields (bag path, call results); stops everything at the end."""
+    from roloma_planner.processes import ProcessGroup, isolated_ros_env
+    from roloma_planner.ros.client import call_task
+    from test.conftest import DOMAIN_ID
+
+    bag = tmp_path_factory.mktemp("system") / "bag"
+    group = ProcessGroup(isolated_ros_env(DOMAIN_ID))
+    try:
+        import sys
+
+        launcher = group.start("launch", [sys.executable, "-m", "roloma_planner.cli", "launch", "--headless",
+                                           "--record", str(bag)])
+        assert group.wait_for_line(launcher, "system ready", 180), "\n".join(launcher.lines[-40:])
+        import threading
+
+        results = {}
+        results["turn_wheel"] = call_task("turn_wheel", rate_hz=RATE, wait=True, timeout=600, domain=DOMAIN_ID)
+        # a second request while the lever plans or runs is refused; the first one is unaffected
+        th = threading.Thread(target=lambda: results.__setitem__(
+            "pull_lever", call_task("pull_lever", rate_hz=RATE, wait=True, timeout=600, domain=DOMAIN_ID)))
+        th.start()
+        assert _wait_planner_state(DOMAIN_ID, ("planning", "executing"), 60), "the lever request never started"
+        results["busy"] = call_task("turn_wheel", rate_hz=RATE, domain=DOMAIN_ID)
+        th.join(700)
+        results["bad"] = _bad_inputs(call_task, DOMAIN_ID)
+        os.killpg(launcher.popen.pid, signal.SIGINT)
+        launcher.popen.wait(60)
+        yield bag, results, launcher.lines
+    finally:
+        group.stop(timeout=10.0)
+
+
+def _wait_planner_state(domain, states, timeout):
+    """True once the planner's latched status reports one of `states`."""
+    import rclpy
+    from rclpy.qos import DurabilityPolicy, QoSProfile
+    from std_msgs.msg import String
+
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx, domain_id=domain)
+    node = rclpy.create_node("status_watch", context=ctx)
+    seen = []
+    node.create_subscription(String, "/roloma/planner/status", lambda m: seen.append(json.loads(m.data)["state"]),
+                             QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL))
+    from rclpy.executors import SingleThreadedExecutor
+
+    ex = SingleThreadedExecutor(context=ctx)
+    ex.add_node(node)
+    deadline = time.monotonic() + timeout
+    try:
+        while time.monotonic() < deadline:
+            ex.spin_once(timeout_sec=0.05)
+            if seen and seen[-1] in states:
+                return True
+        return False
+    finally:
+        ex.shutdown()
+        node.destroy_node()
+        ctx.try_shutdown()
+
+
+def _bad_inputs(call_task, domain):
+    from roloma_planner.types import Pose
+
+    out = {}
+    out["nan"] = call_task("turn_wheel", Pose([math.nan, 0.0, 0.7]), rate_hz=RATE, domain=domain)
+    out["quaternion"] = call_task("turn_wheel", Pose([0.95, 0, 0.72], [0, 0, 0, 2.0]), rate_hz=RATE, domain=domain)
+    out["unreachable"] = call_task("turn_wheel", Pose([3.0, 0, 0.7], [0.5, -0.5, -0.5, 0.5]), rate_hz=RATE,
+                                   domain=domain)
+    out["bad_param"] = call_task("pull_lever", params={"length": 9.0}, rate_hz=RATE, domain=domain)
+    out["unknown_param"] = call_task("pull_lever", params={"colour": "red"}, rate_hz=RATE, domain=domain)
+    # a wheel facing away from the robot: reachable, but the gripper cannot point into it
+    out["solver"] = call_task("turn_wheel", Pose([0.95, 0.0, 0.72], [-0.5, 0.5, -0.5, 0.5]), rate_hz=RATE,
+                              params={"solver_options": {"max_iter": 15}}, domain=domain)
+    return out
+
+
+def _msgs(bag, topics):
+    from roloma_planner.ros.bag import read_messages
+
+    return list(read_messages(bag, topics))
+
+
+def test_tasks_succeed_and_execute(system):
+    bag, results, lines = system
+    for task in ("turn_wheel", "pull_lever"):
+        r = results[task]
+        assert r["success"], (task, r)
+        assert r.get("executed"), (task, r)
+        assert r["suf_min"] > 0 and r["suf_mean"] >= r["suf_min"]
+
+
+def test_reference_stream_rate_and_gaps(system):
+    bag, results, _ = system
+    refs = [m for _, _, m in _msgs(bag, ["/roloma/reference"])]
+    by_traj = {}
+    for m in refs:
+        by_traj.setdefault(m.trajectory_id, []).append(m)
+    assert len(by_traj) == 2
+    for tid, ms in by_traj.items():
+        stamps = np.array([m.header.stamp.sec + m.header.stamp.nanosec * 1e-9 for m in ms])
+        assert [m.index for m in ms] == list(range(ms[0].count))          # every sample, in order
+        dt = np.diff(stamps)
+        rate = (len(stamps) - 1) / (stamps[-1] - stamps[0])
+        assert 396.0 <= rate <= 404.0, rate
+        assert dt.max() < 0.010, dt.max()
+
+
+def test_wheel_turned_mode_sequence_no_fall(system):
+    bag, results, _ = system
+    modes = [m.data for _, _, m in _msgs(bag, ["/roloma/mode"])]
+    # teleop -> autonomous -> teleop, twice
+    assert modes[0] == "teleop"
+    assert modes.count("autonomous") == 2
+    compact = [m for i, m in enumerate(modes) if i == 0 or m != modes[i - 1]]
+    assert compact == ["teleop", "autonomous", "teleop", "autonomous", "teleop"], compact
+    props = _msgs(bag, ["/roloma/prop_joints"])
+    wheel = np.array([dict(zip(m.name, m.position))["wheel_hinge"] for _, _, m in props])
+    assert np.degrees(np.abs(wheel.max() - wheel.min())) >= 330.0
+    status = [json.loads(m.data) for _, _, m in _msgs(bag, ["/roloma/sim/status"])]
+    assert not any(s.get("fell") for s in status)
+    sufs = [m for _, _, m in _msgs(bag, ["/roloma/suf"])]
+    assert len(sufs) >= 2 and all(len(m.suf) == len(m.time) > 10 for m in sufs)
+
+
+def test_bad_inputs_fail_with_reason_and_nothing_moves(system):
+    bag, results, lines = system
+    bad = results["bad"]
+    assert not bad["nan"]["success"] and "NaN" in bad["nan"]["reason"]
+    assert not bad["quaternion"]["success"] and "unit" in bad["quaternion"]["reason"]
+    assert not bad["unreachable"]["success"] and "reach" in bad["unreachable"]["reason"]
+    assert not bad["bad_param"]["success"] and "length" in bad["bad_param"]["reason"]
+    assert not bad["unknown_param"]["success"] and "unknown parameter" in bad["unknown_param"]["reason"]
+    assert not bad["solver"]["success"] and "did not converge" in bad["solver"]["reason"]
+    assert not results["busy"]["success"] and "busy" in results["busy"]["reason"]
+    # the nodes kept running: the launcher stopped them cleanly at the end, not a crash
+    assert not any("exited with" in l for l in lines), [l for l in lines if "exited with" in l]
+    # nothing executed from the failed requests: exactly the two good trajectories were streamed
+    ids = {m.trajectory_id for _, _, m in _msgs(bag, ["/roloma/reference"])}
+    assert len(ids) == 2
+
+
+def test_replay_reproduces_the_recorded_references(system, processes, tmp_path):
+    """`roloma replay --topics /roloma/reference` republishes exactly what was recorded."""
+    bag, _, _ = system
+    out = tmp_path / "replayed"
+    rec = processes.start_python("recorder2", "roloma_planner.ros.recorder", str(out))
+    assert processes.wait_for_line(rec, "recording to", 30)
+    import sys
+
+    rep = processes.start("replay", [sys.executable, "-m", "roloma_planner.cli", "replay", str(bag),
+                                      "--topics", "/roloma/reference", "--rate", "4"])
+    assert rep.popen.wait(120) == 0, rep.lines
+    time.sleep(1.0)
+    os.killpg(rec.popen.pid, signal.SIGINT)
+    assert rec.popen.wait(20) == 0
+    orig = [m for _, _, m in _msgs(bag, ["/roloma/reference"])]
+    again = [m for _, _, m in _msgs(out, ["/roloma/reference"])]
+    assert len(again) == len(orig)
+    for a, b in zip(orig, again):
+        assert (a.trajectory_id, a.index) == (b.trajectory_id, b.index)
+        np.testing.assert_array_equal(a.position, b.position)
+        np.testing.assert_array_equal(a.effort, b.effort)
