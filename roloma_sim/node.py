@@ -183,6 +183,8 @@ class SimNode(Node):
         except Exception as e:  # pragma: no cover - reported, and the node exits (status 1)
             import traceback
 
+            if not self.context.ok():     # Ctrl-C shut the context down under the running loop: a clean stop
+                return
             self.get_logger().error(f"simulation loop stopped: {type(e).__name__}: {e}\n{traceback.format_exc()}")
             self._running = False
             self.failed = True

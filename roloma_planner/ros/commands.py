@@ -67,7 +67,8 @@ def register(sub) -> None:
     s.add_argument("log", help="rosbag2 folder")
     s.add_argument("--rate", type=float, default=1.0, help="playback speed factor")
     s.add_argument("--topics", nargs="*", help="only these topics")
-    s.add_argument("--render", metavar="OUT.mp4", help="render the recorded motion offscreen")
+    s.add_argument("--render", metavar="OUT.mp4", help="render the executed motions (autonomous mode) offscreen")
+    s.add_argument("--all", action="store_true", help="with --render: the whole log, not only the motions")
     s.add_argument("--analyze", metavar="OUT.png", nargs="?", const="replay_report.png",
                    help="tracking error and SUF from the recorded trajectory, as a PNG report")
     s.add_argument("--publish", action="store_true", help="also republish when rendering or analysing")

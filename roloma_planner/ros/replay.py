@@ -72,8 +72,24 @@ def republish(log: Path, rate: float = 1.0, topics: list[str] | None = None, dom
         ctx.try_shutdown()
 
 
-def _robot_states(log: Path, fps: float):
-    """(times [s], q (S, 25), prop angles per sample) sampled at fps from joint states + odometry."""
+def motion_windows(log: Path, margin: float = 1.0) -> list[tuple[int, int]]:
+    """Log-time windows [ns] of the autonomous (executed) motions, widened by `margin` [s]."""
+    modes = [(t, m.data) for _, t, m in read_messages(log, ["/roloma/mode"])]
+    wins, start = [], None
+    for t, mode in modes:
+        if mode == "autonomous" and start is None:
+            start = t
+        elif mode != "autonomous" and start is not None:
+            wins.append((start - int(margin * 1e9), t + int(margin * 1e9)))
+            start = None
+    if start is not None:
+        wins.append((start - int(margin * 1e9), 2 ** 62))
+    return wins
+
+
+def _robot_states(log: Path, fps: float, windows: list[tuple[int, int]] | None = None):
+    """(times [s], q (S, 25), prop angles per sample) sampled at fps from joint states + odometry,
+    only inside `windows` (log times, ns) when given."""
     from roloma_planner.robot import load_robot
 
     robot = load_robot()
@@ -92,6 +108,13 @@ def _robot_states(log: Path, fps: float):
     t0 = max(js[0][0], od[0][0])
     t1 = min(js[-1][0], od[-1][0])
     ts = np.arange(t0, t1, 1e9 / fps)
+    if windows:
+        keep = np.zeros(ts.shape, dtype=bool)
+        for a, b in windows:
+            keep |= (ts >= a) & (ts <= b)
+        ts = ts[keep]
+        if ts.size == 0:
+            raise ValueError(f"{log}: no robot state inside the motion windows")
     jt = np.array([t for t, _ in js])
     ot = np.array([t for t, _ in od])
     pt = np.array([t for t, _ in props]) if props else np.zeros(0)
@@ -104,14 +127,17 @@ def _robot_states(log: Path, fps: float):
     return (ts - ts[0]) * 1e-9, np.array(qs), pa
 
 
-def render(log: Path, out: Path, fps: float = 30.0, task: str | None = "turn_wheel") -> Path:
-    """MP4 of the recorded motion with the props at their recorded angles."""
+def render(log: Path, out: Path, fps: float = 30.0, task: str | None = "turn_wheel",
+           motions_only: bool = True) -> Path:
+    """MP4 of the recorded motion with the props at their recorded angles; by default only the executed
+    (autonomous) motions ±1 s, the whole log if it has none (or with motions_only=False)."""
     import mujoco
 
     from roloma_sim.render import SceneRenderer, write_mp4
     from roloma_sim.simulator import Simulator
 
-    ts, qs, pa = _robot_states(log, fps)
+    windows = motion_windows(log) if motions_only else None
+    ts, qs, pa = _robot_states(log, fps, windows or None)
     sim = Simulator(task=task, visual=True)
     adr = sim._prop_joint_adr
     frames = []
@@ -206,7 +232,7 @@ def main(args) -> int:
     try:
         log = _usable(log)
         if args.render:
-            render(log, Path(args.render))
+            render(log, Path(args.render), motions_only=not getattr(args, "all", False))
         if args.analyze:
             analyze(log, Path(args.analyze))
         if args.publish or not (args.render or args.analyze):
