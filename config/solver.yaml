@@ -15,10 +15,9 @@ nlp1:
     acceptable_tol: 1.0e-4
     acceptable_iter: 10
     max_iter: 500
-    mu_strategy: adaptive
+    mu_strategy: monotone           # measured 24–28 % faster than adaptive, same optima (bench/NLP1_SPEED_STUDY.md)
+    fast_step_computation: "yes"
     hessian_approximation: exact
-  fatrop:
-    structure_detection: auto
 nlp3:
   solver: ipopt
   weights:            # objective: -rho * mean(SUF / 100 N) + optional baseline-style regularisation

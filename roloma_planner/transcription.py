@@ -795,9 +795,10 @@ def solve(problem: Problem, guess: Trajectory | None = None, solver: str | None 
           suf_guess: tuple | None = None) -> SolveResult:
     """Solve NLP 1. `progress(it, f, viol, elapsed)` is called per iteration (None: silent).
 
-    solver: a CasADi nlpsol plugin ("ipopt" default from config; "fatrop" / "sqpmethod" also accepted,
-    see README). Never raises for a solver failure: returns `success=False` with status and reason and
-    the last iterate as `trajectory`. Raises PlanningError for a problem that cannot be posed.
+    solver: the CasADi nlpsol plugin; only "ipopt" accepts the exact assembled derivatives (`jac_g`,
+    `hess_lag`) this transcription provides (Fatrop and sqpmethod reject them; see
+    bench/NLP1_SPEED_STUDY.md). Never raises for a solver failure: returns `success=False` with status and
+    reason and the last iterate as `trajectory`. Raises PlanningError for a problem that cannot be posed.
     """
     t_build = time.perf_counter()
     tr = Transcription(problem, kernels)
@@ -805,12 +806,12 @@ def solve(problem: Problem, guess: Trajectory | None = None, solver: str | None 
     lbg, ubg = tr.bounds_g()
     section = "nlp3" if tr.robust else "nlp1"
     name = solver or load_config("solver")[section].get("solver", "ipopt")
+    if name != "ipopt":
+        raise PlanningError(f"solver '{name}' is not supported: roloma hands the NLP solver exact assembled "
+                            "derivatives (jac_g, hess_lag), which only the CasADi 'ipopt' plugin accepts")
     plugin_opts = solver_options(name, options, section)
-    opts = {"jac_g": jac_g, "hess_lag": hess_lag, "print_time": False, "calc_lam_p": False}
-    if name == "ipopt":
-        opts["ipopt"] = plugin_opts
-    else:
-        opts.update(plugin_opts)
+    opts = {"jac_g": jac_g, "hess_lag": hess_lag, "print_time": False, "calc_lam_p": False,
+            "ipopt": plugin_opts}
     if progress is not None:
         cb = _Progress(tr.nx, tr.ng, lbg, ubg, progress)
         opts["iteration_callback"] = cb
