@@ -45,11 +45,10 @@ import sys
 import threading
 import time
 
-import rclpy
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Odometry
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
@@ -329,26 +328,14 @@ class SimNode(Node):
 
 
 def main(argv: list[str] | None = None) -> int:
-    args = sys.argv if argv is None else [sys.argv[0]] + list(argv)
-    rclpy.init(args=args)
-    node = None
-    failed = False
-    try:
-        node = SimNode()
-        node.start()
-        ex = SingleThreadedExecutor()
-        ex.add_node(node)
-        ex.spin()
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            failed = node.failed
-            node.stop()
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return 1 if failed else 0
+    from roloma_planner.ros.runtime import run_node
 
+    def stop(node: SimNode) -> int:
+        failed = node.failed
+        node.stop()
+        return 1 if failed else 0
+
+    return run_node(SimNode, argv, on_start=lambda n: n.start(), on_stop=stop)
 
 if __name__ == "__main__":
     sys.exit(main())

@@ -20,18 +20,16 @@ from __future__ import annotations
 
 import json
 import math
-import sys
 import threading
 import time
 import uuid
 from concurrent.futures import Future, ThreadPoolExecutor
 
 import numpy as np
-import rclpy
 from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Odometry
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
-from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
+from rclpy.executors import MultiThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from roloma_msgs.msg import SolverProgress, SufProfile, WholeBodyTrajectory
@@ -354,22 +352,10 @@ class PlannerNode(Node):
 
 
 def main(argv: list[str] | None = None) -> int:
-    rclpy.init(args=sys.argv if argv is None else [sys.argv[0]] + list(argv))
-    node = None
-    try:
-        node = PlannerNode()
-        ex = MultiThreadedExecutor(num_threads=4)
-        ex.add_node(node)
-        ex.spin()
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.shutdown()
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    from .runtime import run_node
 
+    return run_node(PlannerNode, argv, executor=lambda: MultiThreadedExecutor(num_threads=4),
+                    on_stop=lambda n: n.shutdown())
 
 if __name__ == "__main__":
     raise SystemExit(main())

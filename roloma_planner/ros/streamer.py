@@ -20,8 +20,7 @@ import sys
 import threading
 import time
 
-import rclpy
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from roloma_msgs.msg import JointReference, WholeBodyTrajectory
@@ -36,7 +35,9 @@ LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL, relia
 
 
 # reliable: the controller and the recorder get every sample (best effort lost ~10 % at the recorder)
-REFERENCE_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST)
+# depth: a reliable KEEP_LAST writer drops unacknowledged samples beyond it; 2000 = 5 s of stream covers a
+# recorder that falls behind on a busy machine
+REFERENCE_QOS = QoSProfile(depth=2000, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST)
 
 
 class Streamer(Node):
@@ -145,23 +146,10 @@ class Streamer(Node):
 
 
 def main(argv: list[str] | None = None) -> int:
-    sys.setswitchinterval(0.0005)
-    rclpy.init(args=sys.argv if argv is None else [sys.argv[0]] + list(argv))
-    node = None
-    try:
-        node = Streamer()
-        ex = SingleThreadedExecutor()
-        ex.add_node(node)
-        ex.spin()
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.stop.set()
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    from .runtime import run_node
 
+    sys.setswitchinterval(0.0005)      # the streaming thread gets the GIL back within 0.5 ms
+    return run_node(Streamer, argv, on_stop=lambda n: n.stop.set())
 
 if __name__ == "__main__":
     raise SystemExit(main())
