@@ -32,6 +32,6 @@ planner:
   max_start_speed: 0.05                  # [m/s, rad/s] the robot must be at rest to plan from its state
   rest_timeout: 15.0                     # [s] wait this long for it to come to rest before refusing
   state_timeout: 2.0                     # [s] joint states / odometry older than this are stale
-  mocap_props: {turn_wheel: wheel, pull_lever: lever, reach_point: ""}
+  mocap_props: {turn_wheel: wheel, pull_lever: lever, reach_point: "", raise_foot: "", pull_rope: ""}
   grasp_tasks: [turn_wheel, pull_lever]  # grasp the prop at the end of the reach phase
   progress_every: 1                      # publish every n-th solver iteration

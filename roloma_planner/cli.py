@@ -11,7 +11,8 @@ import sys
 
 # Modules that add their own subcommands: each has `register(subparsers)` and imports its heavy
 # dependencies inside the handlers (so `roloma --help` stays fast).
-COMMAND_MODULES = ("roloma_planner.analysis_commands", "roloma_sim.commands", "roloma_planner.ros.commands")
+COMMAND_MODULES = ("roloma_planner.analysis_commands", "roloma_sim.commands", "roloma_planner.ros.commands",
+                   "roloma_planner.reproduce")
 
 
 def _cmd_prepare(args: argparse.Namespace) -> int:

@@ -8,10 +8,13 @@ from __future__ import annotations
 from ..transcription import PlanningError
 from .base import Task, UnreachableTarget
 from .pull_lever import PullLever
+from .pull_rope import PullRope
+from .raise_foot import RaiseFoot
 from .reach_point import ReachPoint
 from .turn_wheel import TurnWheel
 
-TASKS: dict[str, type[Task]] = {"turn_wheel": TurnWheel, "pull_lever": PullLever, "reach_point": ReachPoint}
+TASKS: dict[str, type[Task]] = {"turn_wheel": TurnWheel, "pull_lever": PullLever, "reach_point": ReachPoint,
+                                "raise_foot": RaiseFoot, "pull_rope": PullRope}
 
 
 def get_task(name: str) -> Task:
@@ -22,4 +25,5 @@ def get_task(name: str) -> Task:
         raise PlanningError(f"unknown task '{name}' (available: {', '.join(sorted(TASKS))})") from None
 
 
-__all__ = ["Task", "TASKS", "get_task", "UnreachableTarget", "TurnWheel", "PullLever", "ReachPoint"]
+__all__ = ["Task", "TASKS", "get_task", "UnreachableTarget", "TurnWheel", "PullLever", "ReachPoint", "RaiseFoot",
+           "PullRope"]

@@ -1,0 +1,424 @@
+"""The paper's experiments as functions that return data (no files, no plots: see `reproduce`).
+
+    from roloma_planner import experiments as ex
+    e = ex.wheel_lever("turn_wheel", rate_hz=25.0)
+    e.metrics["increase_pct"], e.runs["baseline"].suf.suf, e.runs["proposed"].checks
+
+Every experiment solves its problems, analyses every resulting trajectory independently (the SUF with
+`robustness.suf_profile`, the conic NLP 2, on the returned trajectory — never the NLP 3 variables ρ —
+and the physics with `verify.check_trajectory`) and returns an `Experiment`: one `Run` per version of
+the problem, a dict of metrics and the paper's figures for comparison (`PAPER`).
+
+- `wheel_lever`            Sec. 4.3 / Fig. 4: baseline (NLP 1) vs proposed (NLP 3), hand wheel or lever.
+- `contact_switching`      Sec. 4.5 / Fig. 6: the right-hind foot is lifted while the gripper holds still.
+- `footstep_optimisation`  Sec. 5 / Fig. 9-10: nominal / baseline / proposed with foothold xy optimised.
+- `rope_pull`              Sec. 4.6 / Fig. 8: loco-manipulation, rope pulled while stepping backwards.
+
+NLP 3 ("proposed") is always warm-started from the baseline trajectory of the same experiment (the
+baseline is solved once and is the comparison), via `planner.solve_robust(guess=...)`.
+"""
+from __future__ import annotations
+
+import copy
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .planner import solve_robust
+from .robot import RobotDescription, load_robot
+from .robustness import SufResult, suf_profile
+from .trajectory import Trajectory
+from .transcription import Problem, SolveResult, solve
+from .verify import check_trajectory
+
+# Ferrolho et al. 2023: what the paper reports for each experiment (N unless stated).
+PAPER = {
+    "turn_wheel": {"baseline_min": 56.0, "baseline_max": 66.0, "proposed_min": 73.0, "proposed_max": 76.0,
+                   "increase_pct": 24.0, "source": "Sec. 4.3.1, Fig. 4c left"},
+    "pull_lever": {"baseline_min": 50.0, "baseline_max": 69.0, "proposed_min": 68.0, "proposed_max": 75.0,
+                   "increase_pct": 18.0, "source": "Sec. 4.3.2, Fig. 4c right"},
+    "contact_switching": {"source": "Sec. 4.5, Fig. 6",
+                          "claim": "both SUFs drop while the right-hind foot is in the air and recover after; "
+                                   "the optimised (NLP 3) one is above the baseline (NLP 1)"},
+    "footstep": {"nominal": 58.0, "baseline": 57.0, "proposed": 76.0,
+                 "measured_on_robot": {"proposed": 60.0, "note": "about 33 % above nominal and baseline; "
+                                                                  "21-22 % below the predicted SUFs"},
+                 "source": "Sec. 5, Fig. 9-11",
+                 "claim": "the proposed version has the larger support polygon and its CoM lies further "
+                          "from the polygon's centre"},
+    "rope_pull": {"source": "Sec. 4.6, Fig. 7-8", "lifted_kg": 4.1, "failed_kg": 5.1,
+                  "claim": "the SUF dips while a foot is in the air (one dip per step)"},
+}
+
+# IPOPT options for NLP 3 on top of config/solver.yaml: NLP 3 starts from the baseline's SUF solution
+# scaled into the interior (near-optimal, strictly feasible for the cones), so a monotone barrier
+# started at a small μ stays close to it. IPOPT's default adaptive μ (and μ_init = 0.1) re-centres the
+# iterate first and then wanders through the large null space of K̄_λ (steps of norm 10-70 in the
+# scaled variables): measured 1000 iterations without convergence for the lever at 20 Hz versus
+# 46 iterations with these options, and 770 -> 21 iterations for the lever with a fixed start + floor.
+NLP3_OPTIONS = {"mu_strategy": "monotone", "mu_init": 1e-5}
+
+
+@dataclass
+class Run:
+    """One solved version of an experiment's problem, analysed independently."""
+
+    label: str
+    success: bool
+    status: str
+    trajectory: Trajectory | None
+    suf: SufResult | None               # suf_profile of `trajectory` (conic NLP 2, at the SUF frame)
+    checks: dict                        # verify.check_trajectory
+    iterations: int
+    solve_s: float                      # solver wall time of this problem
+    total_s: float                      # incl. the warm start (NLP 1 + SUF analysis) for NLP 3
+    stats: dict = field(default_factory=dict)
+
+    @property
+    def t(self) -> np.ndarray:
+        return self.suf.t if self.suf is not None else np.zeros(0)
+
+    @property
+    def suf_values(self) -> np.ndarray:
+        return self.suf.suf if self.suf is not None else np.zeros(0)
+
+    def summary(self) -> dict:
+        s = self.suf_values
+        out = {"label": self.label, "success": self.success, "status": self.status,
+               "iterations": self.iterations, "solve_s": self.solve_s, "total_s": self.total_s,
+               "suf_mean": float(s.mean()) if s.size else math.nan,
+               "suf_min": float(s.min()) if s.size else math.nan,
+               "suf_max": float(s.max()) if s.size else math.nan}
+        for k in ("eom_rel", "stance_drift", "ee_pos_err", "ee_angle_err", "friction_viol", "tau_viol",
+                  "swing_force", "swing_min_height", "swing_max_height"):
+            out[k] = self.checks.get(k)
+        for k in ("n_vars", "n_constraints", "jac_nnz"):
+            out[k] = self.stats.get(k)
+        return out
+
+
+@dataclass
+class Experiment:
+    name: str
+    runs: dict[str, Run]
+    metrics: dict
+    paper: dict
+    settings: dict
+    extra: dict = field(default_factory=dict)
+
+    @property
+    def success(self) -> bool:
+        return all(r.success for r in self.runs.values())
+
+
+# ---- helpers ----------------------------------------------------------------------------------------
+def _log(progress, msg: str) -> None:
+    if progress is not None:
+        progress(msg)
+
+
+def _run(robot: RobotDescription, label: str, res: SolveResult, frame: str | None,
+         total_s: float | None = None) -> Run:
+    traj = res.trajectory
+    try:
+        suf = suf_profile(robot, traj, frame) if traj is not None else None
+        checks = check_trajectory(robot, traj) if traj is not None else {}
+    except ValueError:          # a diverged last iterate (NaN): nothing to analyse
+        suf, checks = None, {}
+    return Run(label, bool(res.success), res.status, traj, suf, checks, int(res.iterations),
+               float(res.solve_time_s), float(res.solve_time_s if total_s is None else total_s), dict(res.stats))
+
+
+def baseline_and_proposed(robot: RobotDescription, problem: Problem, *, floor: bool = False,
+                          warm: float | None = 0.8, progress=None, solver_options: dict | None = None,
+                          nlp3_options: dict | None = None, frame: str | None = None,
+                          labels=("baseline", "proposed")) -> tuple[Run, Run]:
+    """NLP 1 with the baseline objective, then NLP 3 warm-started from it (`solve_robust`).
+
+    solver_options go to both solves; NLP 3 gets `NLP3_OPTIONS` updated with solver_options and then
+    nlp3_options (pass {"mu_strategy": "adaptive"} to get the configuration's plain behaviour)."""
+    pb1 = copy.copy(problem)
+    pb1.objective = "baseline"
+    _log(progress, f"{problem.task or 'problem'}: NLP 1 (baseline), {problem.n_intervals} intervals")
+    r1 = solve(pb1, options=solver_options, progress=None)
+    base = _run(robot, labels[0], r1, frame)
+    _log(progress, f"  baseline: {r1.status}, {r1.iterations} it, {r1.solve_time_s:.1f} s, "
+                   f"SUF mean {np.mean(base.suf_values):.1f} N")
+    if not r1.success:
+        failed = Run(labels[1], False, "baseline failed", None, None, {}, 0, 0.0, 0.0, {})
+        return base, failed
+    pb3 = copy.copy(problem)
+    pb3.objective = "robust"
+    _log(progress, f"{problem.task or 'problem'}: NLP 3 (proposed), floor={floor}, warm={warm}, start={pb3.start}")
+    t0 = time.perf_counter()
+    opts3 = {**NLP3_OPTIONS, **(solver_options or {}), **(nlp3_options or {})}
+    r3 = solve_robust(pb3, guess=r1.trajectory, solver_options=opts3, progress=None,
+                      suf_frame=frame, floor=floor, warm=warm)
+    total = time.perf_counter() - t0 + r1.solve_time_s
+    prop = _run(robot, labels[1], r3, frame, total)
+    prop.stats["total_s"] = total
+    _log(progress, f"  proposed: {r3.status}, {r3.iterations} it, {r3.solve_time_s:.1f} s "
+                   f"(total {total:.1f} s), SUF mean {np.mean(prop.suf_values):.1f} N")
+    return base, prop
+
+
+def comparison_metrics(base: np.ndarray, prop: np.ndarray, tol: float = 1e-6) -> dict:
+    """Mean/min/max of both SUF profiles, the increase of the mean, the mean of the per-point
+    increases, the smallest per-point margin and whether the proposed is above at every point."""
+    base, prop = np.asarray(base, float), np.asarray(prop, float)
+    if base.size == 0 or prop.size != base.size:
+        return {}
+    return {"baseline_mean": float(base.mean()), "baseline_min": float(base.min()),
+            "baseline_max": float(base.max()), "proposed_mean": float(prop.mean()),
+            "proposed_min": float(prop.min()), "proposed_max": float(prop.max()),
+            "increase_pct": float(100.0 * (prop.mean() / base.mean() - 1.0)),
+            "mean_pointwise_increase_pct": float(np.mean(100.0 * (prop / np.maximum(base, 1e-9) - 1.0))),
+            "min_margin": float(np.min(prop - base)), "dominates": bool(np.all(prop >= base - tol))}
+
+
+def _task(name: str):
+    """Task instance by name; the new tasks need not be registered in `tasks.TASKS`."""
+    from .tasks import TASKS
+
+    if name in TASKS:
+        return TASKS[name]()
+    if name == "raise_foot":
+        from .tasks.raise_foot import RaiseFoot
+        return RaiseFoot()
+    if name == "pull_rope":
+        from .tasks.pull_rope import PullRope
+        return PullRope()
+    from .tasks import get_task
+    return get_task(name)
+
+
+def _q_start(robot: RobotDescription, base_offset) -> np.ndarray:
+    x, y, yaw_deg = base_offset
+    return robot.standing(float(x), float(y), math.radians(float(yaw_deg)))
+
+
+# ---- Sec. 4.3: wheel and lever -------------------------------------------------------------------------
+def wheel_lever(task: str = "turn_wheel", rate_hz: float = 25.0, start: str = "free", floor: bool = False,
+                warm: float | None = 0.8, base_offset=(0.0, 0.0, 0.0), params: dict | None = None,
+                robot: RobotDescription | None = None, progress=None,
+                solver_options: dict | None = None, nlp3_options: dict | None = None) -> Experiment:
+    """Baseline (min torque/force, NLP 1) vs proposed (max SUF, NLP 3) for `turn_wheel` or
+    `pull_lever` from the standing pose moved by base_offset (x [m], y [m], yaw [deg]).
+
+    With start="free" the gripper is on the wheel / lever handle from the first mesh point
+    (reach_time 0, unless params say otherwise) and the initial posture is optimised, as in the
+    paper's Fig. 4 (whose trajectories start grasping). Otherwise the task's reach phase is kept."""
+    robot = robot or load_robot()
+    t = _task(task)
+    pr = dict(params or {})
+    pr["rate_hz"] = rate_hz
+    if start == "free":
+        pr.setdefault("reach_time", 0.0)
+    pb = t.problem(robot, _q_start(robot, base_offset), None, pr, "robust", start=start)
+    base, prop = baseline_and_proposed(robot, pb, floor=floor, warm=warm, progress=progress,
+                                       solver_options=solver_options, nlp3_options=nlp3_options)
+    metrics = comparison_metrics(base.suf_values, prop.suf_values) if prop.success else {}
+    settings = {"task": task, "rate_hz": rate_hz, "start": start, "floor": floor, "warm": warm,
+                "base_offset": list(base_offset), "params": pr}
+    return Experiment(task, {"baseline": base, "proposed": prop}, metrics, PAPER.get(task, {}), settings)
+
+
+# ---- Sec. 4.5: making and breaking contacts -------------------------------------------------------------
+def swing_window_metrics(suf: np.ndarray, k0: int, k1: int, first: int = 0) -> dict:
+    """Mean SUF before (mesh points first..k0-1), during (k0..k1-1: the foot is in the air on the
+    mesh point's interval) and after (k1..end) a swing on intervals [k0, k1)."""
+    suf = np.asarray(suf, float)
+    before, during, after = suf[first:k0], suf[k0:k1], suf[k1:]
+    out = {"before_mean": float(before.mean()), "during_mean": float(during.mean()),
+           "after_mean": float(after.mean()), "during_min": float(during.min())}
+    out["drop"] = out["before_mean"] - out["during_mean"]
+    out["recovery"] = out["after_mean"] - out["during_mean"]
+    return out
+
+
+def contact_switching(rate_hz: float = 20.0, start: str = "free", floor: bool = False, warm: float | None = 0.8,
+                      params: dict | None = None, robot: RobotDescription | None = None, progress=None,
+                      solver_options: dict | None = None, nlp3_options: dict | None = None) -> Experiment:
+    """raise_foot: the right-hind foot lifts off and lands again while the gripper holds a point;
+    baseline (NLP 1, then NLP 2 for its SUF) vs optimised (NLP 3). With start="free" the gripper holds
+    the point from the first mesh point (reach_time 0), as in the paper."""
+    robot = robot or load_robot()
+    t = _task("raise_foot")
+    pr = dict(params or {})
+    pr["rate_hz"] = rate_hz
+    if start == "free":
+        pr.setdefault("reach_time", 0.0)
+    pb = t.problem(robot, robot.q_standing, None, pr, "robust", start=start)
+    k0, k1 = pb.task_params["swing_intervals"]
+    foot = pb.task_params["swing_foot_index"]
+    base, prop = baseline_and_proposed(robot, pb, floor=floor, warm=warm, progress=progress,
+                                       solver_options=solver_options, nlp3_options=nlp3_options)
+    reach_knot = min(tg.knot for tg in pb.ee_targets)
+    metrics = {}
+    for lab, r in (("baseline", base), ("proposed", prop)):
+        if r.suf is not None:
+            m = swing_window_metrics(r.suf_values, k0, k1, reach_knot)
+            m["swing_force"] = r.checks.get("swing_force")
+            m["swing_min_height"] = r.checks.get("swing_min_height")
+            m["swing_max_height"] = r.checks.get("swing_max_height")
+            metrics[lab] = m
+    if prop.success:
+        metrics["comparison"] = comparison_metrics(base.suf_values, prop.suf_values)
+    h = pb.h
+    extra = {"swing_intervals": [k0, k1], "swing_time": [k0 * h, k1 * h], "swing_foot": robot.legs[foot],
+             "reach_knot": reach_knot}
+    settings = {"task": "raise_foot", "rate_hz": rate_hz, "start": start, "floor": floor, "warm": warm,
+                "params": pr}
+    return Experiment("contact_switching", {"baseline": base, "proposed": prop}, metrics,
+                      PAPER["contact_switching"], settings, extra)
+
+
+# ---- Sec. 5: foothold optimisation ---------------------------------------------------------------------
+def support_polygon(footholds: np.ndarray, legs=("LF", "LH", "RF", "RH")) -> np.ndarray:
+    """(4, 2) foothold xy in polygon order LF, RF, RH, LH (counter-clockwise from above for a
+    standing quadruped: LF front-left ... LH hind-left)."""
+    order = [legs.index(leg) for leg in ("LF", "LH", "RH", "RF")]
+    return np.asarray(footholds, float)[order, :2]
+
+
+def polygon_area(poly: np.ndarray) -> float:
+    x, y = poly[:, 0], poly[:, 1]
+    return float(0.5 * abs(np.dot(x, np.roll(y, -1)) - np.dot(y, np.roll(x, -1))))
+
+
+def point_polygon_distance(p: np.ndarray, poly: np.ndarray) -> float:
+    """Signed distance of the 2D point p to the edges of the convex polygon (> 0 inside)."""
+    n = len(poly)
+    c = poly.mean(axis=0)
+    best = math.inf
+    for i in range(n):
+        a, b = poly[i], poly[(i + 1) % n]
+        e = b - a
+        nrm = np.array([e[1], -e[0]]) / np.linalg.norm(e)
+        if np.dot(c - a, nrm) < 0:
+            nrm = -nrm
+        best = min(best, float(np.dot(p - a, nrm)))
+    return best
+
+
+def com_xy(robot: RobotDescription, q: np.ndarray) -> np.ndarray:
+    import pinocchio as pin
+
+    d = robot.model.createData()
+    return np.asarray(pin.centerOfMass(robot.model, d, np.asarray(q, float)))[:2].copy()
+
+
+def final_footholds(traj: Trajectory) -> np.ndarray:
+    """(4, 3) foothold of every foot's last stance phase (the optimised one if footholds are free)."""
+    out = np.zeros((len(traj.meta["legs"]), 3))
+    last = {}
+    for ph in traj.meta["stance_phases"]:
+        if ph["foot"] not in last or ph["start"] > last[ph["foot"]]["start"]:
+            last[ph["foot"]] = ph
+    for f, ph in last.items():
+        out[f] = ph["foothold"]
+    return out
+
+
+def footstep_optimisation(rate_hz: float = 20.0, start: str = "free", warm: float | None = 0.8,
+                          floor: bool = False, params: dict | None = None, foothold_box: float = 0.15,
+                          robot: RobotDescription | None = None, progress=None,
+                          solver_options: dict | None = None, nlp3_options: dict | None = None) -> Experiment:
+    """reach_point in three versions: nominal (leg joints fixed at the standing angles, footholds
+    fixed, no objective), baseline (footholds optimised, min torque/force), proposed (footholds
+    optimised, max SUF, NLP 3 warm-started from the baseline). SUF reported at the final (hold)
+    mesh point and as the mean over the hold phase."""
+    robot = robot or load_robot()
+    t = _task("reach_point")
+    pr = dict(params or {})
+    pr["rate_hz"] = rate_hz
+    q0 = robot.q_standing
+    pb = t.problem(robot, q0, None, pr, "none", start=start)
+    legs_fixed = {j: float(q0[7 + j]) for leg in robot.legs for j in robot.leg_joint_indices(leg)}
+    nom_pb = copy.copy(pb)
+    nom_pb.objective = "none"
+    nom_pb.fixed_joints = legs_fixed
+    _log(progress, "footstep: nominal (legs fixed at standing, feasibility)")
+    rn = solve(nom_pb, options=solver_options, progress=None)
+    nominal = _run(robot, "nominal", rn, None)
+    _log(progress, f"  nominal: {rn.status}, {rn.iterations} it, SUF final {nominal.suf_values[-1]:.1f} N")
+    opt_pb = copy.copy(pb)
+    opt_pb.optimize_footholds = True
+    opt_pb.foothold_box = foothold_box
+    base, prop = baseline_and_proposed(robot, opt_pb, floor=floor, warm=warm, progress=progress,
+                                       solver_options=solver_options, nlp3_options=nlp3_options)
+    runs = {"nominal": nominal, "baseline": base, "proposed": prop}
+    hold_knot = min(tg.knot for tg in pb.ee_targets)
+    given = robot.foot_positions(q0)
+    metrics, extra = {}, {"given_footholds": given.tolist(), "hold_knot": hold_knot,
+                          "target": list(pb.task_params["target_position"])}
+    for lab, r in runs.items():
+        if r.trajectory is None:
+            continue
+        fh = final_footholds(r.trajectory)
+        poly = support_polygon(fh, robot.legs)
+        com = com_xy(robot, r.trajectory.q[-1])
+        s = r.suf_values
+        metrics[lab] = {"suf_final": float(s[-1]), "suf_hold_mean": float(s[hold_knot:].mean()),
+                        "suf_hold_min": float(s[hold_knot:].min()),
+                        "foothold_shift_max": float(np.linalg.norm((fh - given)[:, :2], axis=1).max()),
+                        "support_area": polygon_area(poly), "com_xy": com.tolist(),
+                        "com_margin": point_polygon_distance(com, poly),
+                        "com_from_centre": float(np.linalg.norm(com - poly.mean(axis=0)))}
+        extra[lab] = {"footholds": fh.tolist(), "polygon": poly.tolist(), "com_xy": com.tolist()}
+    settings = {"task": "reach_point", "rate_hz": rate_hz, "start": start, "warm": warm, "floor": floor,
+                "foothold_box": foothold_box, "params": pr}
+    return Experiment("footstep", runs, metrics, PAPER["footstep"], settings, extra)
+
+
+# ---- Sec. 4.6: loco-manipulation, rope pull with a static crawl gait ------------------------------------
+def rope_pull(rate_hz: float = 20.0, start: str = "free", floor: bool = False, warm: float | None = 0.8,
+              params: dict | None = None, robot: RobotDescription | None = None, progress=None,
+              solver_options: dict | None = None, nlp3_options: dict | None = None,
+              proposed: bool = True) -> Experiment:
+    """pull_rope: baseline (NLP 1) and proposed (NLP 3) for the rope pulled while stepping backwards
+    one foot at a time. Metrics: mean SUF while a foot is in the air vs with four feet down (after the
+    grasp), the minimum of every step's dip and the checks."""
+    robot = robot or load_robot()
+    t = _task("pull_rope")
+    pr = dict(params or {})
+    pr["rate_hz"] = rate_hz
+    pb = t.problem(robot, robot.q_standing, None, pr, "robust", start=start)
+    steps = pb.task_params["steps"]
+    grasp = min(tg.knot for tg in pb.ee_targets)
+    if proposed:
+        base, prop = baseline_and_proposed(robot, pb, floor=floor, warm=warm, progress=progress,
+                                           solver_options=solver_options, nlp3_options=nlp3_options)
+        runs = {"baseline": base, "proposed": prop}
+    else:
+        pb1 = copy.copy(pb)
+        pb1.objective = "baseline"
+        runs = {"baseline": _run(robot, "baseline", solve(pb1, options=solver_options, progress=None), None)}
+    M = pb.n_intervals + 1
+    in_swing = np.zeros(M, dtype=bool)
+    for s in steps:
+        in_swing[s["start"]:s["end"]] = True
+    support = ~in_swing
+    support[:grasp] = False
+    metrics = {}
+    for lab, r in runs.items():
+        if r.suf is None:
+            continue
+        suf = r.suf_values
+        dips = [float(suf[s["start"]:s["end"]].min()) for s in steps]
+        m = {"suf_mean": float(suf[grasp:].mean()), "swing_mean": float(suf[in_swing].mean()),
+             "support_mean": float(suf[support].mean()), "step_min": dips,
+             "dips_below_support_mean": int(sum(d < suf[support].mean() for d in dips)),
+             "swing_force": r.checks.get("swing_force"), "swing_min_height": r.checks.get("swing_min_height")}
+        m["drop"] = m["support_mean"] - m["swing_mean"]
+        metrics[lab] = m
+    if "proposed" in runs and runs["proposed"].success:
+        metrics["comparison"] = comparison_metrics(runs["baseline"].suf_values, runs["proposed"].suf_values)
+    h = pb.h
+    extra = {"steps": steps, "step_times": [[s["start"] * h, s["end"] * h, s["leg"]] for s in steps],
+             "grasp_knot": grasp}
+    settings = {"task": "pull_rope", "rate_hz": rate_hz, "start": start, "floor": floor, "warm": warm,
+                "params": pr}
+    return Experiment("rope_pull", runs, metrics, PAPER["rope_pull"], settings, extra)

@@ -1,0 +1,432 @@
+"""`roloma reproduce`: re-run the paper's experiments; tables and figures beside the paper's numbers.
+
+    roloma reproduce --quick                 # 20 Hz everywhere (a few minutes)
+    roloma reproduce --out out/paper         # 50 Hz (the rate of the paper's Table 1)
+    roloma reproduce --only wheel_lever footstep --rate 25
+
+Writes into --out (default out/reproduce):
+  fig4c_wheel_lever_suf.png   SUF over time, baseline vs proposed, hand wheel and lever (Fig. 4c)
+  fig6_contact_switching.png  SUF over time while the right-hind foot is lifted (Fig. 6)
+  fig8_rope_pull_suf.png      SUF over time of the rope pull with the steps shaded (Fig. 8)
+  fig10_footsteps.png         feet, support polygons and projected CoM, nominal/baseline/proposed (Fig. 10)
+  results.md, results.csv     every figure of merit, ours beside the paper's
+  results.json                all metrics and settings
+  suf_<experiment>.csv        the SUF profiles (one row per mesh point)
+  trajectories/*.npz          every solved trajectory (`roloma analyze` reads them)
+Exit code 0 if every problem was solved, 1 otherwise (the rest is still written).
+"""
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import math
+import sys
+import time
+import traceback
+from pathlib import Path
+
+EXPERIMENTS = ("wheel_lever", "contact_switching", "footstep", "rope_pull")
+QUICK_RATE = 20.0
+FULL_RATE = 50.0
+COLORS = {"baseline": "tab:blue", "proposed": "tab:orange", "nominal": "tab:blue"}
+FOOT_COLORS = {"nominal": "tab:blue", "baseline": "tab:orange", "proposed": "tab:green"}
+
+
+def register(subparsers) -> None:
+    s = subparsers.add_parser("reproduce", help="re-run the paper's experiments: tables and figures",
+                              description=__doc__.splitlines()[0])
+    s.add_argument("--out", default="out/reproduce", help="output directory")
+    s.add_argument("--quick", action="store_true", help=f"low rates for speed ({QUICK_RATE:g} Hz instead of "
+                                                        f"{FULL_RATE:g} Hz)")
+    s.add_argument("--rate", type=float, help="transcription rate [Hz] for every experiment (overrides --quick)")
+    s.add_argument("--only", nargs="+", choices=EXPERIMENTS, help="run only these experiments")
+    s.add_argument("--quiet", action="store_true", help="no progress lines")
+    s.set_defaults(func=_cmd_reproduce)
+
+
+def _cmd_reproduce(args: argparse.Namespace) -> int:
+    import os
+
+    # single-threaded OpenBLAS in IPOPT/MUMPS unless the caller chose: a second thread measured no
+    # faster on 2 cores and doubles the CPU time (read when the IPOPT plugin loads, at the first solve)
+    os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+    rate = args.rate or (QUICK_RATE if args.quick else FULL_RATE)
+    return reproduce(args.out, rate, args.only or EXPERIMENTS, None if args.quiet else _print)
+
+
+def _print(msg: str) -> None:
+    print(f"[reproduce] {msg}", flush=True)
+
+
+# ---- running --------------------------------------------------------------------------------------------
+def run_experiments(rate: float, which=EXPERIMENTS, progress=None) -> dict:
+    """{name: Experiment or list of them (wheel_lever: [wheel, lever]) or the error text}."""
+    from . import experiments as ex
+    from .robot import load_robot
+
+    robot = load_robot()
+    calls = {
+        "wheel_lever": lambda: [ex.wheel_lever("turn_wheel", rate_hz=rate, robot=robot, progress=progress),
+                                ex.wheel_lever("pull_lever", rate_hz=rate, robot=robot, progress=progress)],
+        "contact_switching": lambda: ex.contact_switching(rate_hz=rate, robot=robot, progress=progress),
+        "footstep": lambda: ex.footstep_optimisation(rate_hz=rate, robot=robot, progress=progress),
+        "rope_pull": lambda: ex.rope_pull(rate_hz=rate, robot=robot, progress=progress),
+    }
+    out = {}
+    for name in which:
+        t0 = time.perf_counter()
+        try:
+            out[name] = calls[name]()
+        except Exception as e:   # noqa: BLE001 - one failed experiment must not lose the others
+            out[name] = f"{type(e).__name__}: {e}\n{traceback.format_exc()}"
+            if progress:
+                progress(f"{name} failed: {type(e).__name__}: {e}")
+        if progress:
+            progress(f"{name} done in {time.perf_counter() - t0:.1f} s")
+    return out
+
+
+def reproduce(out_dir, rate: float, which=EXPERIMENTS, progress=_print) -> int:
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    t0 = time.perf_counter()
+    res = run_experiments(rate, which, progress)
+    files = write_outputs(out, res, rate, time.perf_counter() - t0)
+    if progress:
+        for f in files:
+            progress(f"wrote {f}")
+    ok = all(not isinstance(v, str) and all(e.success for e in (v if isinstance(v, list) else [v]))
+             for v in res.values())
+    if progress:
+        progress("all problems solved" if ok else "some problems were not solved (see results.md)")
+    return 0 if ok else 1
+
+
+# ---- outputs ----------------------------------------------------------------------------------------------
+def _plt():
+    import matplotlib
+
+    matplotlib.use("Agg", force=False)
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def _fmt(v, nd=1, unit: str = "", quantity: str = "") -> str:
+    if v is None:
+        return "–"
+    if isinstance(v, bool):
+        return "yes" if v else "no"
+    if isinstance(v, int):
+        return str(v)
+    if isinstance(v, float):
+        if math.isnan(v):
+            return "–"
+        if "residual" in quantity:
+            return f"{v:.1e}"
+        if unit in ("m", "m^2"):
+            return f"{v:.3f}"
+        return f"{v:.{nd}f}"
+    return str(v)
+
+
+def table_rows(res: dict) -> list[dict]:
+    """Flat rows (experiment, quantity, ours, paper, unit) for results.csv / results.md."""
+    rows = []
+
+    def add(exp, q, ours, paper=None, unit="N"):
+        rows.append({"experiment": exp, "quantity": q, "ours": ours, "paper": paper, "unit": unit})
+
+    for e in res.get("wheel_lever", []) if isinstance(res.get("wheel_lever"), list) else []:
+        m, p = e.metrics, e.paper
+        for who in ("baseline", "proposed"):
+            add(e.name, f"{who} SUF min", m.get(f"{who}_min"), p.get(f"{who}_min"))
+            add(e.name, f"{who} SUF max", m.get(f"{who}_max"), p.get(f"{who}_max"))
+            add(e.name, f"{who} SUF mean", m.get(f"{who}_mean"))
+        add(e.name, "mean increase (of the mean SUF)", m.get("increase_pct"), p.get("increase_pct"), "%")
+        add(e.name, "mean of per-point increases", m.get("mean_pointwise_increase_pct"), p.get("increase_pct"), "%")
+        add(e.name, "smallest per-point margin proposed - baseline", m.get("min_margin"), None)
+        add(e.name, "proposed >= baseline at every mesh point", m.get("dominates"), True, "")
+        for who in ("baseline", "proposed"):
+            r = e.runs[who]
+            add(e.name, f"{who} iterations", r.iterations, None, "")
+            add(e.name, f"{who} solve time", r.solve_s, None, "s")
+            add(e.name, f"{who} EoM residual / mg", r.checks.get("eom_rel"), None, "")
+    e = res.get("contact_switching")
+    if e is not None and not isinstance(e, str):
+        for who in ("baseline", "proposed"):
+            m = e.metrics.get(who, {})
+            add(e.name, f"{who} SUF before swing (mean)", m.get("before_mean"))
+            add(e.name, f"{who} SUF during swing (mean)", m.get("during_mean"))
+            add(e.name, f"{who} SUF after swing (mean)", m.get("after_mean"))
+            add(e.name, f"{who} drop when the foot lifts", m.get("drop"), "> 0 (Fig. 6)")
+            add(e.name, f"{who} swing foot force", m.get("swing_force"), 0.0)
+            add(e.name, f"{who} swing foot max height", m.get("swing_max_height"), None, "m")
+        c = e.metrics.get("comparison", {})
+        add(e.name, "mean increase proposed vs baseline", c.get("increase_pct"), "> 0 (Fig. 6)", "%")
+        add(e.name, "proposed >= baseline at every mesh point", c.get("dominates"), True, "")
+    e = res.get("footstep")
+    if e is not None and not isinstance(e, str):
+        for who in ("nominal", "baseline", "proposed"):
+            m = e.metrics.get(who, {})
+            add(e.name, f"{who} SUF (final pose)", m.get("suf_final"), e.paper.get(who))
+            add(e.name, f"{who} SUF (mean over the hold)", m.get("suf_hold_mean"), e.paper.get(who))
+            add(e.name, f"{who} largest foothold shift", m.get("foothold_shift_max"), None, "m")
+            add(e.name, f"{who} support polygon area", m.get("support_area"), None, "m^2")
+            add(e.name, f"{who} CoM distance from polygon centre", m.get("com_from_centre"), None, "m")
+    e = res.get("rope_pull")
+    if e is not None and not isinstance(e, str):
+        for who in ("baseline", "proposed"):
+            m = e.metrics.get(who, {})
+            add(e.name, f"{who} SUF mean (after the grasp)", m.get("suf_mean"))
+            add(e.name, f"{who} SUF mean, four feet down", m.get("support_mean"))
+            add(e.name, f"{who} SUF mean, one foot in the air", m.get("swing_mean"))
+            add(e.name, f"{who} steps with a dip below the support mean", m.get("dips_below_support_mean"),
+                f"{len(e.extra.get('steps', []))} (Fig. 8)", "")
+        c = e.metrics.get("comparison", {})
+        add(e.name, "mean increase proposed vs baseline", c.get("increase_pct"), None, "%")
+        add(e.name, "bucket lifted on the real robot", None, e.paper.get("lifted_kg"), "kg")
+    return rows
+
+
+def write_outputs(out: Path, res: dict, rate: float, wall_s: float) -> list[Path]:
+    files = []
+    (out / "trajectories").mkdir(exist_ok=True)
+    for name, v in res.items():
+        for e in (v if isinstance(v, list) else [v]):
+            if isinstance(e, str):
+                continue
+            for lab, r in e.runs.items():
+                if r.trajectory is not None:
+                    r.trajectory.save(out / "trajectories" / f"{e.name}_{lab}.npz")
+            files.append(_write_suf_csv(out / f"suf_{e.name}.csv", e))
+    if isinstance(res.get("wheel_lever"), list):
+        files.append(plot_wheel_lever(res["wheel_lever"], out / "fig4c_wheel_lever_suf.png"))
+    for key, fn, path in (("contact_switching", plot_contact_switching, "fig6_contact_switching.png"),
+                          ("rope_pull", plot_rope_pull, "fig8_rope_pull_suf.png"),
+                          ("footstep", plot_footsteps, "fig10_footsteps.png")):
+        if key in res and not isinstance(res[key], str):
+            files.append(fn(res[key], out / path))
+    rows = table_rows(res)
+    with open(out / "results.csv", "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=["experiment", "quantity", "ours", "paper", "unit"])
+        w.writeheader()
+        for r in rows:
+            w.writerow({k: (f"{v:.6g}" if isinstance(v, float) else v) for k, v in r.items()})
+    files.append(out / "results.csv")
+    files.append(_write_markdown(out / "results.md", res, rows, rate, wall_s))
+    with open(out / "results.json", "w") as f:
+        json.dump(_json_summary(res, rate, wall_s), f, indent=1, default=_jd)
+    files.append(out / "results.json")
+    return files
+
+
+def _jd(o):
+    import numpy as np
+
+    if isinstance(o, np.ndarray):
+        return o.tolist()
+    if isinstance(o, (np.floating, np.integer, np.bool_)):
+        return o.item()
+    return str(o)
+
+
+def _json_summary(res: dict, rate: float, wall_s: float) -> dict:
+    out = {"rate_hz": rate, "wall_s": wall_s, "experiments": {}}
+    for name, v in res.items():
+        for e in (v if isinstance(v, list) else [v]):
+            if isinstance(e, str):
+                out["experiments"][name] = {"error": e}
+                continue
+            out["experiments"][e.name] = {"metrics": e.metrics, "paper": e.paper, "settings": e.settings,
+                                          "extra": e.extra, "runs": {k: r.summary() for k, r in e.runs.items()},
+                                          "suf": {k: r.suf_values.tolist() for k, r in e.runs.items()},
+                                          "t": next(iter(e.runs.values())).t.tolist()}
+    return out
+
+
+def _write_suf_csv(path: Path, e) -> Path:
+    runs = [r for r in e.runs.values() if r.suf is not None]
+    with open(path, "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(["t"] + [f"suf_{r.label}" for r in runs] + [f"binding_{r.label}" for r in runs])
+        if runs:
+            for k in range(len(runs[0].t)):
+                w.writerow([f"{runs[0].t[k]:.6g}"] + [f"{r.suf_values[k]:.4f}" for r in runs]
+                           + [r.suf.binding[k] for r in runs])
+    return path
+
+
+def _write_markdown(path: Path, res: dict, rows: list[dict], rate: float, wall_s: float) -> Path:
+    lines = ["# RoLoMa: the paper's experiments re-run", "",
+             f"Transcription rate {rate:g} Hz; wall time {wall_s:.0f} s. SUF values are computed "
+             "independently on every returned trajectory (conic NLP 2, `robustness.suf_profile`), at the "
+             "gripper. Paper: Ferrolho et al. 2023 (ANYmal B + Kinova, Knitro); ours: example-robot-data "
+             "ANYmal B + Kinova j2s6s200, IPOPT.", ""]
+    titles = {"turn_wheel": "Sec. 4.3.1 / Fig. 4c: turning the hand wheel",
+              "pull_lever": "Sec. 4.3.2 / Fig. 4c: pulling the lever",
+              "contact_switching": "Sec. 4.5 / Fig. 6: making and breaking contacts (right-hind foot lifted)",
+              "footstep": "Sec. 5 / Fig. 9-10: contact location optimisation",
+              "rope_pull": "Sec. 4.6 / Fig. 8: rope pull while stepping backwards (static crawl)"}
+    by_exp: dict[str, list] = {}
+    for r in rows:
+        by_exp.setdefault(r["experiment"], []).append(r)
+    for name, v in res.items():
+        for e in (v if isinstance(v, list) else [v]):
+            if isinstance(e, str):
+                lines += [f"## {name}", "", "**failed**:", "", "```", e.strip()[-2000:], "```", ""]
+                continue
+            lines += [f"## {titles.get(e.name, e.name)}", ""]
+            st = e.settings
+            lines.append(f"Settings: start `{st.get('start')}`, SUF floor {st.get('floor')}, warm start "
+                         f"{st.get('warm')}. Solver status: " +
+                         ", ".join(f"{k} {r.status} ({r.iterations} it, {r.solve_s:.1f} s)" for k, r in e.runs.items()))
+            lines += ["", "| quantity | ours | paper | unit |", "|---|---|---|---|"]
+            for r in by_exp.get(e.name, []):
+                q, u = r["quantity"], r["unit"]
+                lines.append(f"| {q} | {_fmt(r['ours'], 1, u, q)} | {_fmt(r['paper'], 1, u, q)} | {u} |")
+            if e.paper.get("claim"):
+                lines += ["", f"Paper: {e.paper['claim']}."]
+            lines.append("")
+    path.write_text("\n".join(lines) + "\n")
+    return path
+
+
+def plot_wheel_lever(exps: list, path: Path) -> Path:
+    plt = _plt()
+    fig, axes = plt.subplots(1, len(exps), figsize=(6.0 * len(exps), 3.8), squeeze=False)
+    try:
+        for ax, e in zip(axes[0], exps):
+            for who in ("baseline", "proposed"):
+                r = e.runs[who]
+                if r.suf is None:
+                    continue
+                m = e.metrics
+                lab = f"{who} (ours: {m.get(who + '_min', math.nan):.0f}–{m.get(who + '_max', math.nan):.0f} N"
+                lab += f"; paper {e.paper[who + '_min']:.0f}–{e.paper[who + '_max']:.0f} N)" if e.paper else ")"
+                ax.plot(r.t, r.suf_values, color=COLORS[who], lw=2.0, label=lab)
+                if e.paper:
+                    ax.axhspan(e.paper[who + "_min"], e.paper[who + "_max"], color=COLORS[who], alpha=0.10)
+            inc = e.metrics.get("increase_pct")
+            ax.set_title(f"{e.name}: mean increase {_fmt(inc)} % (paper {_fmt(e.paper.get('increase_pct'), 0)} %)",
+                         fontsize=10)
+            ax.set_xlabel("time [s]")
+            ax.set_ylabel("SUF [N]")
+            ax.set_ylim(bottom=0.0)
+            ax.grid(True, alpha=0.3)
+            ax.legend(loc="lower right", fontsize=7)
+        fig.suptitle("Fig. 4c: SUF over time (shaded bands: the paper's ranges)", fontsize=10)
+        fig.tight_layout()
+        fig.savefig(path, dpi=120)
+    finally:
+        plt.close(fig)
+    return path
+
+
+def plot_contact_switching(e, path: Path) -> Path:
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(7.5, 3.8))
+    try:
+        t0, t1 = e.extra["swing_time"]
+        ax.axvspan(t0, t1, color="0.85", label=f"{e.extra['swing_foot']} foot in the air")
+        for who in ("baseline", "proposed"):
+            r = e.runs[who]
+            if r.suf is not None:
+                m = e.metrics.get(who, {})
+                ax.plot(r.t, r.suf_values, color=COLORS[who], lw=2.0,
+                        label=f"{who} ({'NLP 1' if who == 'baseline' else 'NLP 3'}): {m.get('before_mean', 0):.0f} → "
+                              f"{m.get('during_mean', 0):.0f} → {m.get('after_mean', 0):.0f} N")
+        ax.set_xlabel("time [s]")
+        ax.set_ylabel("SUF [N]")
+        ax.set_ylim(bottom=0.0)
+        ax.grid(True, alpha=0.3)
+        ax.legend(loc="lower right", fontsize=8)
+        ax.set_title("Fig. 6: SUF while a foot breaks and makes contact (mean before → during → after)",
+                     fontsize=10)
+        fig.tight_layout()
+        fig.savefig(path, dpi=120)
+    finally:
+        plt.close(fig)
+    return path
+
+
+def plot_rope_pull(e, path: Path) -> Path:
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(8.0, 3.8))
+    try:
+        for i, (a, b, leg) in enumerate(e.extra["step_times"]):
+            ax.axvspan(a, b, color="0.85", label="a foot in the air" if i == 0 else None)
+            ax.text(0.5 * (a + b), 2.0, leg, ha="center", va="bottom", fontsize=8)
+        gt = e.extra.get("grasp_knot")
+        for who in ("baseline", "proposed"):
+            r = e.runs.get(who)
+            if r is not None and r.suf is not None:
+                ax.plot(r.t, r.suf_values, color=COLORS[who], lw=2.0 if who == "proposed" else 1.3,
+                        ls="-" if who == "proposed" else "--", label=who)
+        if gt is not None:
+            r0 = next(iter(e.runs.values()))
+            ax.axvline(r0.t[gt], color="k", lw=0.8, ls=":", label="handle grasped")
+        ax.set_xlabel("time [s]")
+        ax.set_ylabel("SUF [N]")
+        ax.set_ylim(bottom=0.0)
+        ax.grid(True, alpha=0.3)
+        ax.legend(loc="lower right", fontsize=8)
+        ax.set_title("Fig. 8: SUF of the rope pull with a static crawl gait (dips while stepping)", fontsize=10)
+        fig.tight_layout()
+        fig.savefig(path, dpi=120)
+    finally:
+        plt.close(fig)
+    return path
+
+
+def plot_footsteps(e, path: Path) -> Path:
+    import numpy as np
+
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(6.5, 5.5))
+    try:
+        for who in ("nominal", "baseline", "proposed"):
+            d = e.extra.get(who)
+            if d is None:
+                continue
+            c = FOOT_COLORS[who]
+            poly = np.asarray(d["polygon"])
+            closed = np.vstack([poly, poly[:1]])
+            m = e.metrics.get(who, {})
+            ax.plot(closed[:, 0], closed[:, 1], "-", color=c, lw=1.5)
+            ax.plot(poly[:, 0], poly[:, 1], "o", color=c, ms=9, mfc="none", mew=2,
+                    label=f"{who}: SUF {m.get('suf_final', math.nan):.0f} N (paper {e.paper.get(who, math.nan):.0f} N)")
+            ax.plot(*d["com_xy"], "D", color=c, ms=8)
+        g = np.asarray(e.extra["given_footholds"])[:, :2]
+        box = e.settings.get("foothold_box", 0.15)
+        for p in g:
+            ax.add_patch(plt.Rectangle((p[0] - box, p[1] - box), 2 * box, 2 * box, fill=False, ls=":",
+                                       color="0.6", lw=0.8))
+        ax.plot([], [], "D", color="0.3", label="projected CoM")
+        if e.extra.get("target") is not None:
+            ax.plot(e.extra["target"][0], e.extra["target"][1], "*", color="k", ms=12,
+                    label=f"gripper target (z = {e.extra['target'][2]:.2f} m)")
+        ax.set_aspect("equal")
+        ax.set_xlabel("x [m]")
+        ax.set_ylabel("y [m]")
+        ax.grid(True, alpha=0.3)
+        ax.legend(loc="upper left", fontsize=8, bbox_to_anchor=(0.0, -0.12), ncol=1)
+        ax.set_title("Fig. 10: feet, support polygons and projected CoM (dotted: foothold boxes)", fontsize=10)
+        fig.tight_layout()
+        fig.savefig(path, dpi=120)
+    finally:
+        plt.close(fig)
+    return path
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(prog="roloma reproduce")
+    sub = p.add_subparsers(dest="command", required=True)
+    register(sub)
+    args = p.parse_args(["reproduce"] + list(sys.argv[1:] if argv is None else argv))
+    return int(args.func(args) or 0)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

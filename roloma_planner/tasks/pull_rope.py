@@ -1,0 +1,117 @@
+"""pull_rope: loco-manipulation — the gripper pulls a rope handle backwards along a line while the
+robot steps backwards with a prescribed static crawl gait (paper Sec. 4.6, Fig. 7-8).
+
+The task builds its own contact schedule: one foot swings at a time (order `gait`), each step lands
+`step_length` behind its previous foothold (along −x of the start base frame, flat ground), with
+four-foot support phases between steps for the CoM to move over the next support triangle.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pinocchio as pin
+
+from ..contacts import ContactSchedule
+from ..robot import RobotDescription
+from ..transcription import PlanningError, Problem
+from ..types import Pose
+from .base import Task, TaskContext
+
+LEGS = ("LF", "LH", "RF", "RH")
+
+
+def _yaw_rotation(q: np.ndarray) -> np.ndarray:
+    R0 = pin.Quaternion(np.asarray(q[3:7])).toRotationMatrix()
+    return pin.utils.rpyToMatrix(0.0, 0.0, math.atan2(R0[1, 0], R0[0, 0]))
+
+
+def step_times(params: dict) -> list[tuple[str, float, float]]:
+    """[(leg, lift-off [s], touch-down [s])] of every step, in order."""
+    out = []
+    t = float(params["first_step"])
+    sw, sup = float(params["swing_duration"]), float(params["support_duration"])
+    for _ in range(int(params["cycles"])):
+        for leg in params["gait"]:
+            out.append((leg, t, t + sw))
+            t += sw + sup
+    return out
+
+
+def crawl_schedule(robot: RobotDescription, q_start: np.ndarray, params: dict, n_intervals: int,
+                   duration: float) -> tuple[ContactSchedule, list[dict]]:
+    """The static crawl schedule (all feet in stance at q_start's footholds, then one swing per step)
+    and a list of the steps {leg, foot, start, end (intervals), foothold}."""
+    feet = robot.foot_positions(q_start)
+    back = _yaw_rotation(q_start) @ np.array([-1.0, 0.0, 0.0]) * float(params["step_length"])
+    sched = ContactSchedule.all_stance(n_intervals, feet, robot.mu)
+    current = feet.copy()
+    steps = []
+    for leg, t0, t1 in step_times(params):
+        f = robot.legs.index(leg)
+        k0, k1 = int(round(t0 / duration * n_intervals)), int(round(t1 / duration * n_intervals))
+        if k1 - k0 < 2:
+            raise PlanningError(f"step of {leg} at {t0:.2f}-{t1:.2f} s spans fewer than two intervals "
+                                f"at this rate; raise rate_hz or swing_duration")
+        new = current[f] + back
+        new[2] = current[f][2]
+        try:
+            sched = sched.with_swing(f, k0, k1, new)
+        except ValueError as e:
+            raise PlanningError(f"gait step {leg} [{t0:.2f}, {t1:.2f}] s: {e}") from None
+        current[f] = new
+        steps.append({"leg": leg, "foot": f, "start": k0, "end": k1, "t_start": t0, "t_end": t1,
+                      "foothold": new.tolist()})
+    return sched, steps
+
+
+class PullRope(Task):
+    name = "pull_rope"
+
+    def validate_params(self, params: dict) -> None:
+        super().validate_params(params)
+        gait = params["gait"]
+        if not isinstance(gait, (list, tuple)) or not gait or any(g not in LEGS for g in gait):
+            raise PlanningError(f"gait must be a list of legs out of {LEGS}, not {gait!r}")
+        if int(params["cycles"]) < 0:
+            raise PlanningError("cycles must be >= 0")
+        for key in ("swing_duration", "support_duration", "first_step"):
+            if not float(params[key]) > 0:
+                raise PlanningError(f"{key} must be > 0")
+        steps = step_times(params)
+        if steps and steps[-1][2] >= float(params["duration"]) - 1e-9:
+            raise PlanningError(f"the last step ends at {steps[-1][2]:.2f} s, after the motion "
+                                f"({params['duration']} s): lengthen duration or shorten the gait")
+        if not 0.0 <= float(params["step_length"]) <= 0.3:
+            raise PlanningError(f"step_length {params['step_length']} m outside 0..0.3 m")
+        if not 0.0 <= float(params["pull_distance"]) <= 1.0:
+            raise PlanningError(f"pull_distance {params['pull_distance']} m outside 0..1 m")
+        d = np.asarray(params["pull_direction_in_base"], dtype=float)
+        if d.shape != (3,) or not np.linalg.norm(d) > 0:
+            raise PlanningError("pull_direction_in_base must be a non-zero 3-vector")
+
+    def _line(self, ctx: TaskContext) -> np.ndarray:
+        d = _yaw_rotation(ctx.q_start) @ np.asarray(ctx.params["pull_direction_in_base"], dtype=float)
+        return d / np.linalg.norm(d)
+
+    def path(self, ctx: TaskContext, s: np.ndarray) -> np.ndarray:
+        """Handle positions [m, world]: start + s · pull_distance · direction."""
+        d = self._line(ctx) * float(ctx.params["pull_distance"])
+        return ctx.target.translation + np.asarray(s)[:, None] * d
+
+    def approach(self, ctx: TaskContext, s: np.ndarray):
+        a = ctx.params.get("approach_in_base")
+        if a is None:
+            return None
+        d = _yaw_rotation(ctx.q_start) @ np.asarray(a, dtype=float)
+        return np.tile(d / np.linalg.norm(d), (len(s), 1))
+
+    def problem(self, robot: RobotDescription, q_start: np.ndarray, target: Pose | None = None,
+                params: dict | None = None, objective: str = "baseline", start: str = "fixed") -> Problem:
+        pb = super().problem(robot, q_start, target, params, objective, start=start)
+        p = pb.task_params
+        sched, steps = crawl_schedule(robot, np.asarray(q_start, dtype=float), p, pb.n_intervals, pb.duration)
+        pb.schedule = sched
+        pb.swing_clearance = float(p["swing_clearance"])
+        pb.task_params = dict(p, steps=steps)
+        return pb

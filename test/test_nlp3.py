@@ -1,0 +1,221 @@
+"""NLP 3 (robust, max SUF): the paper's experiments at low rates, checked independently.
+
+Every SUF here is recomputed with `robustness.suf_profile` (conic NLP 2) on the returned trajectory,
+never taken from the NLP 3 variables; the physics with `verify.check_trajectory` (Pinocchio).
+"""
+import math
+import os
+
+# single-threaded OpenBLAS in IPOPT/MUMPS (read when the IPOPT plugin is first loaded): on 2 shared cores
+# a second thread gives no speed-up and doubles the CPU time (kernel spinning)
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
+import numpy as np  # noqa: E402
+import pytest  # noqa: E402
+
+from roloma_planner import experiments as ex  # noqa: E402
+from roloma_planner.robot import load_robot  # noqa: E402
+from roloma_planner.robustness import suf_profile  # noqa: E402
+from roloma_planner.trajectory import Trajectory  # noqa: E402
+from roloma_planner.verify import check_trajectory, frame_positions  # noqa: E402
+
+pytestmark = pytest.mark.timeout(300)
+RATE_MANIP = 25.0     # Hz, wheel and lever (100 intervals over 4 s)
+RATE_SWITCH = 20.0    # Hz, contact switching and footsteps
+SUF_TOL = 1e-2        # [N] per-point comparison tolerance (the SOCPs are solved to ~1e-6)
+
+
+@pytest.fixture(scope="module")
+def robot():
+    return load_robot()
+
+
+@pytest.fixture(scope="module")
+def wheel(robot):
+    e = ex.wheel_lever("turn_wheel", rate_hz=RATE_MANIP, start="free", floor=False, robot=robot)
+    assert e.success, {k: r.status for k, r in e.runs.items()}
+    return e
+
+
+@pytest.fixture(scope="module")
+def lever(robot):
+    e = ex.wheel_lever("pull_lever", rate_hz=RATE_MANIP, start="free", floor=False, robot=robot)
+    assert e.success, {k: r.status for k, r in e.runs.items()}
+    return e
+
+
+@pytest.fixture(scope="module")
+def switching(robot):
+    e = ex.contact_switching(rate_hz=RATE_SWITCH, robot=robot)
+    assert e.success, {k: r.status for k, r in e.runs.items()}
+    return e
+
+
+@pytest.fixture(scope="module")
+def footstep(robot):
+    e = ex.footstep_optimisation(rate_hz=RATE_SWITCH, robot=robot)
+    assert e.success, {k: r.status for k, r in e.runs.items()}
+    return e
+
+
+def _nlp1_checks(robot, traj):
+    chk = check_trajectory(robot, traj)
+    assert chk["eom_rel"] < 1e-6, chk
+    assert chk["stance_drift"] < 1e-3, chk
+    assert chk["friction_viol"] <= 1e-6, chk
+    assert chk["tau_viol"] <= 1e-6, chk
+    assert chk["v_viol"] <= 1e-6, chk
+    assert chk["ee_pos_err"] < 1e-3, chk
+    mu = traj.meta["mu"]
+    assert np.all(traj.lam[..., 2] >= -1e-9)
+    assert np.all(np.abs(traj.lam[..., :2]) <= mu / math.sqrt(2) * traj.lam[..., 2:3] + 1e-6)
+    assert np.all(np.abs(traj.tau) <= robot.tau_max + 1e-6)
+    assert np.allclose(traj.v[0], 0) and np.allclose(traj.v[-1], 0)
+    return chk
+
+
+def _task_local(robot, traj):
+    p = traj.meta["task_params"]
+    c, R = np.array(p["target_position"]), np.array(p["target_rotation"])
+    knots = [t["knot"] for t in traj.meta["ee_targets"]]
+    ee = frame_positions(robot, traj, robot.ee_frame)[knots]
+    return (ee - c) @ R, p
+
+
+def _independent_suf(robot, e):
+    b = suf_profile(robot, e.runs["baseline"].trajectory).suf
+    p = suf_profile(robot, e.runs["proposed"].trajectory).suf
+    return b, p
+
+
+def _assert_more_robust(b, p, min_increase_pct):
+    assert b.shape == p.shape
+    worst = int(np.argmin(p - b))
+    assert np.all(p >= b - SUF_TOL), f"proposed below baseline at mesh point {worst}: {p[worst]:.3f} < {b[worst]:.3f}"
+    inc = 100.0 * (p.mean() / b.mean() - 1.0)
+    assert inc >= min_increase_pct, f"mean SUF {b.mean():.1f} -> {p.mean():.1f} N (+{inc:.1f} %)"
+
+
+@pytest.mark.parametrize("name", ["wheel", "lever"])
+def test_proposed_suf_above_baseline_everywhere(robot, name, request):
+    e = request.getfixturevalue(name)
+    b, p = _independent_suf(robot, e)
+    _assert_more_robust(b, p, 15.0)
+    assert e.runs["proposed"].trajectory.meta["objective"] == "robust"
+    assert e.settings["floor"] is False                      # pure NLP 3: no per-point SUF floor
+
+
+def test_wheel_both_trajectories_physical_and_on_the_rim(robot, wheel):
+    for who in ("baseline", "proposed"):
+        traj = wheel.runs[who].trajectory
+        _nlp1_checks(robot, traj)
+        local, p = _task_local(robot, traj)
+        assert np.abs(local[:, 2]).max() < 1e-3, who
+        assert np.abs(np.linalg.norm(local[:, :2], axis=1) - p["radius"]).max() < 1e-3, who
+        ang = np.unwrap(np.arctan2(local[:, 1], local[:, 0]))
+        assert ang[-1] - ang[0] == pytest.approx(-2 * math.pi * p["revolutions"], abs=1e-3)
+
+
+def test_lever_both_trajectories_physical_and_on_the_arc(robot, lever):
+    for who in ("baseline", "proposed"):
+        traj = lever.runs[who].trajectory
+        _nlp1_checks(robot, traj)
+        local, p = _task_local(robot, traj)
+        assert np.abs(local[:, 2]).max() < 1e-3, who
+        assert np.abs(np.linalg.norm(local[:, :2], axis=1) - p["length"]).max() < 1e-3, who
+        ang = np.degrees(np.arctan2(local[:, 1], local[:, 0]))
+        assert ang[0] == pytest.approx(p["rest_angle_deg"], abs=0.2)
+        assert ang[-1] == pytest.approx(p["final_angle_deg"], abs=0.2)
+
+
+def test_contact_switching_suf_drops_in_swing_and_recovers(robot, switching):
+    k0, k1 = switching.extra["swing_intervals"]
+    first = switching.extra["reach_knot"]
+    b, p = _independent_suf(robot, switching)
+    for who, s in (("baseline", b), ("proposed", p)):
+        before, during, after = s[first:k0].mean(), s[k0:k1].mean(), s[k1:].mean()
+        assert during < before - 1.0 and during < after - 1.0, (who, before, during, after)
+    # the optimised trajectory is the more robust one, on average and while the foot is in the air
+    assert p.mean() > b.mean() + 1.0
+    assert p[k0:k1].mean() > b[k0:k1].mean() + 1.0
+
+
+def test_contact_switching_swing_foot_free_and_clear(robot, switching):
+    k0, k1 = switching.extra["swing_intervals"]
+    rh = robot.legs.index(switching.extra["swing_foot"])
+    clearance = switching.runs["baseline"].trajectory.meta["task_params"]["swing_clearance"]
+    for who in ("baseline", "proposed"):
+        traj = switching.runs[who].trajectory
+        chk = _nlp1_checks(robot, traj)
+        assert not traj.stance[k0:k1, rh].any() and traj.stance[:k0, rh].all() and traj.stance[k1:, rh].all()
+        assert np.abs(traj.lam[k0:k1, rh]).max() == 0.0                     # zero force in the air
+        assert chk["swing_force"] == 0.0
+        z = frame_positions(robot, traj, robot.foot_frames[rh])[:, 2]
+        assert z[(k0 + k1) // 2] >= clearance - 1e-6, who                     # clears the ground mid-swing
+        assert z[k0 + 1:k1].min() > 0.0, who                                 # never below it
+        assert np.abs(z[k1 + 1:]).max() < 1e-3, who                           # back on the ground
+        # the three stance feet carry the weight while the foot is up
+        others = [f for f in range(4) if f != rh]
+        assert traj.lam[k0:k1][:, others, 2].sum(axis=1).min() > 0.5 * robot.mass * 9.81
+
+
+def test_footstep_optimisation_more_robust_and_feet_moved(robot, footstep):
+    suf = {k: suf_profile(robot, r.trajectory).suf for k, r in footstep.runs.items()}
+    hold = footstep.extra["hold_knot"]
+    for k in ("nominal", "baseline"):
+        assert suf["proposed"][-1] > suf[k][-1] + 1.0, (k, suf["proposed"][-1], suf[k][-1])
+        assert suf["proposed"][hold:].mean() > suf[k][hold:].mean() + 1.0
+    given = np.asarray(footstep.extra["given_footholds"])
+    for k in ("baseline", "proposed"):
+        traj = footstep.runs[k].trajectory
+        _nlp1_checks(robot, traj)
+        fh = np.array([ph["foothold"] for ph in traj.meta["stance_phases"]])
+        assert np.linalg.norm(fh[:, :2] - given[:, :2], axis=1).max() > 0.01, k        # feet moved > 1 cm
+        # the feet really are at the optimised footholds (FK, not just the variables)
+        feet = np.stack([frame_positions(robot, traj, f)[-1] for f in robot.foot_frames])
+        assert np.abs(feet - fh).max() < 1e-3
+    nom = footstep.runs["nominal"].trajectory
+    _nlp1_checks(robot, nom)
+    np.testing.assert_allclose(nom.q[:, 7:19], np.tile(robot.q_standing[7:19], (len(nom.t), 1)), atol=1e-9)
+
+
+def test_raise_foot_and_pull_rope_schedules(robot):
+    from roloma_planner.tasks.pull_rope import PullRope
+    from roloma_planner.tasks.raise_foot import RaiseFoot
+
+    pb = RaiseFoot().problem(robot, robot.q_standing, params={"rate_hz": 20.0})
+    k0, k1 = pb.task_params["swing_intervals"]
+    st = pb.schedule.stance()
+    rh = robot.legs.index("RH")
+    assert (k0, k1) == (20, 36) and not st[k0:k1, rh].any() and st[:, [0, 1, 2]].all()
+    assert all(np.allclose(t.position, pb.ee_targets[0].position) for t in pb.ee_targets)
+
+    pb = PullRope().problem(robot, robot.q_standing, params={"rate_hz": 20.0})
+    st = pb.schedule.stance()
+    assert st.sum(axis=1).min() == 3                                   # one foot at a time
+    steps = pb.task_params["steps"]
+    assert [s["leg"] for s in steps] == ["RH", "RF", "LH", "LF"]
+    feet0 = robot.foot_positions(robot.q_standing)
+    for s in steps:
+        assert not st[s["start"]:s["end"], s["foot"]].any()
+        shift = np.asarray(s["foothold"]) - feet0[s["foot"]]
+        np.testing.assert_allclose(shift, [-pb.task_params["step_length"], 0.0, 0.0], atol=1e-12)
+    pts = np.array([t.position for t in pb.ee_targets])
+    d = pts[-1] - pts[0]
+    np.testing.assert_allclose(d, [-pb.task_params["pull_distance"], 0.0, 0.0], atol=1e-9)   # pulled backwards
+    assert np.all(np.diff(pts[:, 0]) <= 1e-12)
+
+
+def test_cli_plan_robust_writes_npz(tmp_path, robot):
+    from roloma_planner.cli import main
+
+    out = tmp_path / "robust.npz"
+    assert main(["plan", "reach_point", "--objective", "robust", "--rate", "10", "--quiet", "--out", str(out)]) == 0
+    traj = Trajectory.load(out)
+    assert traj.meta["objective"] == "robust"
+    assert len(traj.meta["nlp3"]["rho"]) == traj.n_intervals
+    assert "baseline" in traj.meta and len(traj.meta["baseline"]["suf"]) == len(traj.t)
+    assert traj.meta["checks"]["eom_rel"] < 1e-6
+    # the robust plan (with the planner's default SUF floor) is never less robust than its baseline
+    s = suf_profile(robot, traj).suf
+    assert np.all(s >= np.asarray(traj.meta["baseline"]["suf"]) - SUF_TOL)
