@@ -34,5 +34,6 @@ nlp3:
     acceptable_tol: 1.0e-4
     acceptable_iter: 10
     max_iter: 1000
-    mu_strategy: adaptive
+    mu_strategy: monotone     # NLP 3 is warm-started near the optimum, inside the cones: adaptive took
+    mu_init: 1.0e-5           # 770-1000 iterations on the lever, monotone from a small mu 21-46
     hessian_approximation: exact

@@ -58,8 +58,9 @@ class ProcessGroup:
         self.echo = echo
         self.procs: list[ManagedProcess] = []
 
-    def start(self, name: str, argv: list[str], cwd: str | None = None) -> ManagedProcess:
-        popen = subprocess.Popen(argv, env=self.env, cwd=cwd, stdout=subprocess.PIPE,
+    def start(self, name: str, argv: list[str], cwd: str | None = None, env: dict | None = None) -> ManagedProcess:
+        """Start `argv` (its own session, output pumped with the name as prefix); `env` adds variables."""
+        popen = subprocess.Popen(argv, env={**self.env, **(env or {})}, cwd=cwd, stdout=subprocess.PIPE,
                                  stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL, text=True,
                                  start_new_session=True, bufsize=1)
         mp = ManagedProcess(name, popen)
@@ -77,11 +78,11 @@ class ProcessGroup:
         self.procs.append(mp)
         return mp
 
-    def start_python(self, name: str, module_or_script: str, *args: str) -> ManagedProcess:
+    def start_python(self, name: str, module_or_script: str, *args: str, env: dict | None = None) -> ManagedProcess:
         """Run `python -m module` (or a script path ending in .py) with the current interpreter."""
         argv = [sys.executable]
         argv += [module_or_script] if module_or_script.endswith(".py") else ["-m", module_or_script]
-        return self.start(name, argv + list(args))
+        return self.start(name, argv + list(args), env=env)
 
     def wait_for_line(self, mp: ManagedProcess, text: str, timeout: float) -> bool:
         """True once a line containing `text` was printed; False on timeout or exit."""

@@ -108,7 +108,7 @@ def test_tasks_succeed_and_execute(system):
 
 
 def test_reference_stream_rate_and_gaps(system):
-    bag, results, _ = system
+    bag, results, lines = system
     refs = [m for _, _, m in _msgs(bag, ["/roloma/reference"])]
     by_traj = {}
     for m in refs:
@@ -120,7 +120,8 @@ def test_reference_stream_rate_and_gaps(system):
         dt = np.diff(stamps)
         rate = (len(stamps) - 1) / (stamps[-1] - stamps[0])
         assert 396.0 <= rate <= 404.0, rate
-        assert dt.max() < 0.010, dt.max()
+        streamer = [l for l in lines if "roloma_streamer" in l and "samples at" in l]
+        assert dt.max() < 0.010, (dt.max(), streamer)
 
 
 def test_wheel_turned_mode_sequence_no_fall(system):

@@ -29,6 +29,8 @@ def launch(headless: bool = True, record: str | None = None, config: str = "syst
     env = isolated_ros_env(system_domain(cfg))
     if headless:
         env.setdefault("MUJOCO_GL", "egl")
+    # single-threaded BLAS in IPOPT/MUMPS: on two shared cores a second thread only doubles the CPU time
+    env.setdefault("OPENBLAS_NUM_THREADS", "1")
     group = ProcessGroup(env, echo=sys.stdout)
     stop = {"flag": False}
 
@@ -48,8 +50,11 @@ def launch(headless: bool = True, record: str | None = None, config: str = "syst
             if not group.wait_for_line(rec, "recording to", 30):
                 raise RuntimeError("recorder did not start")
         sim = group.start_python("sim", "roloma_sim.node", "--ros-args", "-p", "realtime:=true", *sim_args)
+        # asynchronous DDS writes: publish() hands the sample to FastDDS's sender thread and returns, so a
+        # slow reader (the recorder) cannot delay the next 2.5 ms tick
         streamer = group.start_python("streamer", "roloma_planner.ros.streamer", "--ros-args",
-                                      "-p", f"config:={config}")
+                                      "-p", f"config:={config}",
+                                      env={"RMW_FASTRTPS_PUBLICATION_MODE": "ASYNCHRONOUS"})
         planner = group.start_python("planner", "roloma_planner.ros.planner_node", "--ros-args",
                                      "-p", f"config:={config}")
         procs += [sim, streamer, planner]
