@@ -35,7 +35,7 @@ from typing import Sequence
 import mujoco
 import numpy as np
 
-GRASP_TOLERANCE = 0.03   # [m]
+GRASP_TOLERANCE = 0.05     # [m] capture range of the gripper: a handle this close is grasped
 
 # Contact bits: structural prop geoms behave like the environment (collide with robot, floor, props).
 _RGBA = {"metal": [0.55, 0.57, 0.6, 1.0], "red": [0.75, 0.12, 0.1, 1.0], "yellow": [0.9, 0.75, 0.1, 1.0],

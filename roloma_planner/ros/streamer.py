@@ -34,6 +34,8 @@ LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL, relia
                      history=HistoryPolicy.KEEP_LAST)
 
 
+GRASP_RETRY_S = 0.4     # [s] keep asking for the grasp this long after the end of the reach phase
+
 # reliable: the controller and the recorder get every sample (best effort lost ~10 % at the recorder)
 # depth: a reliable KEEP_LAST writer drops unacknowledged samples beyond it; 2000 = 5 s of stream covers a
 # recorder that falls behind on a busy machine
@@ -118,6 +120,9 @@ class Streamer(Node):
         gc.disable()                   # no collector pauses inside the 2.5 ms cycle
         late_max = pub_max = 0.0
         sent = 0
+        grasp_fut = None
+        grasped = False
+        retry_until = grasp_at + int(GRASP_RETRY_S * self.rate)
         t0 = time.perf_counter()
         try:
             for i, msg in enumerate(msgs):
@@ -129,8 +134,14 @@ class Streamer(Node):
                 self.pub_ref.publish(msg)
                 pub_max = max(pub_max, time.perf_counter() - now)
                 sent += 1
-                if i == grasp_at:
-                    self.cli_grasp.call_async(Trigger.Request())
+                # grasp at the end of the reach phase; while the gripper is still a little off the handle
+                # the simulator refuses, so ask again every 20 ms for GRASP_RETRY_S
+                if grasp_at >= 0 and not grasped and grasp_at <= i <= retry_until:
+                    if grasp_fut is not None and grasp_fut.done():
+                        grasped = bool(grasp_fut.result() and grasp_fut.result().success)
+                        grasp_fut = None
+                    if not grasped and grasp_fut is None and (i - grasp_at) % 8 == 0:
+                        grasp_fut = self.cli_grasp.call_async(Trigger.Request())
                 delay = t0 + (i + 1) / self.rate - time.perf_counter()
                 if delay > 0:
                     time.sleep(delay)
@@ -140,7 +151,7 @@ class Streamer(Node):
                 self.cli_release.call_async(Trigger.Request())
             state = "done" if sent == n else "aborted"
             self._status(state, trajectory_id=tid, samples=sent, late_max_ms=late_max * 1e3,
-                         publish_max_ms=pub_max * 1e3)
+                         publish_max_ms=pub_max * 1e3, grasped=grasped if grasp_at >= 0 else None)
             self.get_logger().info(f"{state} {tid}: {sent}/{n} samples at {self.rate:.0f} Hz, latest wake-up "
                                    f"{late_max * 1e3:.1f} ms, longest publish {pub_max * 1e3:.1f} ms")
 
@@ -149,6 +160,12 @@ def main(argv: list[str] | None = None) -> int:
     from .runtime import run_node
 
     sys.setswitchinterval(0.0005)      # the streaming thread gets the GIL back within 0.5 ms
+    # real-time scheduling for the whole process before rclpy starts its threads (they inherit it): the
+    # DDS threads whose locks publish() takes must not be pre-empted by the simulator or the recorder
+    try:
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(5))
+    except (AttributeError, PermissionError, OSError):
+        pass
     return run_node(Streamer, argv, on_stop=lambda n: n.stop.set())
 
 if __name__ == "__main__":
