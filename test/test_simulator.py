@@ -190,7 +190,7 @@ def test_props_grasp_release_and_mocap(robot):
     noisy = sim.mocap()["lever"].position
     assert 0 < np.linalg.norm(noisy - target.translation) < 0.02
     # nothing within reach: grasp refused; the lever handle is 30+ cm from the parked/standing gripper
-    ok, msg = sim.grasp()
+    ok, msg = sim.grasp(prop="lever")
     assert not ok and "cm from the gripper" in msg
     # the lever rests against its stop under its spring; the bucket hangs on its rope
     sim.run(1.0)
