@@ -22,22 +22,29 @@ PAPER = {  # Ferrolho et al. 2023, Table 1 (Apple M1, Knitro) and Table 2 (100 H
 }
 
 
-def run(rates, runs, seed, solver=None, options=None, quiet=False):
+def valve_setup(runs: int, seed: int):
+    """(robot, task, wheel target Pose, base offsets [(x, y, yaw)]) of the valve benchmarks: the wheel at
+    its nominal pose, the robot moved by ±5 cm in x and y and ±10° in yaw (shared with bench_nlp3)."""
     import pinocchio as pin
 
     from roloma_planner.robot import load_robot
     from roloma_planner.tasks import get_task
-    from roloma_planner.transcription import solve
     from roloma_planner.types import Pose
 
     robot = load_robot()
     task = get_task("turn_wheel")
-    q_nom = robot.q_standing
-    wheel = task.default_target(robot, q_nom, task.resolve_params({}))
+    wheel = task.default_target(robot, robot.q_standing, task.resolve_params({}))
     target = Pose(wheel.translation, pin.Quaternion(wheel.rotation).coeffs())
     rng = np.random.default_rng(seed)
     offsets = [(rng.uniform(-0.05, 0.05), rng.uniform(-0.05, 0.05), math.radians(rng.uniform(-10, 10)))
                for _ in range(runs)]
+    return robot, task, target, offsets
+
+
+def run(rates, runs, seed, solver=None, options=None, quiet=False):
+    from roloma_planner.transcription import solve
+
+    robot, task, target, offsets = valve_setup(runs, seed)
     rows = []
     for rate in rates:
         times, iters, builds, ok = [], [], [], 0

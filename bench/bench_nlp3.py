@@ -28,7 +28,6 @@ import re
 import statistics
 import tempfile
 
-import numpy as np
 
 PAPER = {  # Ferrolho et al. 2023, Table 1 (Apple M1, Knitro; iterations in parentheses) and Table 2 (100 Hz)
     50.0: {"mean_s": 26.0, "iterations": 1500},
@@ -79,22 +78,12 @@ def run(rates, runs, seed, start="fixed", floor=True, ipopt=None, quiet=False):
     import copy
     import time
 
-    import pinocchio as pin
-
     from roloma_planner.planner import solve_robust
-    from roloma_planner.robot import load_robot
-    from roloma_planner.tasks import get_task
     from roloma_planner.transcription import solve
-    from roloma_planner.types import Pose
 
-    robot = load_robot()
-    task = get_task("turn_wheel")
-    q_nom = robot.q_standing
-    wheel = task.default_target(robot, q_nom, task.resolve_params({}))
-    target = Pose(wheel.translation, pin.Quaternion(wheel.rotation).coeffs())
-    rng = np.random.default_rng(seed)
-    offsets = [(rng.uniform(-0.05, 0.05), rng.uniform(-0.05, 0.05), math.radians(rng.uniform(-10, 10)))
-               for _ in range(runs)]
+    from .bench_nlp1 import valve_setup
+
+    robot, task, target, offsets = valve_setup(runs, seed)
     rows = []
     tmpdir = tempfile.mkdtemp(prefix="roloma_bench_nlp3_")
     for rate in rates:
