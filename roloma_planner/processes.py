@@ -4,6 +4,7 @@ No rclpy here: this module only prepares environments and manages child processe
 """
 from __future__ import annotations
 
+import contextlib
 import os
 import signal
 import subprocess
@@ -12,6 +13,69 @@ import threading
 import time
 from dataclasses import dataclass, field
 from typing import IO
+
+
+def realtime(priority: int) -> str:
+    """Give the calling thread (and the threads it starts later) SCHED_FIFO `priority`; where that is not
+    permitted (no CAP_SYS_NICE, or a container without a real-time budget) fall back to the highest
+    CFS priority allowed. ROLOMA_REALTIME=0 skips both. Returns what was obtained, for the log."""
+    if os.environ.get("ROLOMA_REALTIME", "1") == "0":
+        return "normal (ROLOMA_REALTIME=0)"
+    try:
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
+        return f"SCHED_FIFO {priority}"
+    except (AttributeError, PermissionError, OSError) as e:
+        why = e.strerror if isinstance(e, OSError) else str(e)
+    try:
+        os.setpriority(os.PRIO_PROCESS, 0, -10)      # per thread on Linux
+        return f"nice -10 (SCHED_FIFO refused: {why})"
+    except (AttributeError, PermissionError, OSError):
+        return f"normal (SCHED_FIFO refused: {why}; nice -10 refused)"
+
+
+@contextlib.contextmanager
+def realtime_children(priority: int = 1):
+    """Threads started inside the block (DDS's: wrap `rclpy.init` and the first node's creation, where
+    rmw_fastrtps creates the participant) get SCHED_FIFO `priority`; the
+    calling thread gets its old scheduling back afterwards. Why: FastDDS's shared-memory ports are
+    guarded by inter-process mutexes that a reader's receive thread holds while it takes a sample; a
+    reader pre-empted there (the recorder, the simulator under load) blocked the real-time streamer's
+    publish() for 10-35 ms. At FIFO 1 those threads are never pre-empted by ordinary work, yet stay
+    below the streamer (5/10). Where real-time scheduling is refused this does nothing."""
+    switched = False
+    if os.environ.get("ROLOMA_REALTIME", "1") != "0":
+        try:
+            old_policy, old_param = os.sched_getscheduler(0), os.sched_getparam(0)
+            old_nice = os.getpriority(os.PRIO_PROCESS, 0)
+            os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
+            switched = True
+        except (AttributeError, PermissionError, OSError):
+            pass
+    try:
+        yield switched
+    finally:
+        if switched:
+            os.sched_setscheduler(0, old_policy, old_param)
+            os.setpriority(os.PRIO_PROCESS, 0, old_nice)
+
+
+def background(policy: str, nice: int = 10) -> str:
+    """Mark the calling thread (and the threads it starts later) as background work, which needs no
+    privilege: "batch" (SCHED_BATCH: CPU-bound work that never pre-empts a waking thread; the planner's
+    solves) or "nice" (niceness `nice`: ~1/10 of the CPU share at 10; the recorder, whose reader queues
+    are deep). A waking time-critical thread (the 400 Hz streamer, the simulator) then gets the CPU
+    first, also where real-time scheduling is refused. (SCHED_IDLE starved the recorder's DDS threads so
+    much that readers matched late and samples were lost.) Returns what was set, for the log."""
+    try:
+        if policy == "batch":
+            os.sched_setscheduler(0, os.SCHED_BATCH, os.sched_param(0))
+            return "SCHED_BATCH"
+        if policy == "nice":
+            os.setpriority(os.PRIO_PROCESS, 0, int(nice))      # per thread on Linux
+            return f"nice {int(nice)}"
+    except (AttributeError, PermissionError, OSError) as e:
+        return f"normal ({policy} refused: {e})"
+    raise ValueError(f"unknown policy '{policy}' (batch | nice)")
 
 
 def isolated_ros_env(domain_id: int, base: dict | None = None) -> dict:
@@ -33,6 +97,27 @@ def isolated_ros_env(domain_id: int, base: dict | None = None) -> dict:
 def free_domain_id(seed: int | None = None) -> int:
     """A domain id in 30..99 derived from the pid (distinct for concurrent test runs)."""
     return 30 + ((os.getpid() if seed is None else seed) % 70)
+
+
+def _terminate_with_parent():
+    """A preexec_fn that has the kernel send the child SIGTERM when its parent dies (Linux
+    PR_SET_PDEATHSIG): a test run killed outright (SIGKILL, a closed pipe) leaves no system running.
+    The signal follows the parent *thread* that started the child: start groups from a long-lived
+    thread. None where prctl is unavailable."""
+    try:
+        import ctypes
+
+        prctl = ctypes.CDLL(None, use_errno=True).prctl      # resolved here, not in the forked child
+    except (OSError, AttributeError):
+        return None
+    parent = os.getpid()
+
+    def preexec() -> None:
+        prctl(1, int(signal.SIGTERM))      # PR_SET_PDEATHSIG
+        if os.getppid() != parent:         # the parent died before prctl took effect
+            os._exit(1)
+
+    return preexec
 
 
 @dataclass
@@ -61,17 +146,23 @@ class ProcessGroup:
     def start(self, name: str, argv: list[str], cwd: str | None = None, env: dict | None = None) -> ManagedProcess:
         """Start `argv` (its own session, output pumped with the name as prefix); `env` adds variables."""
         popen = subprocess.Popen(argv, env={**self.env, **(env or {})}, cwd=cwd, stdout=subprocess.PIPE,
-                                 stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL, text=True,
-                                 start_new_session=True, bufsize=1)
+                                 stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL, text=True, errors="replace",
+                                 start_new_session=True, bufsize=1, preexec_fn=_terminate_with_parent())
         mp = ManagedProcess(name, popen)
 
         def pump() -> None:
+            # keeps reading whatever happens to the echo (a closed terminal or pipe): a child whose output
+            # is no longer read blocks as soon as the pipe is full
             assert popen.stdout is not None
+            echo = self.echo
             for line in popen.stdout:
                 mp.lines.append(line.rstrip("\n"))
-                if self.echo is not None:
-                    self.echo.write(f"[{name}] {line}")
-                    self.echo.flush()
+                if echo is not None:
+                    try:
+                        echo.write(f"[{name}] {line}")
+                        echo.flush()
+                    except (OSError, ValueError):
+                        echo = None
 
         mp._thread = threading.Thread(target=pump, daemon=True)
         mp._thread.start()

@@ -12,7 +12,7 @@ Published (names relative to the node's namespace unless absolute):
                                                     every control tick (400 Hz) or `joint_state_rate_hz`
   /roloma/odom             nav_msgs/Odometry        base pose (frame `world`, child `base`), twist in the
                                                     base frame, at the joint-state rate
-  /clock                   rosgraph_msgs/Clock      sim time, at the joint-state rate
+  /clock                   rosgraph_msgs/Clock      sim time, `clock_rate_hz` (100 Hz)
   /roloma/mode             std_msgs/String          "teleop" | "autonomous"; latched (transient local)
   /roloma/mocap/<prop>/pose          geometry_msgs/PoseStamped  target frame in `world`
   /roloma/mocap/<prop>/pose_in_base  geometry_msgs/PoseStamped  target frame in `base` (`mocap_rate_hz`)
@@ -82,7 +82,8 @@ class SimNode(Node):
     def __init__(self, **overrides):
         super().__init__("roloma_sim", automatically_declare_parameters_from_overrides=False)
         P = {"task": "turn_wheel", "physics_rate_hz": 1000.0, "control_rate_hz": 0.0,
-             "joint_state_rate_hz": 0.0, "mocap_rate_hz": 100.0, "status_rate_hz": 10.0,
+             "joint_state_rate_hz": 0.0, "mocap_rate_hz": 50.0, "status_rate_hz": 10.0,
+             "clock_rate_hz": 100.0,
              "mocap_noise_position": 0.0, "mocap_noise_rotation": 0.0, "realtime": True,
              "real_time_factor": 1.0, "initial_mode": "", "reference_topic": "/roloma/reference",
              "joy_topic": "/joy", "controller_config": "controller", "seed": 0, "props": True,
@@ -109,6 +110,7 @@ class SimNode(Node):
         js_hz = float(g("joint_state_rate_hz")) or ctrl_hz
         self.js_every = max(1, int(round(ctrl_hz / js_hz)))
         self.mocap_every = max(1, int(round(ctrl_hz / max(float(g("mocap_rate_hz")), 1e-3))))
+        self.clock_every = max(1, int(round(ctrl_hz / max(float(g("clock_rate_hz")), 1e-3))))
         self.status_every = max(1, int(round(ctrl_hz / max(float(g("status_rate_hz")), 1e-3))))
         self.publish_clock = bool(g("publish_clock"))
         # ---- publishers ----------------------------------------------------------------------------------
@@ -212,8 +214,8 @@ class SimNode(Node):
             tl.x, tl.y, tl.z = (float(x) for x in v[:3])
             ta.x, ta.y, ta.z = (float(x) for x in v[3:6])
             self.pub_odom.publish(od)
-            if self.publish_clock:
-                self.pub_clock.publish(Clock(clock=stamp))
+        if self.publish_clock and n % self.clock_every == 0:
+            self.pub_clock.publish(Clock(clock=stamp))
         if n % self.mocap_every == 0:
             for name, mp in sim.mocap().items():
                 pw, pb = self.pub_mocap[name]
@@ -335,7 +337,8 @@ def main(argv: list[str] | None = None) -> int:
         node.stop()
         return 1 if failed else 0
 
-    return run_node(SimNode, argv, on_start=lambda n: n.start(), on_stop=stop)
+    # DDS threads real-time: the 400 Hz references reach the controller through them
+    return run_node(SimNode, argv, on_start=lambda n: n.start(), on_stop=stop, realtime_dds=True)
 
 if __name__ == "__main__":
     sys.exit(main())

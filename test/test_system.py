@@ -120,8 +120,10 @@ def test_reference_stream_rate_and_gaps(system):
         dt = np.diff(stamps)
         rate = (len(stamps) - 1) / (stamps[-1] - stamps[0])
         assert 396.0 <= rate <= 404.0, rate
-        streamer = [l for l in lines if "roloma_streamer" in l and "samples at" in l]
-        assert dt.max() < 0.010, (dt.max(), streamer)
+        # on failure, say where the gap was and what the streamer measured itself (lateness, scheduling)
+        done = [json.loads(m.data) for _, _, m in _msgs(bag, ["/roloma/streamer/status"])]
+        done = [d for d in done if d.get("trajectory_id") == tid and d["state"] in ("done", "aborted")]
+        assert dt.max() < 0.010, (f"gap {dt.max() * 1e3:.1f} ms after sample {int(dt.argmax())}/{len(dt)}", done)
 
 
 def test_wheel_turned_mode_sequence_no_fall(system):

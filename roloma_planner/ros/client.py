@@ -18,6 +18,9 @@ def _init(domain: int | None):
     return rclpy, ctx
 
 
+PLANNER_GONE_S = 5.0     # [s] the task service absent this long while waiting for its answer: planner died
+
+
 def call_task(task: str, target=None, objective: str = "baseline", execute: bool = True, duration: float = 0.0,
               rate_hz: float = 0.0, params: dict | None = None, wait: bool = False, timeout: float = 600.0,
               domain: int | None = None) -> dict:
@@ -49,8 +52,14 @@ def call_task(task: str, target=None, objective: str = "baseline", execute: bool
         req = TaskRequest(task, target, duration, rate_hz, objective, execute, params or {})
         fut = client.call_async(task_request_to_msg(req))
         deadline = time.monotonic() + timeout
+        gone_since = None
         while not fut.done() and time.monotonic() < deadline:
             ex.spin_once(timeout_sec=0.1)
+            # a planner that died mid-request never answers: give up after it has been gone for a while
+            gone_since = None if client.service_is_ready() else (gone_since or time.monotonic())
+            if gone_since is not None and time.monotonic() - gone_since > PLANNER_GONE_S:
+                return {"success": False, "reason": f"the planner went away (no {client.service_name} service for "
+                                                    f"{PLANNER_GONE_S:.0f} s) before it answered"}
         if not fut.done():
             return {"success": False, "reason": f"no response within {timeout} s"}
         res = task_result_from_msg(fut.result()).__dict__

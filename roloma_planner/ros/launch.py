@@ -16,6 +16,9 @@ from pathlib import Path
 from ..config import load_config
 from ..processes import ProcessGroup, isolated_ros_env
 
+RECORDER_READY_S = 30.0   # [s] wait at most this long for the recorder to subscribe to the state topics
+STREAMER_DDS_ENV = {"RMW_FASTRTPS_PUBLICATION_MODE": "ASYNCHRONOUS"}
+
 
 def system_domain(cfg: dict | None = None) -> int:
     cfg = cfg if cfg is not None else load_config("system")
@@ -50,17 +53,31 @@ def launch(headless: bool = True, record: str | None = None, config: str = "syst
             if not group.wait_for_line(rec, "recording to", 30):
                 raise RuntimeError("recorder did not start")
         sim = group.start_python("sim", "roloma_sim.node", "--ros-args", "-p", "realtime:=true", *sim_args)
-        # asynchronous DDS writes: publish() hands the sample to FastDDS's sender thread and returns, so a
-        # slow reader (the recorder) cannot delay the next 2.5 ms tick
+        # asynchronous DDS writes: publish() hands the sample to FastDDS's sender thread and returns.
+        # (UDP-only for the streamer was tried: publish() no longer blocked, but lost datagrams left the
+        # simulator without samples for up to 0.5 s until reliable repair; shared memory stays.)
         streamer = group.start_python("streamer", "roloma_planner.ros.streamer", "--ros-args",
-                                      "-p", f"config:={config}",
-                                      env={"RMW_FASTRTPS_PUBLICATION_MODE": "ASYNCHRONOUS"})
+                                      "-p", f"config:={config}", env=STREAMER_DDS_ENV)
         planner = group.start_python("planner", "roloma_planner.ros.planner_node", "--ros-args",
                                      "-p", f"config:={config}")
         procs += [sim, streamer, planner]
         for p, text in ((planner, "planner ready"), (streamer, "streamer ready"), (sim, "ready")):
             if not group.wait_for_line(p, text, ready_timeout):
                 raise RuntimeError(f"{p.name} did not become ready:\n" + "\n".join(p.lines[-20:]))
+        if record:
+            # "ready" includes the recorder: the system's state topics are subscribed (and the latched mode
+            # received) before anyone can change them
+            T = cfg["topics"]
+            wanted = [f"recording {T[k]} " for k in ("mode", "joint_states", "odom", "reference", "planner_status")]
+            deadline = time.monotonic() + RECORDER_READY_S
+            while not stop["flag"] and rec.alive() and time.monotonic() < deadline:
+                if all(any(w in line for line in rec.lines) for w in wanted):
+                    break
+                time.sleep(0.05)
+            else:
+                if not stop["flag"]:
+                    missing = [w.split()[1] for w in wanted if not any(w in line for line in rec.lines)]
+                    print(f"[launch] warning: the recorder has not subscribed to {missing} yet", flush=True)
         print("[launch] system ready", flush=True)
         while not stop["flag"]:
             dead = [p for p in procs if not p.alive()]

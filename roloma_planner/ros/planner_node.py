@@ -9,7 +9,9 @@ Services (names from config/system.yaml):
   /roloma/analyze    roloma_msgs/AnalyzeTrajectory   SUF of the last (or a given .npz) trajectory
 Published: SolverProgress while solving; after a successful solve the JointTrajectory, SufProfile and
 SUF sphere MarkerArray (all latched); during execution a 400 Hz JointReference stream; a latched
-JSON status. Subscribed: joint states + odometry (start state), mocap poses (targets), the mode.
+JSON status. Subscribed: the mode and the streamer's status; while a request is prepared only, joint
+states + odometry (start state) and the mocap poses (targets). Runs SCHED_BATCH: solves yield the CPU to the
+400 Hz streamer and the simulator.
 
 Requests are validated before anything else; a request while another plans or executes, an unknown
 task, NaN or a non-unit quaternion, an unreachable target, a robot that is not at rest, or a solver
@@ -18,6 +20,7 @@ failure returns success=false with the reason; nothing is executed from a failed
 """
 from __future__ import annotations
 
+import contextlib
 import json
 import math
 import threading
@@ -26,10 +29,11 @@ import uuid
 from concurrent.futures import Future, ThreadPoolExecutor
 
 import numpy as np
+import rclpy
 from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Odometry
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
-from rclpy.executors import MultiThreadedExecutor
+from rclpy.executors import MultiThreadedExecutor, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from roloma_msgs.msg import SolverProgress, SufProfile, WholeBodyTrajectory
@@ -78,15 +82,9 @@ class PlannerNode(Node):
         self.stream_refused = ""
         state = MutuallyExclusiveCallbackGroup()
         services = ReentrantCallbackGroup()
-        # raw (serialized) subscriptions: the 400 Hz state topics cost a pointer copy each; they are
-        # deserialized only when a request needs the current state
-        self.create_subscription(JointState, T["joint_states"], self._on_js, 1, callback_group=state, raw=True)
-        self.create_subscription(Odometry, T["odom"], self._on_odom, 1, callback_group=state, raw=True)
+        self.state_node = rclpy.create_node("roloma_planner_state", context=self.context)   # see watching_state
+        self.state_executor = None
         self.create_subscription(String, T["mode"], self._on_mode, LATCHED, callback_group=state)
-        for task, prop in P["mocap_props"].items():
-            if prop:
-                self.create_subscription(PoseStamped, T["mocap"].format(prop=prop),
-                                         lambda m, p=prop: self.mocap.__setitem__(p, m), 10, callback_group=state)
         self.pub_execute = self.create_publisher(WholeBodyTrajectory, T["execute"], 10)
         self.create_subscription(String, T["streamer_status"], self._on_stream_status, LATCHED, callback_group=state)
         self.pub_traj = self.create_publisher(JointTrajectory, T["trajectory"], LATCHED)
@@ -118,10 +116,49 @@ class PlannerNode(Node):
     def _status(self, state: str, **kw) -> None:
         self.pub_status.publish(String(data=json.dumps({"state": state, **kw})))
 
+    @contextlib.contextmanager
+    def watching_state(self):
+        """Subscribe to the robot state (joint states, odometry: 400 Hz) and the mocap poses for the
+        duration of the block only; `_pump(s)` delivers their messages. Idle, the planner then costs no
+        CPU (subscribed all the time, rclpy's executor spent ~0.8 of a core on these callbacks, time the
+        400 Hz streamer and the simulator need). The subscriptions live on a second node that only the
+        calling thread spins: created, spun and destroyed in one thread, never under the main executor."""
+        T = self.cfg["topics"]
+        node = self.state_node
+        self.js = self.odom = None
+        self.mocap = {}
+        subs = [node.create_subscription(JointState, T["joint_states"], self._on_js, 1, raw=True),  # read lazily
+                node.create_subscription(Odometry, T["odom"], self._on_odom, 1, raw=True)]
+        for prop in {p for p in self.pcfg["mocap_props"].values() if p}:
+            subs.append(node.create_subscription(PoseStamped, T["mocap"].format(prop=prop),
+                                                 lambda m, p=prop: self.mocap.__setitem__(p, m), 1))
+        self.state_executor = SingleThreadedExecutor(context=self.context)
+        self.state_executor.add_node(node)
+        try:
+            yield
+        finally:
+            self.state_executor.remove_node(node)
+            self.state_executor.shutdown()
+            self.state_executor = None
+            for sub in subs:
+                node.destroy_subscription(sub)
+
+    def _pump(self, seconds: float, until=lambda: False) -> None:
+        """Deliver state messages for up to `seconds` (inside `watching_state`), or until `until()`."""
+        deadline = time.monotonic() + seconds
+        while not until() and time.monotonic() < deadline:
+            self.state_executor.spin_once(timeout_sec=min(0.01, max(deadline - time.monotonic(), 0.0)))
+
+    def destroy_node(self):
+        self.state_node.destroy_node()
+        return super().destroy_node()
+
     def current_state(self) -> tuple[np.ndarray, float]:
-        """(q (25, Pinocchio), max |v|) from the latest joint states and odometry; PlanningError if stale."""
-        now = time.monotonic()
+        """(q (25, Pinocchio), max |v|) from the latest joint states and odometry (inside `watching_state`;
+        waits up to `state_timeout` for the first messages); PlanningError if missing or stale."""
         timeout = float(self.pcfg["state_timeout"])
+        self._pump(timeout, until=lambda: self.js is not None and self.odom is not None)
+        now = time.monotonic()
         if self.js is None or self.odom is None or now - self.js_time > timeout or now - self.odom_time > timeout:
             raise PlanningError("no current robot state (joint states / odometry missing or stale)")
         from rclpy.serialization import deserialize_message
@@ -181,11 +218,19 @@ class PlannerNode(Node):
         return task_result_to_msg(result, res)
 
     def _plan(self, request) -> tuple[TaskResult, Trajectory | None]:
+        with self.watching_state():
+            prepared = self._prepare(request)
+        if isinstance(prepared, TaskResult):
+            return prepared, None
+        return self._solve_and_publish(request, *prepared)
+
+    def _prepare(self, request):
+        """Start state, target and solve parameters of `request`, or a failed TaskResult."""
         try:
             q0, speed = self.current_state()
             deadline = time.monotonic() + float(self.pcfg.get("rest_timeout", 0.0))
             while speed > float(self.pcfg["max_start_speed"]) and time.monotonic() < deadline:
-                time.sleep(0.05)                    # e.g. the arm still parking after the last task
+                self._pump(0.05)                    # e.g. the arm still parking after the last task
                 q0, speed = self.current_state()
             if speed > float(self.pcfg["max_start_speed"]):
                 raise PlanningError(f"the robot is moving ({speed:.2f} > {self.pcfg['max_start_speed']} m/s or "
@@ -194,6 +239,7 @@ class PlannerNode(Node):
             if target is None:
                 prop = self.pcfg["mocap_props"].get(request.task, "")
                 if prop:
+                    self._pump(float(self.pcfg["state_timeout"]), until=lambda: prop in self.mocap)
                     m = self.mocap.get(prop)
                     if m is None:
                         raise PlanningError(f"no target pose in the request and no motion-capture pose of "
@@ -211,7 +257,11 @@ class PlannerNode(Node):
             if rate > 0:
                 params["rate_hz"] = rate
         except (PlanningError, ValueError) as e:
-            return TaskResult(False, str(e)), None
+            return TaskResult(False, str(e))
+        return q0, target, params, solver_options
+
+    def _solve_and_publish(self, request, q0, target, params, solver_options):
+        """Solve on the worker thread; on success publish the plan (trajectory, SUF) and return it."""
         self._status("planning", task=request.task)
         t0 = time.perf_counter()
         fut: Future = self.worker.submit(self._solve, request, q0, target, params, solver_options)
@@ -352,8 +402,11 @@ class PlannerNode(Node):
 
 
 def main(argv: list[str] | None = None) -> int:
+    from roloma_planner.processes import background
+
     from .runtime import run_node
 
+    print(f"[planner] scheduling: {background('batch')}", flush=True)   # solves yield to the 400 Hz loops
     return run_node(PlannerNode, argv, executor=lambda: MultiThreadedExecutor(num_threads=4),
                     on_stop=lambda n: n.shutdown())
 

@@ -23,7 +23,11 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.rosbag2.enums import CompressionFormat, CompressionMode
 
+from ..processes import background, realtime_children
 from .bag import typestore
+
+
+DRAIN = 100      # messages taken directly per executor callback (rclpy's dispatch costs ~0.1 ms each)
 
 
 class Recorder(Node):
@@ -62,13 +66,25 @@ class Recorder(Node):
             conn = self.writer.add_connection(topic, msgtype, typestore=self.ts)
             self.conns[topic] = conn
             cls = _msg_class(msgtype)
-            self.subs.append(self.create_subscription(cls, topic, lambda raw, c=conn: self._write(c, raw), qos,
-                                                      raw=True))
+            holder = []
+            sub = self.create_subscription(cls, topic, lambda raw, c=conn, h=holder: self._write(c, raw, h[0]), qos,
+                                           raw=True)
+            holder.append(sub)
+            self.subs.append(sub)
             self.get_logger().info(f"recording {topic} [{msgtype}]{' (latched)' if latched else ''}")
 
-    def _write(self, conn, raw: bytes) -> None:
+    def _write(self, conn, raw: bytes, sub) -> None:
+        """Write `raw`, then drain what else is queued on `sub` (up to DRAIN): one executor dispatch per
+        batch instead of per message, which is what lets the recorder catch up after a busy moment."""
         self.writer.write(conn, time.time_ns(), raw)
         self.count += 1
+        for _ in range(DRAIN):
+            with sub.handle:
+                taken = sub.handle.take_message(sub.msg_type, True)
+            if taken is None:
+                return
+            self.writer.write(conn, time.time_ns(), taken[0])
+            self.count += 1
 
     def flush(self) -> None:
         """Close the pending chunk and flush it to disk (rosbags only closes chunks at 1 MiB)."""
@@ -100,8 +116,13 @@ def main(argv: list[str] | None = None) -> int:
     if out.exists():
         print(f"error: {out} exists", file=sys.stderr)
         return 2
-    rclpy.init(args=argv)
-    rec = Recorder(out, args.exclude)
+    # background scheduling before rclpy starts its threads: the recorder may lag (deep reader queues),
+    # the 400 Hz stream and the simulator may not
+    how = background("nice", 10)
+    with realtime_children(1):         # ... but its DDS threads are not pre-empted holding shared-memory locks
+        rclpy.init(args=argv)
+        rec = Recorder(out, args.exclude)
+    rec.get_logger().info(f"scheduling: {how}")
     stop = {"flag": False}
 
     def on_signal(signum, frame):

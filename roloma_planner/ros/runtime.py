@@ -1,6 +1,7 @@
 """Running a node as a process: init, spin until Ctrl-C / SIGTERM / external shutdown, clean up."""
 from __future__ import annotations
 
+import contextlib
 import sys
 from typing import Callable
 
@@ -10,14 +11,18 @@ from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedE
 
 def run_node(factory: Callable[[], "rclpy.node.Node"], argv: list[str] | None = None,
              executor: Callable[[], Executor] = SingleThreadedExecutor, on_start: Callable | None = None,
-             on_stop: Callable | None = None) -> int:
+             on_stop: Callable | None = None, realtime_dds: bool = False) -> int:
     """Create the node with `factory()` after rclpy.init (ROS args from argv / sys.argv), spin it with
-    `executor()`, and always call `on_stop(node)` then destroy it. Returns `on_stop`'s int result or 0."""
-    rclpy.init(args=sys.argv if argv is None else [sys.argv[0]] + list(argv))
+    `executor()`, and always call `on_stop(node)` then destroy it. Returns `on_stop`'s int result or 0.
+    `realtime_dds`: DDS's threads run SCHED_FIFO 1 (`processes.realtime_children`), the node's own do not."""
+    from roloma_planner.processes import realtime_children
+
     node = None
     code = 0
     try:
-        node = factory()
+        with realtime_children(1) if realtime_dds else contextlib.nullcontext():
+            rclpy.init(args=sys.argv if argv is None else [sys.argv[0]] + list(argv))
+            node = factory()            # the DDS participant and its threads are created here
         if on_start is not None:
             on_start(node)
         ex = executor()

@@ -15,7 +15,6 @@ from __future__ import annotations
 
 import gc
 import json
-import os
 import sys
 import threading
 import time
@@ -29,6 +28,7 @@ from std_srvs.srv import SetBool, Trigger
 
 from roloma_msgs_py.convert import trajectory_from_msg
 from roloma_planner.config import load_config
+from roloma_planner.processes import realtime
 
 LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL, reliability=ReliabilityPolicy.RELIABLE,
                      history=HistoryPolicy.KEEP_LAST)
@@ -97,10 +97,7 @@ class Streamer(Node):
         return (True, "") if r.success else (False, f"autonomous mode refused: {r.message}")
 
     def _stream(self, traj, tid: str, task: str) -> None:
-        try:
-            os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(10))   # this thread only (Linux)
-        except (AttributeError, PermissionError, OSError):
-            pass
+        sched = realtime(10)           # this thread only, above the rest of the process
         ref = traj.resample(self.rate)
         names = list(traj.meta.get("joint_names", []))
         n = len(ref["t"])
@@ -151,9 +148,9 @@ class Streamer(Node):
                 self.cli_release.call_async(Trigger.Request())
             state = "done" if sent == n else "aborted"
             self._status(state, trajectory_id=tid, samples=sent, late_max_ms=late_max * 1e3,
-                         publish_max_ms=pub_max * 1e3, grasped=grasped if grasp_at >= 0 else None)
+                         publish_max_ms=pub_max * 1e3, scheduling=sched, grasped=grasped if grasp_at >= 0 else None)
             self.get_logger().info(f"{state} {tid}: {sent}/{n} samples at {self.rate:.0f} Hz, latest wake-up "
-                                   f"{late_max * 1e3:.1f} ms, longest publish {pub_max * 1e3:.1f} ms")
+                                   f"{late_max * 1e3:.1f} ms, longest publish {pub_max * 1e3:.1f} ms ({sched})")
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -162,10 +159,8 @@ def main(argv: list[str] | None = None) -> int:
     sys.setswitchinterval(0.0005)      # the streaming thread gets the GIL back within 0.5 ms
     # real-time scheduling for the whole process before rclpy starts its threads (they inherit it): the
     # DDS threads whose locks publish() takes must not be pre-empted by the simulator or the recorder
-    try:
-        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(5))
-    except (AttributeError, PermissionError, OSError):
-        pass
+    how = realtime(5)
+    print(f"[streamer] scheduling: {how}", flush=True)
     return run_node(Streamer, argv, on_stop=lambda n: n.stop.set())
 
 if __name__ == "__main__":
