@@ -68,6 +68,7 @@ class PlannerNode(Node):
         self.robot = load_robot()
         self.lock = threading.Lock()
         self.busy = ""                          # "" | "planning" | "executing"
+        self.closing = False
         self.js: bytes | None = None               # latest serialized JointState
         self.js_time = 0.0
         self.odom: bytes | None = None             # latest serialized Odometry
@@ -114,6 +115,8 @@ class PlannerNode(Node):
         self.mode = m.data
 
     def _status(self, state: str, **kw) -> None:
+        if self.closing:                # a watcher thread finishing while the node shuts down
+            return
         self.pub_status.publish(String(data=json.dumps({"state": state, **kw})))
 
     @contextlib.contextmanager
@@ -398,6 +401,7 @@ class PlannerNode(Node):
         self._status("idle", last=f"executed {tid}" if ok else f"stream of {tid} timed out")
 
     def shutdown(self) -> None:
+        self.closing = True
         self.worker.shutdown(wait=False, cancel_futures=True)
 
 
