@@ -6,7 +6,9 @@ A process of its own (started by `roloma launch`), so nothing else competes with
 Python interpreter: it receives a roloma_msgs/WholeBodyTrajectory on /roloma/execute, resamples it
 (`Trajectory.resample`: positions/velocities linear, torques held), asks the mode switcher for
 autonomous mode right before the first sample, and publishes JointReference samples
-paced by absolute wall-clock deadlines from a real-time (SCHED_FIFO, where permitted) thread. It asks the
+paced by absolute wall-clock deadlines. One Python thread does everything (no GIL to share): the loop
+waits for a trajectory, then streams it at SCHED_FIFO (where permitted), serving service answers and
+/roloma/streamer/stop between samples (`spin_once(0)` every 8th sample or while an answer is due). It asks the
 simulator to grasp the task's prop at the end of the reach phase and to release it at the end.
 Status (JSON on /roloma/streamer/status, latched): {"state": "idle"|"streaming"|"done"|"aborted"|"refused", ...}
 with the worst wake-up lateness and publish time of the last stream. /roloma/streamer/stop aborts.
@@ -20,6 +22,8 @@ import threading
 import time
 
 
+import rclpy
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from roloma_msgs.msg import JointReference, WholeBodyTrajectory
@@ -57,13 +61,17 @@ class Streamer(Node):
         self.cli_mode = self.create_client(SetBool, S["set_autonomous"])
         self.cli_grasp = self.create_client(Trigger, S["grasp"])
         self.cli_release = self.create_client(Trigger, S["release"])
-        self.thread: threading.Thread | None = None
+        self.pending = None                    # (trajectory, id, task) waiting to be streamed
+        self.current = ""
+        self.streaming = False
+        self.executor: SingleThreadedExecutor | None = None   # set by `run`; spun between samples
         self.stop = threading.Event()
         self._status("idle")
         self.get_logger().info("streamer ready")
 
     def _status(self, state: str, **kw) -> None:
-        self.pub_status.publish(String(data=json.dumps({"state": state, **kw})))
+        if rclpy.ok(context=self.context):
+            self.pub_status.publish(String(data=json.dumps({"state": state, **kw})))
 
     def _on_stop(self, req, res):
         self.stop.set()
@@ -71,7 +79,7 @@ class Streamer(Node):
         return res
 
     def _on_execute(self, m: WholeBodyTrajectory) -> None:
-        if self.thread is not None and self.thread.is_alive():
+        if self.streaming or self.pending is not None:
             self._status("streaming", trajectory_id=self.current, refused=m.trajectory_id)
             self.get_logger().warn(f"refused {m.trajectory_id}: still streaming {self.current}")
             return
@@ -82,22 +90,39 @@ class Streamer(Node):
             return
         self.current = m.trajectory_id
         self.stop.clear()
-        self.thread = threading.Thread(target=self._stream, args=(traj, m.trajectory_id, m.task), daemon=True)
-        self.thread.start()
+        self.pending = (traj, m.trajectory_id, m.task)
+
+    def run(self, executor: SingleThreadedExecutor) -> None:
+        """The process's loop: serve callbacks; stream a trajectory when one has arrived. Returns on shutdown."""
+        self.executor = executor
+        while rclpy.ok(context=self.context):
+            executor.spin_once(timeout_sec=0.05)
+            if self.pending is not None:
+                job, self.pending = self.pending, None
+                self.streaming = True
+                try:
+                    self._stream(*job)
+                finally:
+                    self.streaming = False
+
+    def _spin_until(self, fut, timeout: float) -> bool:
+        """Serve callbacks (in this thread) until `fut` is done or `timeout` [s] has passed."""
+        deadline = time.monotonic() + timeout
+        while not fut.done() and time.monotonic() < deadline and rclpy.ok(context=self.context):
+            self.executor.spin_once(timeout_sec=0.01)
+        return fut.done()
 
     def _request_autonomous(self, timeout: float = 5.0) -> tuple[bool, str]:
         if not self.cli_mode.wait_for_service(timeout_sec=timeout):
             return False, "the mode switcher did not answer"
-        done = threading.Event()
         fut = self.cli_mode.call_async(SetBool.Request(data=True))
-        fut.add_done_callback(lambda f: done.set())
-        if not done.wait(timeout):
+        if not self._spin_until(fut, timeout):
             return False, "the mode switcher did not answer"
         r = fut.result()
         return (True, "") if r.success else (False, f"autonomous mode refused: {r.message}")
 
     def _stream(self, traj, tid: str, task: str) -> None:
-        sched = realtime(10)           # this thread only, above the rest of the process
+        sched = realtime(10)           # above this process's DDS threads (5); back to 5 afterwards
         ref = traj.resample(self.rate)
         names = list(traj.meta.get("joint_names", []))
         n = len(ref["t"])
@@ -123,7 +148,7 @@ class Streamer(Node):
         t0 = time.perf_counter()
         try:
             for i, msg in enumerate(msgs):
-                if self.stop.is_set():
+                if self.stop.is_set() or not rclpy.ok(context=self.context):
                     break
                 now = time.perf_counter()
                 late_max = max(late_max, now - (t0 + i / self.rate))
@@ -139,11 +164,18 @@ class Streamer(Node):
                         grasp_fut = None
                     if not grasped and grasp_fut is None and (i - grasp_at) % 8 == 0:
                         grasp_fut = self.cli_grasp.call_async(Trigger.Request())
+                # answers and the stop service, between samples (one callback, ~0.1 ms)
+                if grasp_fut is not None or i % 8 == 0:
+                    try:
+                        self.executor.spin_once(timeout_sec=0.0)
+                    except ExternalShutdownException:
+                        break
                 delay = t0 + (i + 1) / self.rate - time.perf_counter()
                 if delay > 0:
                     time.sleep(delay)
         finally:
             gc.enable()
+            realtime(5)
             if grasp_at >= 0:
                 self.cli_release.call_async(Trigger.Request())
             state = "done" if sent == n else "aborted"
@@ -156,12 +188,20 @@ class Streamer(Node):
 def main(argv: list[str] | None = None) -> int:
     from .runtime import run_node
 
-    sys.setswitchinterval(0.0005)      # the streaming thread gets the GIL back within 0.5 ms
+    sys.setswitchinterval(0.0005)      # (one Python thread; should rclpy ever add one, the GIL comes back fast)
     # real-time scheduling for the whole process before rclpy starts its threads (they inherit it): the
     # DDS threads whose locks publish() takes must not be pre-empted by the simulator or the recorder
     how = realtime(5)
     print(f"[streamer] scheduling: {how}", flush=True)
-    return run_node(Streamer, argv, on_stop=lambda n: n.stop.set())
+    return run_node(Streamer, argv, executor=_OwnLoop, on_stop=lambda n: n.stop.set())
+
+
+class _OwnLoop(SingleThreadedExecutor):
+    """run_node's executor for the streamer: `spin()` runs the streamer's own loop in this thread."""
+
+    def spin(self) -> None:
+        (node,) = self.get_nodes()
+        node.run(self)
 
 if __name__ == "__main__":
     raise SystemExit(main())
