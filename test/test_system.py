@@ -35,9 +35,10 @@ def system(tmp_path_factory):
         # a second request while the lever plans or runs is refused; the first one is unaffected
         th = threading.Thread(target=lambda: results.__setitem__(
             "pull_lever", call_task("pull_lever", rate_hz=RATE, wait=True, timeout=600, domain=DOMAIN_ID)))
-        th.start()
-        assert _wait_planner_state(DOMAIN_ID, ("planning", "executing"), 60), "the lever request never started"
-        results["busy"] = call_task("turn_wheel", rate_hz=RATE, domain=DOMAIN_ID)
+        with PlannerStateWatch(DOMAIN_ID) as watch:      # subscribed (and matched) before the request goes out
+            th.start()
+            assert watch.wait_for(("planning", "executing"), 60), ("the lever request never started", watch.seen)
+            results["busy"] = call_task("turn_wheel", rate_hz=RATE, domain=DOMAIN_ID)
         th.join(700)
         results["bad"] = _bad_inputs(call_task, DOMAIN_ID)
         os.killpg(launcher.popen.pid, signal.SIGINT)
@@ -47,33 +48,43 @@ def system(tmp_path_factory):
         group.stop(timeout=10.0)
 
 
-def _wait_planner_state(domain, states, timeout):
-    """True once the planner's latched status reports one of `states`."""
-    import rclpy
-    from rclpy.qos import DurabilityPolicy, QoSProfile
-    from std_msgs.msg import String
+class PlannerStateWatch:
+    """Every state on the planner's latched status topic, from a subscription of its own."""
 
-    ctx = rclpy.Context()
-    rclpy.init(context=ctx, domain_id=domain)
-    node = rclpy.create_node("status_watch", context=ctx)
-    seen = []
-    node.create_subscription(String, "/roloma/planner/status", lambda m: seen.append(json.loads(m.data)["state"]),
-                             QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL))
-    from rclpy.executors import SingleThreadedExecutor
+    def __init__(self, domain: int):
+        self.domain = domain
+        self.seen: list[str] = []
 
-    ex = SingleThreadedExecutor(context=ctx)
-    ex.add_node(node)
-    deadline = time.monotonic() + timeout
-    try:
+    def __enter__(self):
+        import rclpy
+        from rclpy.executors import SingleThreadedExecutor
+        from rclpy.qos import DurabilityPolicy, QoSProfile
+        from std_msgs.msg import String
+
+        self.ctx = rclpy.Context()
+        rclpy.init(context=self.ctx, domain_id=self.domain)
+        self.node = rclpy.create_node("status_watch", context=self.ctx)
+        self.node.create_subscription(String, "/roloma/planner/status",
+                                      lambda m: self.seen.append(json.loads(m.data)["state"]),
+                                      QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL))
+        self.ex = SingleThreadedExecutor(context=self.ctx)
+        self.ex.add_node(self.node)
+        assert self.wait_for(("idle",), 30), "no planner status (latched) received"
+        return self
+
+    def wait_for(self, states, timeout: float) -> bool:
+        """True once any state in `states` has been seen (now or earlier)."""
+        deadline = time.monotonic() + timeout
         while time.monotonic() < deadline:
-            ex.spin_once(timeout_sec=0.05)
-            if seen and seen[-1] in states:
+            if any(s in states for s in self.seen):
                 return True
-        return False
-    finally:
-        ex.shutdown()
-        node.destroy_node()
-        ctx.try_shutdown()
+            self.ex.spin_once(timeout_sec=0.05)
+        return any(s in states for s in self.seen)
+
+    def __exit__(self, *exc):
+        self.ex.shutdown()
+        self.node.destroy_node()
+        self.ctx.try_shutdown()
 
 
 def _bad_inputs(call_task, domain):
