@@ -9,6 +9,7 @@ setup(
     name=package_name,
     version="0.1.0",
     packages=find_packages(include=["roloma_planner*", "roloma_sim*", "roloma_msgs_py*", "bench*"]),
+    package_data={"roloma_planner": ["native/*.c"]},
     data_files=[
         ("share/ament_index/resource_index/packages", ["resource/roloma"]),
         ("share/roloma", ["package.xml"]),

@@ -17,6 +17,7 @@ topics:
   planner_status: /roloma/planner/status # std_msgs/String (JSON), latched
   mocap: /roloma/mocap/{prop}/pose       # geometry_msgs/PoseStamped, world frame
   joy: /joy                              # sensor_msgs/Joy
+  host_latency: /roloma/host/latency     # std_msgs/String (JSON), 2 Hz (host monitor)
 services:
   task: /roloma/{task}                   # roloma_msgs/TaskRequest, one per task
   plan: /roloma/plan                     # roloma_msgs/TaskRequest, task named in the request
@@ -25,6 +26,10 @@ services:
   grasp: /roloma/sim/grasp               # std_srvs/Trigger
   release: /roloma/sim/release           # std_srvs/Trigger
   stream_stop: /roloma/streamer/stop     # std_srvs/Trigger
+host_monitor:                            # roloma_planner/host_latency.py: is a stall ours or the host's?
+  enabled: true
+  period_us: 250                         # [µs] wake-up period of the SCHED_FIFO 99 witness thread on each CPU
+  threshold_us: 500                      # [µs] later wake-ups are reported as silent intervals
 planner:
   stream_rate_hz: 400.0
   default_objective: baseline

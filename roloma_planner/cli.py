@@ -16,7 +16,7 @@ COMMAND_MODULES = ("roloma_planner.analysis_commands", "roloma_sim.commands", "r
 
 
 def _cmd_prepare(args: argparse.Namespace) -> int:
-    """Generate cached assets: converted visual meshes and the compiled NLP kernels."""
+    """Generate cached assets: converted visual meshes, the compiled NLP kernels, the latency witness."""
     import time
 
     from roloma_planner.config import cache_dir
@@ -30,6 +30,9 @@ def _cmd_prepare(args: argparse.Namespace) -> int:
     robot = load_robot()
     kernels_for(robot, robot.ee_frame)
     print(f"[prepare] NLP kernels ready in {cache_dir() / 'codegen'} ({time.perf_counter() - t0:.1f} s)")
+    from roloma_planner.host_latency import witness_binary
+
+    print(f"[prepare] host latency witness ready: {witness_binary()}")
     return 0
 
 
@@ -120,7 +123,7 @@ def _cmd_demo(args: argparse.Namespace) -> int:
 
 # benchmark name -> module with main(argv) in bench/
 BENCHMARKS = {"dynamics": "bench.bench_dynamics", "nlp1": "bench.bench_nlp1", "nlp2": "bench.bench_nlp2",
-              "nlp3": "bench.bench_nlp3", "sim": "bench.bench_sim"}
+              "nlp3": "bench.bench_nlp3", "sim": "bench.bench_sim", "latency": "bench.bench_latency"}
 
 
 def _cmd_bench(args: argparse.Namespace) -> int:
@@ -131,7 +134,9 @@ def _cmd_bench(args: argparse.Namespace) -> int:
             raise
         print(f"error: benchmark '{args.what}' is not available in this version", file=sys.stderr)
         return 2
-    return int(mod.main(args.rest + (["--json"] if args.json else [])) or 0)
+    # the benchmark's own options: `bench X --json -- ARGS` and `bench X -- ARGS --json` both arrive here
+    rest = [a for a in args.rest if a != "--"]
+    return int(mod.main(rest + (["--json"] if args.json else [])) or 0)
 
 
 def build_parser() -> argparse.ArgumentParser:

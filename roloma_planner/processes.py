@@ -99,7 +99,7 @@ def free_domain_id(seed: int | None = None) -> int:
     return 30 + ((os.getpid() if seed is None else seed) % 70)
 
 
-def _terminate_with_parent():
+def terminate_with_parent():
     """A preexec_fn that has the kernel send the child SIGTERM when its parent dies (Linux
     PR_SET_PDEATHSIG): a test run killed outright (SIGKILL, a closed pipe) leaves no system running.
     The signal follows the parent *thread* that started the child: start groups from a long-lived
@@ -147,7 +147,7 @@ class ProcessGroup:
         """Start `argv` (its own session, output pumped with the name as prefix); `env` adds variables."""
         popen = subprocess.Popen(argv, env={**self.env, **(env or {})}, cwd=cwd, stdout=subprocess.PIPE,
                                  stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL, text=True, errors="replace",
-                                 start_new_session=True, bufsize=1, preexec_fn=_terminate_with_parent())
+                                 start_new_session=True, bufsize=1, preexec_fn=terminate_with_parent())
         mp = ManagedProcess(name, popen)
 
         def pump() -> None:

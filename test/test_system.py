@@ -11,9 +11,6 @@ import pytest
 
 pytestmark = [pytest.mark.ros, pytest.mark.timeout(900)]
 RATE = 25.0          # planning rate [Hz] for the test (the default is 50 Hz)
-# [s] longest tolerated stall of the reference stream: well below the controller's 0.5 s before it blends to
-# its safe stand (it holds the last sample meanwhile); platform stalls seen here reach 40 ms
-STALL_LIMIT_S = 0.1
 
 
 @pytest.fixture(scope="module")
@@ -122,8 +119,13 @@ def test_tasks_succeed_and_execute(system):
 
 
 def test_reference_stream_rate_and_gaps(system):
+    from roloma_planner.host_latency import log_from_messages, stream_gaps
+
     bag, results, lines = system
     refs = [m for _, _, m in _msgs(bag, ["/roloma/reference"])]
+    host, windows = log_from_messages([json.loads(m.data) for _, _, m in _msgs(bag, ["/roloma/host/latency"])])
+    assert host.realtime, f"the host latency witness ran without SCHED_FIFO ({host.scheduling})"
+    stalls = host.machine_stalls()
     by_traj = {}
     for m in refs:
         by_traj.setdefault(m.trajectory_id, []).append(m)
@@ -131,21 +133,21 @@ def test_reference_stream_rate_and_gaps(system):
     for tid, ms in by_traj.items():
         stamps = np.array([m.header.stamp.sec + m.header.stamp.nanosec * 1e-9 for m in ms])
         assert [m.index for m in ms] == list(range(ms[0].count))          # every sample, in order
-        dt = np.diff(stamps)
-        rate = (len(stamps) - 1) / (stamps[-1] - stamps[0])
-        assert 396.0 <= rate <= 404.0, rate
+        timing = stream_gaps(stamps, stalls, 0.010)
         # what the streamer measured itself (lateness, publish time, scheduling), for the messages
         done = [json.loads(m.data) for _, _, m in _msgs(bag, ["/roloma/streamer/status"])]
         done = [d for d in done if d.get("trajectory_id") == tid and d["state"] in ("done", "aborted")]
-        worst = f"worst gap {dt.max() * 1e3:.1f} ms after sample {int(dt.argmax())}/{len(dt)}"
-        print(f"[stream {tid}] {worst}; p99 {np.percentile(dt, 99) * 1e3:.2f} ms; "
-              f"{int((dt > 0.010).sum())} gaps > 10 ms; {done}")
-        # The target is no gap > 10 ms. On this 2-vCPU VM that cannot be guaranteed: a bare SCHED_FIFO
-        # thread sleeping to 400 Hz deadlines, alone on the idle machine, wakes > 10 ms late ~30 times a minute
-        # (worst 37 ms) — the host, not the stream. So this asserts what the stream controls: 99 % of the
-        # intervals within 5 ms (without real-time scheduling ~2 % are longer) and no stall of STALL_LIMIT_S.
-        assert np.percentile(dt, 99) < 0.005, (worst, done)
-        assert dt.max() < STALL_LIMIT_S, (worst, done)
+        print(f"[stream {tid}] {timing}; {done}")
+        assert 396.0 <= timing["rate_hz"] <= 404.0, timing
+        # the witness watched the whole stream
+        assert any(a <= stamps[0] and stamps[-1] <= b for a, b in windows), (stamps[[0, -1]], windows)
+        # No gap > 10 ms of the system's making. A gap is only excused by the time in which the host had
+        # stalled every CPU of the machine (the witness's SCHED_FIFO 99 thread on each CPU was late at
+        # once): no software in the VM runs then. On this 2-vCPU VM such stalls of 10-57 ms come about twice
+        # a minute, idle or not (`roloma bench latency`); `gaps_over_limit_ms` lists (gap, own part).
+        assert timing["worst_own_gap_ms"] <= 10.0, (timing, done)
+        # and the jitter: 99 % of the intervals within 5 ms (without real-time scheduling ~2 % are longer)
+        assert timing["p99_ms"] < 5.0, (timing, done)
 
 
 def test_wheel_turned_mode_sequence_no_fall(system):

@@ -1,7 +1,8 @@
 """`roloma launch`: the whole system as separate processes on an isolated DDS domain.
 
-Starts the recorder (with --record, first, so it sees everything), the simulator node (physics,
-controller and mode switcher), the reference streamer and the planner node; streams their output with prefixes; Ctrl-C or
+Starts the recorder (with --record, first, so it sees everything), the host monitor (when the machine
+itself stalled: `host_latency`), the simulator node (physics, controller and mode switcher), the
+reference streamer and the planner node; streams their output with prefixes; Ctrl-C or
 SIGTERM stops them in reverse order (the recorder last, so the log is finalised). The domain is
 `$ROS_DOMAIN_ID` if set, else config/system.yaml `domain_id`; discovery stays on this machine.
 """
@@ -52,6 +53,11 @@ def launch(headless: bool = True, record: str | None = None, config: str = "syst
             procs.append(rec)
             if not group.wait_for_line(rec, "recording to", 30):
                 raise RuntimeError("recorder did not start")
+        if cfg.get("host_monitor", {}).get("enabled", True):
+            mon = group.start_python("host", "roloma_planner.ros.host_monitor", "--ros-args", "-p", f"config:={config}")
+            procs.append(mon)
+            if not group.wait_for_line(mon, "host monitor ready", 30):
+                raise RuntimeError("the host monitor did not start:\n" + "\n".join(mon.lines[-20:]))
         sim = group.start_python("sim", "roloma_sim.node", "--ros-args", "-p", "realtime:=true", *sim_args)
         # asynchronous DDS writes: publish() hands the sample to FastDDS's sender thread and returns.
         # (UDP-only for the streamer was tried: publish() no longer blocked, but lost datagrams left the
@@ -68,7 +74,9 @@ def launch(headless: bool = True, record: str | None = None, config: str = "syst
             # "ready" includes the recorder: the system's state topics are subscribed (and the latched mode
             # received) before anyone can change them
             T = cfg["topics"]
-            wanted = [f"recording {T[k]} " for k in ("mode", "joint_states", "odom", "reference", "planner_status")]
+            keys = ["mode", "joint_states", "odom", "reference", "planner_status"]
+            keys += ["host_latency"] if cfg.get("host_monitor", {}).get("enabled", True) else []
+            wanted = [f"recording {T[k]} " for k in keys]
             deadline = time.monotonic() + RECORDER_READY_S
             while not stop["flag"] and rec.alive() and time.monotonic() < deadline:
                 if all(any(w in line for line in rec.lines) for w in wanted):

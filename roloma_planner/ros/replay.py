@@ -9,6 +9,7 @@ A recording cut short (no metadata.yaml) is recovered first (`bag.recover`).
 """
 from __future__ import annotations
 
+import json
 import sys
 import time
 from pathlib import Path
@@ -154,6 +155,22 @@ def render(log: Path, out: Path, fps: float = 30.0, task: str | None = "turn_whe
     return out
 
 
+def _stream_timing(log: Path) -> dict:
+    """Per streamed trajectory: rate, worst and p99 interval of the reference stamps, and which gaps
+    over 10 ms the host monitor's recorded machine stalls explain (`host_latency.stream_gaps`)."""
+    from roloma_planner.host_latency import log_from_messages, stream_gaps
+
+    stamps: dict[str, list[float]] = {}
+    host = []
+    for topic, _, m in read_messages(log, ["/roloma/reference", "/roloma/host/latency"]):
+        if topic == "/roloma/reference":
+            stamps.setdefault(m.trajectory_id, []).append(m.header.stamp.sec + m.header.stamp.nanosec * 1e-9)
+        else:
+            host.append(json.loads(m.data))
+    stalls = log_from_messages(host)[0].machine_stalls()
+    return {tid: stream_gaps(s, stalls) for tid, s in stamps.items()}
+
+
 def analyze(log: Path, out: Path) -> dict:
     """Tracking error and recomputed SUF into a PNG report; returns the figures as a dict."""
     import matplotlib
@@ -180,7 +197,7 @@ def analyze(log: Path, out: Path) -> dict:
             sufs.append(m)
         else:
             plans.append(m)
-    report = {"n_references": len(refs), "modes": [m for _, m in modes]}
+    report = {"n_references": len(refs), "modes": [m for _, m in modes], "stream_timing": _stream_timing(log)}
     t0 = min([t for t, *_ in refs] + [t for t, _ in js] or [0])
     fig, axes = plt.subplots(3, 1, figsize=(9, 9))
     if refs and js:

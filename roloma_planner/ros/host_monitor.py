@@ -1,0 +1,82 @@
+"""The host monitor: records when the machine itself could not run anything.
+
+    python -m roloma_planner.ros.host_monitor
+
+A process of its own (started by `roloma launch`) around `roloma_planner.host_latency.Witness`. Every
+0.5 s it publishes std_msgs/String JSON on /roloma/host/latency:
+
+    {"scheduling": "SCHED_FIFO 99", "cpus": 2, "period_us": 250, "threshold_us": 500,
+     "window": [t0, t1],                 # the witness was running over this span (CLOCK_REALTIME s)
+     "silent": [[cpu, t0, t1], ...],     # a CPU's witness woke > threshold_us late at t1, last seen at t0
+     "machine_stalls": [[t0, t1], ...]}  # where every CPU was silent (computed on this window alone)
+
+so a recording tells a gap caused by the software from one in which the hypervisor paused the whole
+machine (`host_latency.machine_stalls` over all messages). Machine stalls >= 5 ms are logged as warnings.
+"""
+from __future__ import annotations
+
+import json
+import threading
+
+import rclpy
+from rclpy.node import Node
+from std_msgs.msg import String
+
+from roloma_planner.config import load_config
+from roloma_planner.host_latency import PERIOD_US, THRESHOLD_US, Witness, machine_stalls
+
+PUBLISH_PERIOD_S = 0.5
+WARN_STALL_S = 0.005
+
+
+class HostMonitor(Node):
+    def __init__(self):
+        super().__init__("roloma_host_monitor")
+        self.declare_parameter("config", "system")
+        cfg = load_config(str(self.get_parameter("config").value))
+        opts = cfg.get("host_monitor", {})
+        self.pub = self.create_publisher(String, cfg["topics"]["host_latency"], 50)
+        self.pending: list[tuple[int, float, float]] = []
+        self.lock = threading.Lock()
+        self.witness = Witness(int(opts.get("period_us", PERIOD_US)), int(opts.get("threshold_us", THRESHOLD_US)),
+                               on_silent=self._on_silent).start()
+        log = self.witness.log
+        self.window_start = log.alive_until or self.get_clock().now().nanoseconds * 1e-9
+        self.get_logger().info(f"host monitor ready: witness on {log.cpus} CPUs, {log.scheduling}, "
+                               f"{log.period_us} µs period, reports wake-ups > {log.threshold_us} µs late")
+        self.create_timer(PUBLISH_PERIOD_S, self._publish)
+
+    def _on_silent(self, cpu: int, t0: float, t1: float) -> None:
+        with self.lock:
+            self.pending.append((cpu, t0, t1))
+
+    def _publish(self) -> None:
+        if not self.witness.alive():
+            self.get_logger().error("the host latency witness exited")
+            raise SystemExit(1)
+        with self.lock, self.witness.lock:
+            silent, self.pending = self.pending, []
+            log = self.witness.log
+            end = max(log.alive_until, self.window_start)
+        per_cpu: dict[int, list] = {c: [] for c in range(log.cpus)}
+        for c, a, b in silent:
+            per_cpu.setdefault(c, []).append((a, b))
+        stalls = machine_stalls(per_cpu, log.cpus) if log.realtime else []
+        for a, b in stalls:
+            if b - a >= WARN_STALL_S:
+                self.get_logger().warning(f"the host stalled every CPU for {(b - a) * 1e3:.1f} ms")
+        msg = {"scheduling": log.scheduling, "cpus": log.cpus, "period_us": log.period_us,
+               "threshold_us": log.threshold_us, "window": [self.window_start, end],
+               "silent": [[c, a, b] for c, a, b in silent], "machine_stalls": [list(s) for s in stalls]}
+        self.window_start = end
+        self.pub.publish(String(data=json.dumps(msg)))
+
+
+def main(argv: list[str] | None = None) -> int:
+    from .runtime import run_node
+
+    return run_node(HostMonitor, argv, on_stop=lambda n: n.witness.stop())
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,96 @@
+"""The host latency witness: interval arithmetic, and that it tells a machine-wide stall (the process
+frozen, as a paused VM freezes every CPU) from one busy CPU."""
+import os
+import signal
+import time
+
+import pytest
+
+from roloma_planner.host_latency import (Witness, WitnessLog, log_from_messages, machine_stalls, overlap,
+                                         stream_gaps, unexplained)
+
+
+def _flat(intervals):
+    return [t for interval in intervals for t in interval]
+
+
+def test_machine_stalls_need_every_cpu():
+    silent = {0: [(1.0, 1.05), (2.0, 2.01)], 1: [(1.02, 1.08), (3.0, 3.1)]}
+    assert _flat(machine_stalls(silent, 2)) == pytest.approx(_flat([(1.02, 1.05)]))
+    assert machine_stalls(silent, 3) == []                       # CPU 2 was never silent
+    assert machine_stalls({0: [(0.0, 1.0)], 1: []}, 2) == []
+    # overlapping reports of one CPU are merged first
+    assert _flat(machine_stalls({0: [(0.0, 0.5), (0.4, 1.0)], 1: [(0.2, 0.9)]}, 2)) == pytest.approx([0.2, 0.9])
+
+
+def test_overlap_and_unexplained():
+    stalls = [(1.0, 1.03), (1.05, 1.06)]
+    assert overlap(0.99, 1.055, stalls) == pytest.approx(0.035)
+    assert unexplained(0.99, 1.055, stalls) == pytest.approx(0.03)
+    assert unexplained(2.0, 2.0025, stalls) == pytest.approx(0.0025)
+
+
+def test_stream_gaps_subtract_only_machine_stalls():
+    stamps = [0.0025 * i for i in range(400)]
+    stamps = stamps[:100] + [t + 0.030 for t in stamps[101:200]] + [t + 0.045 for t in stamps[201:]]
+    # a 35 ms gap after sample 99 with a 30 ms machine stall in it; a 20 ms gap after sample 198 without
+    t99 = stamps[99]
+    timing = stream_gaps(stamps, [(t99 + 0.001, t99 + 0.031), (10.0, 10.1)])
+    assert timing["samples"] == 398 and timing["worst_gap_after_sample"] == 99
+    assert timing["worst_gap_ms"] == pytest.approx(35.0)
+    assert timing["gaps_over_limit_ms"] == [(35.0, 5.0), (20.0, 20.0)]
+    assert timing["worst_own_gap_ms"] == pytest.approx(20.0)
+    assert timing["host_stalls_ms"] == [30.0]                 # the one at t = 10 s is outside the stream
+    assert timing["p99_ms"] == pytest.approx(2.5)
+
+
+def test_log_from_messages_joins_windows():
+    msgs = [{"cpus": 2, "scheduling": "SCHED_FIFO 99", "period_us": 250, "threshold_us": 500,
+             "window": [0.0, 0.5], "silent": [[0, 0.1, 0.2], [1, 0.15, 0.3]]},
+            {"cpus": 2, "scheduling": "SCHED_FIFO 99", "period_us": 250, "threshold_us": 500,
+             "window": [0.5, 1.0], "silent": []},
+            {"cpus": 2, "scheduling": "SCHED_FIFO 99", "period_us": 250, "threshold_us": 500,
+             "window": [2.0, 2.5], "silent": []}]
+    log, windows = log_from_messages(msgs)
+    assert windows == [(0.0, 1.0), (2.0, 2.5)]
+    assert _flat(log.machine_stalls()) == pytest.approx([0.15, 0.2])
+    assert WitnessLog(cpus=2, scheduling="normal (SCHED_FIFO refused)", silent=log.silent).machine_stalls() == []
+
+
+def _spin_on_cpu0(seconds: float) -> None:
+    """A SCHED_FIFO 99 busy loop on CPU 0 in a child process: CPU 0's witness (same priority) cannot run."""
+    pid = os.fork()
+    if pid == 0:
+        try:
+            os.sched_setaffinity(0, {0})
+            os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(99))
+            end = time.monotonic() + seconds
+            while time.monotonic() < end:
+                pass
+        finally:
+            os._exit(0)
+    os.waitpid(pid, 0)
+
+
+def test_witness_tells_a_frozen_machine_from_a_busy_cpu():
+    with Witness() as w:
+        assert w.log.cpus == os.cpu_count() and w.log.realtime, w.log.scheduling
+        time.sleep(0.3)
+        # every witness thread frozen for 60 ms: what a hypervisor pausing the VM looks like
+        t_freeze = time.time()
+        os.kill(w.proc.pid, signal.SIGSTOP)
+        time.sleep(0.06)
+        os.kill(w.proc.pid, signal.SIGCONT)
+        time.sleep(0.2)
+        # one CPU monopolised for 60 ms, the others free
+        t_busy = time.time()
+        _spin_on_cpu0(0.06)
+        time.sleep(0.2)
+        with w.lock:
+            stalls = w.log.machine_stalls()
+            cpu0 = list(w.log.silent[0])
+    frozen = overlap(t_freeze - 0.005, t_freeze + 0.1, stalls)
+    assert 0.05 <= frozen <= 0.075, (frozen, stalls)
+    if os.cpu_count() > 1:
+        assert overlap(t_busy - 0.005, t_busy + 0.1, cpu0) >= 0.05, cpu0      # CPU 0 was silent ...
+        assert overlap(t_busy - 0.005, t_busy + 0.1, stalls) < 0.005, stalls  # ... the machine was not
