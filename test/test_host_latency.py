@@ -72,25 +72,40 @@ def _spin_on_cpu0(seconds: float) -> None:
     os.waitpid(pid, 0)
 
 
+def _trial(w: Witness) -> tuple[float, float, float]:
+    """Freeze the witness 60 ms, then keep CPU 0 busy 60 ms; returns (machine stall during the freeze,
+    CPU 0 silent during the busy loop, machine stall during the busy loop) [s]."""
+    time.sleep(0.3)
+    # every witness thread frozen for 60 ms: what a hypervisor pausing the VM looks like
+    t_freeze = time.time()
+    os.kill(w.proc.pid, signal.SIGSTOP)
+    time.sleep(0.06)
+    os.kill(w.proc.pid, signal.SIGCONT)
+    time.sleep(0.2)
+    # one CPU monopolised for 60 ms, the others free
+    t_busy = time.time()
+    _spin_on_cpu0(0.06)
+    time.sleep(0.2)
+    with w.lock:
+        stalls = w.log.machine_stalls()
+        cpu0 = list(w.log.silent[0])
+    return (overlap(t_freeze - 0.005, t_freeze + 0.1, stalls), overlap(t_busy - 0.005, t_busy + 0.1, cpu0),
+            overlap(t_busy - 0.005, t_busy + 0.1, stalls))
+
+
 def test_witness_tells_a_frozen_machine_from_a_busy_cpu():
+    assert os.cpu_count() > 1, "telling one busy CPU from a stalled machine needs two"
+    # up to 3 trials: the host itself stalls this VM ~2 times a minute (> 10 ms), which, landing in a
+    # trial's 100 ms windows, changes what the witness should see; a wrong classification fails every trial
+    trials = []
     with Witness() as w:
         assert w.log.cpus == os.cpu_count() and w.log.realtime, w.log.scheduling
-        time.sleep(0.3)
-        # every witness thread frozen for 60 ms: what a hypervisor pausing the VM looks like
-        t_freeze = time.time()
-        os.kill(w.proc.pid, signal.SIGSTOP)
-        time.sleep(0.06)
-        os.kill(w.proc.pid, signal.SIGCONT)
-        time.sleep(0.2)
-        # one CPU monopolised for 60 ms, the others free
-        t_busy = time.time()
-        _spin_on_cpu0(0.06)
-        time.sleep(0.2)
-        with w.lock:
-            stalls = w.log.machine_stalls()
-            cpu0 = list(w.log.silent[0])
-    frozen = overlap(t_freeze - 0.005, t_freeze + 0.1, stalls)
-    assert 0.05 <= frozen <= 0.075, (frozen, stalls)
-    if os.cpu_count() > 1:
-        assert overlap(t_busy - 0.005, t_busy + 0.1, cpu0) >= 0.05, cpu0      # CPU 0 was silent ...
-        assert overlap(t_busy - 0.005, t_busy + 0.1, stalls) < 0.005, stalls  # ... the machine was not
+        for _ in range(3):
+            frozen, cpu0_busy, stalled_busy = _trial(w)
+            trials.append((frozen, cpu0_busy, stalled_busy))
+            if 0.05 <= frozen <= 0.075 and cpu0_busy >= 0.05 and stalled_busy < 0.005:
+                break
+    frozen, cpu0_busy, stalled_busy = trials[-1]
+    assert 0.05 <= frozen <= 0.075, trials            # the freeze is a machine stall of its length
+    assert cpu0_busy >= 0.05, trials                  # CPU 0 was silent while monopolised ...
+    assert stalled_busy < 0.005, trials               # ... the machine was not

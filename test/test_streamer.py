@@ -4,6 +4,7 @@ import os
 import time
 from types import SimpleNamespace
 
+from roloma_planner.host_latency import Witness, stream_gaps
 from roloma_planner.ros.streamer import STANDBY_MARGIN_S, _SampleSender, _Standby
 
 RATE = 400.0
@@ -14,10 +15,10 @@ class _Node:
 
     def __init__(self):
         self.sent: list[tuple[int, float]] = []
-        self.pub_ref = SimpleNamespace(publish=lambda m: self.sent.append((m.index, time.perf_counter())))
+        self.pub_ref = SimpleNamespace(publish=lambda m: self.sent.append((m.index, time.time())))
 
     def get_clock(self):
-        return SimpleNamespace(now=lambda: SimpleNamespace(to_msg=time.perf_counter))
+        return SimpleNamespace(now=lambda: SimpleNamespace(to_msg=time.time))
 
 
 def _stream(stall_at: int, stall_s: float, n: int = 200, standby: bool = True):
@@ -44,12 +45,16 @@ def _stream(stall_at: int, stall_s: float, n: int = 200, standby: bool = True):
 def test_standby_covers_a_stalled_streaming_thread():
     affinity = os.sched_getaffinity(0)
     assert len(affinity) >= 2, "the standby needs a second CPU"
-    sent, sender = _stream(stall_at=50, stall_s=0.040)
+    with Witness() as w:        # a stall of the whole VM by the host (~2/min here) is not the standby's
+        sent, sender = _stream(stall_at=50, stall_s=0.040)
+        time.sleep(0.05)
+        with w.lock:
+            stalls = w.log.machine_stalls()
     assert [i for i, _ in sent] == list(range(200))            # every sample once, in order
-    gaps = [b - a for (_, a), (_, b) in zip(sent, sent[1:])]
     assert sender.by_standby >= 10, sender.by_standby           # 40 ms = 16 samples, most sent by the standby
     # without the standby the stall is one 40 ms gap; with it the longest is about period + margin
-    assert max(gaps) < 1.0 / RATE + STANDBY_MARGIN_S + 0.010, max(gaps)
+    timing = stream_gaps([t for _, t in sent], stalls)
+    assert timing["worst_own_gap_ms"] < (1.0 / RATE + STANDBY_MARGIN_S + 0.010) * 1e3, timing
     assert os.sched_getaffinity(0) == affinity                   # the streaming thread is unpinned again
 
 
