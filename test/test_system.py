@@ -205,3 +205,20 @@ def test_replay_reproduces_the_recorded_references(system, processes, tmp_path):
         assert (a.trajectory_id, a.index) == (b.trajectory_id, b.index)
         np.testing.assert_array_equal(a.position, b.position)
         np.testing.assert_array_equal(a.effort, b.effort)
+
+
+def test_replay_analyze_report_from_the_recording(system, tmp_path):
+    """`roloma replay LOG --analyze`: tracking error, recomputed SUF (equal to the recorded profiles) and the
+    stream's timing with the host stalls, from the recording alone, into a PNG."""
+    from roloma_planner.ros.replay import analyze
+
+    bag, results, _ = system
+    report = analyze(bag, tmp_path / "report.png")
+    assert (tmp_path / "report.png").stat().st_size > 10_000
+    ids = {results[t]["trajectory_id"] for t in ("turn_wheel", "pull_lever")}
+    assert {e["trajectory_id"] for e in report["trajectories"]} == ids
+    for e in report["trajectories"]:
+        assert e["recorded_suf_max_diff"] < 1e-6 and e["suf_min"] > 0
+    assert set(report["stream_timing"]) == ids
+    assert all(t["samples"] == 1601 and t["worst_own_gap_ms"] <= 10.0 for t in report["stream_timing"].values())
+    assert 0.0 < report["tracking_error_max_rad"] < 0.2, report["tracking_error_max_rad"]

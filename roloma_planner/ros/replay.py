@@ -155,9 +155,10 @@ def render(log: Path, out: Path, fps: float = 30.0, task: str | None = "turn_whe
     return out
 
 
-def _stream_timing(log: Path) -> dict:
+def _stream_timing(log: Path) -> tuple[dict, dict[str, "np.ndarray"], list[tuple[float, float]]]:
     """Per streamed trajectory: rate, worst and p99 interval of the reference stamps, and which gaps
-    over 10 ms the host monitor's recorded machine stalls explain (`host_latency.stream_gaps`)."""
+    over 10 ms the host monitor's recorded machine stalls explain (`host_latency.stream_gaps`); also the
+    stamps [s] per trajectory and the machine stalls, for the plot."""
     from roloma_planner.host_latency import log_from_messages, stream_gaps
 
     stamps: dict[str, list[float]] = {}
@@ -168,7 +169,8 @@ def _stream_timing(log: Path) -> dict:
         else:
             host.append(json.loads(m.data))
     stalls = log_from_messages(host)[0].machine_stalls()
-    return {tid: stream_gaps(s, stalls) for tid, s in stamps.items()}
+    arrays = {tid: np.array(s) for tid, s in stamps.items()}
+    return {tid: stream_gaps(s, stalls) for tid, s in arrays.items()}, arrays, stalls
 
 
 def analyze(log: Path, out: Path) -> dict:
@@ -197,9 +199,10 @@ def analyze(log: Path, out: Path) -> dict:
             sufs.append(m)
         else:
             plans.append(m)
-    report = {"n_references": len(refs), "modes": [m for _, m in modes], "stream_timing": _stream_timing(log)}
+    timing, stamps, stalls = _stream_timing(log)
+    report = {"n_references": len(refs), "modes": [m for _, m in modes], "stream_timing": timing}
     t0 = min([t for t, *_ in refs] + [t for t, _ in js] or [0])
-    fig, axes = plt.subplots(3, 1, figsize=(9, 9))
+    fig, axes = plt.subplots(4, 1, figsize=(9, 11.5))
     if refs and js:
         jt = np.array([t for t, _ in js])
         err = []
@@ -209,7 +212,10 @@ def analyze(log: Path, out: Path) -> dict:
         err = np.array(err)
         report["tracking_error_max_rad"] = float(err.max())
         report["tracking_error_median_rad"] = float(np.median(err))
-        axes[1].plot([(t - t0) * 1e-9 for t, *_ in refs], np.degrees(err), lw=0.8)
+        tids = np.array([tid for _, tid, _ in refs])
+        tr = np.array([(t - t0) * 1e-9 for t, *_ in refs])
+        for tid in dict.fromkeys(tids):                # one line per trajectory, none across the pause
+            axes[1].plot(tr[tids == tid], np.degrees(err[tids == tid]), lw=0.8)
     axes[1].set_ylabel("max joint tracking error [deg]")
     report["trajectories"] = []
     for m in plans:
@@ -227,11 +233,33 @@ def analyze(log: Path, out: Path) -> dict:
     axes[0].set_xlabel("time in trajectory [s]")
     if plans:
         axes[0].legend(fontsize=8)
+    t_end = max([t for t, *_ in refs] + [t for t, _ in js] or [t0]) * 1e-9
     if modes:
-        tm = [(t - t0) * 1e-9 for t, _ in modes]
-        axes[2].step(tm, [1 if m == "autonomous" else 0 for _, m in modes], where="post")
+        tm = [(t - t0) * 1e-9 for t, _ in modes] + [t_end - t0 * 1e-9]     # the last mode holds to the end
+        level = [1 if m == "autonomous" else 0 for _, m in modes]
+        axes[2].step(tm, level + level[-1:], where="post")
     axes[2].set_yticks([0, 1], ["teleop", "autonomous"])
     axes[2].set_xlabel("log time [s]")
+    # the reference stream's intervals, and where the host had stalled the whole machine (host monitor)
+    for tid, st in stamps.items():
+        if st.size > 1:
+            own = timing[tid]["worst_own_gap_ms"]
+            axes[3].plot(st[1:] - t0 * 1e-9, np.diff(st) * 1e3, ".", ms=2,
+                         label=f"{tid}: worst {own:.1f} ms outside host stalls")
+    big = [(a, b) for a, b in stalls if b - a >= 0.001 and t0 * 1e-9 <= a <= t_end]
+    if big:
+        axes[3].plot([a - t0 * 1e-9 for a, _ in big], [(b - a) * 1e3 for a, b in big], "x", color="tab:red", ms=5,
+                     label="host stalled every CPU (its length)")
+    axes[3].axhline(10.0, color="k", lw=0.6, ls="--")
+    axes[3].set_yscale("log")
+    axes[3].set_yticks([0.1, 1.0, 2.5, 10.0, 100.0], ["0.1", "1", "2.5", "10", "100"])
+    axes[3].minorticks_off()
+    axes[3].set_ylabel("reference interval [ms]")
+    axes[3].set_xlabel("log time [s]")
+    if stamps or big:
+        axes[3].legend(fontsize=8)
+    for ax in axes[1:]:                                 # one log-time axis for the three lower plots
+        ax.set_xlim(0.0, max(t_end - t0 * 1e-9, 1e-3))
     fig.suptitle(f"roloma replay report: {log.name}")
     fig.tight_layout()
     out.parent.mkdir(parents=True, exist_ok=True)
