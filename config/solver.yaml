@@ -17,6 +17,7 @@ nlp1:
     max_iter: 500
     mu_strategy: monotone           # measured 24–28 % faster than adaptive, same optima (bench/NLP1_SPEED_STUDY.md)
     fast_step_computation: "yes"
+    mumps_mem_percent: 10           # IPOPT's default 1000 % extra workspace cost 0.15 s of page faults per solve
     hessian_approximation: exact
 nlp3:
   solver: ipopt
@@ -36,4 +37,5 @@ nlp3:
     max_iter: 1000
     mu_strategy: monotone     # NLP 3 is warm-started near the optimum, inside the cones: adaptive took
     mu_init: 1.0e-5           # 770-1000 iterations on the lever, monotone from a small mu 21-46
+    mumps_mem_percent: 10     # (as nlp1: MUMPS grows it itself when a factorization needs more)
     hessian_approximation: exact
