@@ -12,6 +12,7 @@ A process of its own (started by `roloma launch`) around `roloma_planner.host_la
 
 so a recording tells a gap caused by the software from one in which the hypervisor paused the whole
 machine (`host_latency.machine_stalls` over all messages). Machine stalls >= 5 ms are logged as warnings.
+Should the witness die, the monitor logs it and stops publishing; the rest of the system runs on.
 """
 from __future__ import annotations
 
@@ -44,16 +45,14 @@ class HostMonitor(Node):
         self.window_start = log.alive_until or self.get_clock().now().nanoseconds * 1e-9
         self.get_logger().info(f"host monitor ready: witness on {log.cpus} CPUs, {log.scheduling}, "
                                f"{log.period_us} µs period, reports wake-ups > {log.threshold_us} µs late")
-        self.create_timer(PUBLISH_PERIOD_S, self._publish)
+        self.timer = self.create_timer(PUBLISH_PERIOD_S, self._publish)
 
     def _on_silent(self, cpu: int, t0: float, t1: float) -> None:
         with self.lock:
             self.pending.append((cpu, t0, t1))
 
     def _publish(self) -> None:
-        if not self.witness.alive():
-            self.get_logger().error("the host latency witness exited")
-            raise SystemExit(1)
+        dead = not self.witness.alive()
         with self.lock, self.witness.lock:
             silent, self.pending = self.pending, []
             log = self.witness.log
@@ -70,6 +69,12 @@ class HostMonitor(Node):
                "silent": [[c, a, b] for c, a, b in silent], "machine_stalls": [list(s) for s in stalls]}
         self.window_start = end
         self.pub.publish(String(data=json.dumps(msg)))
+        if dead:
+            # a diagnostic must not stop the robot: say so once and publish nothing more (no windows, so a
+            # recording shows where the host was not watched)
+            self.get_logger().error(f"the host latency witness exited ({self.witness.proc.returncode}); "
+                                    "host stalls are no longer recorded")
+            self.timer.cancel()
 
 
 def main(argv: list[str] | None = None) -> int:
