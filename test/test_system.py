@@ -119,28 +119,26 @@ def test_tasks_succeed_and_execute(system):
 
 
 def test_reference_stream_rate_and_gaps(system):
-    from roloma_planner.host_latency import log_from_messages, stream_gaps
+    from roloma_planner.host_latency import log_from_messages
+    from roloma_planner.ros.replay import stream_timing
 
     bag, results, lines = system
     refs = [m for _, _, m in _msgs(bag, ["/roloma/reference"])]
     host, windows = log_from_messages([json.loads(m.data) for _, _, m in _msgs(bag, ["/roloma/host/latency"])])
     assert host.realtime, f"the host latency witness ran without SCHED_FIFO ({host.scheduling})"
-    stalls = host.machine_stalls()
-    by_traj = {}
-    for m in refs:
-        by_traj.setdefault(m.trajectory_id, []).append(m)
-    assert len(by_traj) == 2
-    for tid, ms in by_traj.items():
-        stamps = np.array([m.header.stamp.sec + m.header.stamp.nanosec * 1e-9 for m in ms])
+    timings, stamps, _ = stream_timing(bag)
+    assert len(timings) == 2
+    for tid, timing in timings.items():
+        ms = [m for m in refs if m.trajectory_id == tid]
         assert [m.index for m in ms] == list(range(ms[0].count))          # every sample, in order
-        timing = stream_gaps(stamps, stalls, 0.010)
         # what the streamer measured itself (lateness, publish time, scheduling), for the messages
         done = [json.loads(m.data) for _, _, m in _msgs(bag, ["/roloma/streamer/status"])]
         done = [d for d in done if d.get("trajectory_id") == tid and d["state"] in ("done", "aborted")]
         print(f"[stream {tid}] {timing}; {done}")
         assert 396.0 <= timing["rate_hz"] <= 404.0, timing
         # the witness watched the whole stream
-        assert any(a <= stamps[0] and stamps[-1] <= b for a, b in windows), (stamps[[0, -1]], windows)
+        st = stamps[tid]
+        assert any(a <= st[0] and st[-1] <= b for a, b in windows), (st[[0, -1]], windows)
         # No gap > 10 ms of the system's making. A gap is only excused by the time in which the host had
         # stalled every CPU of the machine (the witness's SCHED_FIFO 99 thread on each CPU was late at
         # once): no software in the VM runs then. On this 2-vCPU VM such stalls of 10-57 ms come about twice

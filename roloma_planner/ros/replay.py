@@ -155,22 +155,30 @@ def render(log: Path, out: Path, fps: float = 30.0, task: str | None = "turn_whe
     return out
 
 
-def _stream_timing(log: Path) -> tuple[dict, dict[str, "np.ndarray"], list[tuple[float, float]]]:
-    """Per streamed trajectory: rate, worst and p99 interval of the reference stamps, and which gaps
-    over 10 ms the host monitor's recorded machine stalls explain (`host_latency.stream_gaps`); also the
-    stamps [s] per trajectory and the machine stalls, for the plot."""
+def stream_timing(log: Path) -> tuple[dict, dict[str, "np.ndarray"], list[tuple[float, float]]]:
+    """Per streamed trajectory: rate, worst and p99 interval of the reference stamps, which gaps over
+    10 ms the host monitor's recorded machine stalls explain (`host_latency.stream_gaps`), and how late
+    the recorder received the samples (a delivery delay the stamps cannot show); also the stamps [s] per
+    trajectory and the machine stalls, for the plot."""
     from roloma_planner.host_latency import log_from_messages, stream_gaps
 
     stamps: dict[str, list[float]] = {}
+    received: dict[str, list[float]] = {}
     host = []
-    for topic, _, m in read_messages(log, ["/roloma/reference", "/roloma/host/latency"]):
+    for topic, t, m in read_messages(log, ["/roloma/reference", "/roloma/host/latency"]):
         if topic == "/roloma/reference":
             stamps.setdefault(m.trajectory_id, []).append(m.header.stamp.sec + m.header.stamp.nanosec * 1e-9)
+            received.setdefault(m.trajectory_id, []).append(t * 1e-9)
         else:
             host.append(json.loads(m.data))
     stalls = log_from_messages(host)[0].machine_stalls()
     arrays = {tid: np.array(s) for tid, s in stamps.items()}
-    return {tid: stream_gaps(s, stalls) for tid, s in arrays.items()}, arrays, stalls
+    timing = {}
+    for tid, s in arrays.items():
+        delay = np.array(received[tid]) - s          # publish (stamp) -> the recorder's receipt [s]
+        timing[tid] = {**stream_gaps(s, stalls), "recorder_delay_max_ms": float(delay.max() * 1e3),
+                       "recorder_delay_p99_ms": float(np.percentile(delay, 99) * 1e3)}
+    return timing, arrays, stalls
 
 
 def analyze(log: Path, out: Path) -> dict:
@@ -199,7 +207,7 @@ def analyze(log: Path, out: Path) -> dict:
             sufs.append(m)
         else:
             plans.append(m)
-    timing, stamps, stalls = _stream_timing(log)
+    timing, stamps, stalls = stream_timing(log)
     report = {"n_references": len(refs), "modes": [m for _, m in modes], "stream_timing": timing}
     t0 = min([t for t, *_ in refs] + [t for t, _ in js] or [0])
     fig, axes = plt.subplots(4, 1, figsize=(9, 11.5))
