@@ -146,6 +146,10 @@ def test_reference_stream_rate_and_gaps(system):
         assert timing["worst_own_gap_ms"] <= 10.0, (timing, done)
         # and the jitter: 99 % of the intervals within 5 ms (without real-time scheduling ~2 % are longer)
         assert timing["p99_ms"] < 5.0, (timing, done)
+        # the samples also arrive: a reader (the recorder, whose receipt is logged) gets each within 50 ms,
+        # host stalls aside (7-13 ms measured; while the planner's DDS threads ran at batch priority, a client
+        # leaving the domain during a stream - the busy request above - held every reader's samples ~330 ms)
+        assert timing["recorder_own_delay_max_ms"] <= 50.0, (timing, done)
 
 
 def test_wheel_turned_mode_sequence_no_fall(system):

@@ -60,6 +60,9 @@ def launch(headless: bool = True, record: str | None = None, config: str = "syst
                 raise RuntimeError("the host monitor did not start:\n" + "\n".join(mon.lines[-20:]))
         sim = group.start_python("sim", "roloma_sim.node", "--ros-args", "-p", "realtime:=true", *sim_args)
         # asynchronous DDS writes: publish() hands the sample to FastDDS's sender thread and returns.
+        # (Every process's DDS threads run SCHED_FIFO 1 - the planner's too: with them at batch priority a
+        # client leaving the domain during a stream held the sender thread, and so every reader's samples,
+        # back ~330 ms; synchronously, publish() itself blocked 150 ms.)
         # (UDP-only for the streamer was tried: publish() no longer blocked, but lost datagrams left the
         # simulator without samples for up to 0.5 s until reliable repair; shared memory stays.)
         streamer = group.start_python("streamer", "roloma_planner.ros.streamer", "--ros-args",

@@ -411,8 +411,10 @@ def main(argv: list[str] | None = None) -> int:
     from .runtime import run_node
 
     print(f"[planner] scheduling: {background('batch')}", flush=True)   # solves yield to the 400 Hz loops
+    # its DDS threads at SCHED_FIFO 1 like every reader's: a batch-priority receive thread starved while
+    # holding its shared-memory port blocked the streamer's sends to it
     return run_node(PlannerNode, argv, executor=lambda: MultiThreadedExecutor(num_threads=4),
-                    on_stop=lambda n: n.shutdown())
+                    on_stop=lambda n: n.shutdown(), realtime_dds=True)
 
 if __name__ == "__main__":
     raise SystemExit(main())

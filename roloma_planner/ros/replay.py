@@ -158,9 +158,10 @@ def render(log: Path, out: Path, fps: float = 30.0, task: str | None = "turn_whe
 def stream_timing(log: Path) -> tuple[dict, dict[str, "np.ndarray"], list[tuple[float, float]]]:
     """Per streamed trajectory: rate, worst and p99 interval of the reference stamps, which gaps over
     10 ms the host monitor's recorded machine stalls explain (`host_latency.stream_gaps`), and how late
-    the recorder received the samples (a delivery delay the stamps cannot show); also the stamps [s] per
+    the recorder received the samples (a delivery delay the stamps cannot show; `own`: less host
+    stalls); also the stamps [s] per
     trajectory and the machine stalls, for the plot."""
-    from roloma_planner.host_latency import log_from_messages, stream_gaps
+    from roloma_planner.host_latency import log_from_messages, stream_gaps, unexplained
 
     stamps: dict[str, list[float]] = {}
     received: dict[str, list[float]] = {}
@@ -175,9 +176,12 @@ def stream_timing(log: Path) -> tuple[dict, dict[str, "np.ndarray"], list[tuple[
     arrays = {tid: np.array(s) for tid, s in stamps.items()}
     timing = {}
     for tid, s in arrays.items():
-        delay = np.array(received[tid]) - s          # publish (stamp) -> the recorder's receipt [s]
+        rec = np.array(received[tid])
+        delay = rec - s                               # publish (stamp) -> the recorder's receipt [s]
+        own = max(unexplained(a, b, stalls) for a, b in zip(s, rec))
         timing[tid] = {**stream_gaps(s, stalls), "recorder_delay_max_ms": float(delay.max() * 1e3),
-                       "recorder_delay_p99_ms": float(np.percentile(delay, 99) * 1e3)}
+                       "recorder_delay_p99_ms": float(np.percentile(delay, 99) * 1e3),
+                       "recorder_own_delay_max_ms": float(own * 1e3)}
     return timing, arrays, stalls
 
 
