@@ -22,11 +22,11 @@ gains:
 effort_limit_scale: 1.0
 
 references:
-  # "arrival": an accepted sample is the reference from the next control tick on (its stamp is only
-  # checked for lateness if late_tolerance > 0). "stamp" is the same plus rejecting samples whose
-  # stamp is older than `late_tolerance` seconds of controller (sim) time.
-  timing: arrival
-  late_tolerance: 0.0        # [s] 0 = do not check stamps
+  # One clock: every sample carries the sim (robot) time at which it applies; it waits in a buffer and
+  # is applied at the first tick at or after that time (interpolated between consecutive samples). A
+  # sample that arrives after its time is late: rejected and counted, as if the stream had stalled.
+  max_lead: 2.0              # [s] samples stamped further ahead of the controller's clock are rejected
+  max_buffer: 2000           # samples waiting for their time, at most
   hold_timeout: 0.02         # [s] no new sample for this long: hold the last position (v_ref = 0); after
   stand_timeout: 0.5         # [s] ... this long, blend to the safe stand
   max_step: 0.15             # [rad] a new sample farther than this (any joint) from the applied

@@ -18,6 +18,9 @@ topics:
   mocap: /roloma/mocap/{prop}/pose       # geometry_msgs/PoseStamped, world frame
   joy: /joy                              # sensor_msgs/Joy
   host_latency: /roloma/host/latency     # std_msgs/String (JSON), 2 Hz (host monitor)
+  sim_outcome: /roloma/sim/outcome       # std_msgs/String (JSON), latched: what the robot did in a task
+  sim_status: /roloma/sim/status         # std_msgs/String (JSON): sim time, real-time factor, counters
+  task_outcome: /roloma/task_outcome     # std_msgs/String (JSON), latched: judged outcome per trajectory
 services:
   task: /roloma/{task}                   # roloma_msgs/TaskRequest, one per task
   plan: /roloma/plan                     # roloma_msgs/TaskRequest, task named in the request
@@ -30,13 +33,19 @@ host_monitor:                            # roloma_planner/host_latency.py: is a 
   enabled: true
   period_us: 250                         # [µs] wake-up period of the SCHED_FIFO 99 witness thread on each CPU
   threshold_us: 500                      # [µs] later wake-ups are reported as silent intervals
+simulator:                               # the simulator node as `roloma launch` starts it
+  real_time_factor: 1.0                  # pace: simulated seconds per wall second (< 1: a slow host on
+                                         # purpose; `roloma launch --sim-rtf`). Tasks run in simulated
+                                         # time, so their outcome does not depend on it
 planner:
-  stream_rate_hz: 400.0
+  stream_rate_hz: 400.0                  # reference samples per simulated second
+  stream_lookahead_s: 0.5                # [s, sim] samples are sent this far ahead of the sim clock
+  stream_start_delay_s: 0.1              # [s, sim] the first sample applies this long after the clock seen
   default_objective: baseline
   default_rate_hz: 0.0                   # <= 0: the task's own default
   max_start_speed: 0.05                  # [m/s, rad/s] the robot must be at rest to plan from its state
-  rest_timeout: 15.0                     # [s] wait this long for it to come to rest before refusing
-  state_timeout: 2.0                     # [s] joint states / odometry older than this are stale
+  rest_timeout: 15.0                     # [s, sim] wait this long for it to come to rest before refusing
+  state_timeout: 2.0                     # [s, wall] no joint states / odometry for this long: no state
   mocap_props: {turn_wheel: wheel, pull_lever: lever, reach_point: "", raise_foot: "", pull_rope: ""}
-  grasp_tasks: [turn_wheel, pull_lever]  # grasp the prop at the end of the reach phase
+  execution_timeout: 120.0               # [s, sim] after the trajectory's end: no outcome by then = failed
   progress_every: 1                      # publish every n-th solver iteration

@@ -118,7 +118,7 @@ def _cmd_plan(args: argparse.Namespace) -> int:
 def _cmd_demo(args: argparse.Namespace) -> int:
     from roloma_planner.demo import run_demo
 
-    return run_demo(args.out)
+    return run_demo(args.out, sim_rtf=args.sim_rtf)
 
 
 # benchmark name -> module with main(argv) in bench/
@@ -173,6 +173,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     s = sub.add_parser("demo", help="the main job: plan, check and render the tasks into out/")
     s.add_argument("--out", default="out")
+    s.add_argument("--sim-rtf", type=float, default=None, metavar="F",
+                   help="pace the simulator at F x real time (a slow host on purpose); every task must still be done")
     s.set_defaults(func=_cmd_demo)
 
     s = sub.add_parser("bench", help="benchmarks that print figures")

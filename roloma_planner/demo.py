@@ -5,11 +5,17 @@
 2. the operator asks for `turn_wheel` (robust, NLP 3) and `pull_lever` (baseline, NLP 1); each is
    planned from the robot's current state and the props' motion-capture poses, then executed;
 3. the system is stopped (the recording is finalised) and the recording alone is turned into a SUF
-   plot, a replay report and an MP4 in OUT/.
+   plot, a replay report and an MP4 in OUT/;
+4. the verdict is what the robot did, read from the recording: each task's outcome as the simulator
+   measured it and the planner judged it against the plan (/roloma/task_outcome: completed, prop motion
+   achieved vs planned, grasp, fall, tracking error), cross-checked with the recorded prop angles.
+   Exit code 1 if any task was not done. summary.json holds each outcome and the simulator's pace
+   (simulated s per wall s, overall and while the planner solved).
 """
 from __future__ import annotations
 
 import json
+import math
 import os
 import signal
 import sys
@@ -17,7 +23,8 @@ import time
 from pathlib import Path
 
 
-def run_demo(out: str | Path = "out", objective_wheel: str = "robust", objective_lever: str = "baseline") -> int:
+def run_demo(out: str | Path = "out", objective_wheel: str = "robust", objective_lever: str = "baseline",
+             sim_rtf: float | None = None) -> int:
     from .processes import ProcessGroup, isolated_ros_env
     from .ros.client import call_task
     from .ros.launch import system_domain
@@ -35,8 +42,8 @@ def run_demo(out: str | Path = "out", objective_wheel: str = "robust", objective
     summary: dict = {"domain": domain}
     t0 = time.perf_counter()
     try:
-        launcher = group.start("launch", [sys.executable, "-m", "roloma_planner.cli", "launch", "--headless",
-                                          "--record", str(bag)])
+        argv = [sys.executable, "-m", "roloma_planner.cli", "launch", "--headless", "--record", str(bag)]
+        launcher = group.start("launch", argv + (["--sim-rtf", str(sim_rtf)] if sim_rtf else []))
         if not group.wait_for_line(launcher, "system ready", 300):
             print("[demo] the system did not start", file=sys.stderr)
             return 1
@@ -49,19 +56,72 @@ def run_demo(out: str | Path = "out", objective_wheel: str = "robust", objective
         launcher.popen.wait(60)
     finally:
         group.stop(timeout=10.0)
-    ok = all(summary.get(t, {}).get("success") for t in ("turn_wheel", "pull_lever"))
     if not (bag / "metadata.yaml").is_file():
         print("[demo] no recording was written", file=sys.stderr)
         return 1
     from .ros.replay import analyze, render
 
+    summary["outcomes"] = recorded_outcomes(bag)
     summary["report"] = analyze(bag, out / "report.png")
+    summary["sim_real_time_factor"] = summary["report"]["sim_real_time_factor"]
     _plot_recorded_suf(bag, out / "suf.png")
     render(bag, out / "run.mp4")
     summary["wall_s"] = time.perf_counter() - t0
     (out / "summary.json").write_text(json.dumps(summary, indent=2, default=str))
     print(f"[demo] wrote {out}/: bag/ (rosbag2, MCAP), suf.png, report.png, run.mp4, summary.json")
-    return 0 if ok else 1
+    pace = summary["sim_real_time_factor"]
+    print(f"[demo] simulator pace: {pace.get('overall') or 0:.2f}x real time overall, "
+          f"{pace.get('during_solves') or 0:.2f}x while the planner solved", flush=True)
+    failed = []
+    for task in ("turn_wheel", "pull_lever"):
+        res = summary.get(task, {})
+        tid = res.get("trajectory_id", "")
+        o = summary["outcomes"].get(tid)
+        if not res.get("success"):
+            failed.append(f"{task}: not planned/executed: {res.get('reason', '?')}")
+        elif o is None:
+            failed.append(f"{task}: no outcome in the recording")
+        elif not o.get("done"):
+            failed.append(f"{task}: NOT done: {'; '.join(o.get('why_not') or [])}")
+        else:
+            print(f"[demo] {task}: done (read from the recording): {_describe(o)}", flush=True)
+    for f in failed:
+        print(f"[demo] {f}", file=sys.stderr, flush=True)
+    print("[demo] every task done" if not failed else f"[demo] FAILED: {len(failed)} task(s) not done", flush=True)
+    return 0 if not failed else 1
+
+
+def _describe(o: dict) -> str:
+    parts = []
+    if o.get("prop_motion_planned_deg") is not None:
+        parts.append(f"prop {o['prop_motion_achieved_deg']:.1f} of {o['prop_motion_planned_deg']:.1f} deg")
+    parts.append(f"grasped {o.get('grasped') or 'nothing'}")
+    parts.append("fell" if o.get("fell") else "no fall")
+    parts.append(f"tracking error max {o.get('tracking_error_max_rad', float('nan')):.3f} rad")
+    parts.append(f"{o.get('late_samples', 0)} late and {o.get('missing_samples', 0)} missing samples")
+    return ", ".join(parts)
+
+
+def recorded_outcomes(bag: Path) -> dict:
+    """trajectory id -> the judged task outcome recorded on /roloma/task_outcome, with the prop angles'
+    range over the task from the recorded /roloma/prop_joints as an independent cross-check."""
+    from .ros.bag import read_messages
+
+    outcomes = {}
+    props = []
+    for topic, _, m in read_messages(bag, ["/roloma/task_outcome", "/roloma/prop_joints"]):
+        if topic == "/roloma/task_outcome":
+            o = json.loads(m.data)
+            outcomes[o["trajectory_id"]] = o
+        else:
+            props.append((m.header.stamp.sec + m.header.stamp.nanosec * 1e-9, dict(zip(m.name, m.position))))
+    for o in outcomes.values():
+        joint = o.get("prop_joint") or next(iter(o.get("prop_motion_rad") or {}), None)
+        a, b = o.get("sim_time_start_s"), o.get("sim_time_end_s")
+        sel = [p[joint] for t, p in props if a is not None and a <= t <= b and joint in p]
+        if sel:
+            o["recorded_prop_range_deg"] = {joint: math.degrees(max(sel) - min(sel))}
+    return outcomes
 
 
 def _plot_recorded_suf(bag: Path, path: Path) -> None:

@@ -99,6 +99,7 @@ class Problem:
                                              # decision variable (flat ground), within foothold_box
     foothold_box: float = 0.15               # [m] max |Δx|, |Δy| from the given foothold
     fixed_joints: dict = field(default_factory=dict)   # joint index (0..17) -> angle [rad] at every knot
+    execution: dict = field(default_factory=dict)      # the task's ExecutionSpec (roloma_planner.execution)
 
     @property
     def n_intervals(self) -> int:
@@ -683,7 +684,7 @@ class Transcription:
                             "axis": None if t.axis is None else np.asarray(t.axis).tolist(),
                             "direction": None if t.direction is None else np.asarray(t.direction).tolist(),
                             "angle_tol": t.angle_tol, "mode": t.mode} for t in pb.ee_targets],
-            "solver": stats,
+            "solver": stats, "execution": dict(pb.execution),
         }
         t = np.arange(self.M) * self.h
         if self.robust:

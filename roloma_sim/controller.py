@@ -13,18 +13,24 @@ must be exactly the controller's joints (any order; it is permuted), arrays must
 (velocity/effort may be empty = zero), all finite and within sanity bounds; otherwise it is rejected,
 counted (`counters["rejected"]`) and the reason is kept in `last_rejection` and `events`.
 
-Timing (controller time = simulation time):
-- each accepted sample is the reference from the next tick on;
-- a sample that does not arrive in time: the last one is held (after `hold_timeout` its velocity is
-  replaced by zero, so the joints stop at the last position);
-- after `stand_timeout` without a sample the reference blends (quintic, `min_blend_time` or slower at
+Timing: one clock, the robot's (simulation time). Every sample carries the time at which it applies
+(its stamp) and the controller applies it then, whatever the wall clock does:
+- accepted samples wait in a short buffer (at most `max_lead` s ahead of now, `max_buffer` samples)
+  and each becomes the reference at the first tick at or after its stamp; between two consecutive
+  samples of a trajectory position and velocity are interpolated linearly, the torque is held;
+- a sample that arrives after its stamp is late: rejected and counted (`counters["late"]`); the
+  stream then looks like a lost stream (below) until samples arrive in time again;
+- without a sample in force for `hold_timeout` s the last one is held (its velocity replaced by zero);
+- after `stand_timeout` s the reference blends (quintic, `min_blend_time` or slower at
   `transition_speed`) to the safe stand: legs standing, arm held (configurable), with the
   feed-forward torques of that stand (`stand_feedforward`, e.g. `StandFeedforward`);
 - a sample farther than `max_step` from the applied reference (e.g. the first sample of a trajectory
   that does not start where the robot is) is approached by a rate-limited transition, never a jump.
+`set_direct` (the teleop gait) bypasses the buffer: the reference applies at once.
 """
 from __future__ import annotations
 
+import collections
 import math
 from dataclasses import dataclass, field
 from typing import Callable, Sequence
@@ -39,6 +45,7 @@ TRACKING = "tracking"            # following fresh samples
 HOLDING = "holding"              # samples stopped: holding the last position
 TRANSITION = "transition"        # rate-limited approach to a far-away new sample
 BLEND_TO_STAND = "blend_to_stand"  # stream timed out: blending to the safe stand
+STAMP_EPS = 1e-6                 # [s] a stamp this close to now is on time
 
 
 def smooth_step(s: float) -> tuple[float, float]:
@@ -57,8 +64,8 @@ class ControllerConfig:
     kd: np.ndarray
     tau_max: np.ndarray
     rate_hz: float = 400.0
-    timing: str = "arrival"           # "arrival" | "stamp"
-    late_tolerance: float = 0.0       # [s] stamp older than now - this: rejected as late (0 = off)
+    max_lead: float = 2.0             # [s] samples stamped further ahead of now are rejected
+    max_buffer: int = 2000            # samples waiting for their time at most
     hold_timeout: float = 0.25        # [s]
     stand_timeout: float = 0.5        # [s]
     max_step: float = 0.15            # [rad]
@@ -100,17 +107,18 @@ class ControllerConfig:
         if (kp < 0).any() or (kd < 0).any():
             raise ValueError("controller config: gains must be >= 0")
         ref = cfg.get("references") or {}
-        timing = str(ref.get("timing", "arrival"))
-        if timing not in ("arrival", "stamp"):
-            raise ValueError(f"controller config: references.timing '{timing}' is not arrival|stamp")
+        for gone in ("timing", "late_tolerance"):
+            if gone in ref:
+                raise ValueError(f"controller config: references.{gone} is gone: samples always apply at their "
+                                 "stamp (robot time); see references.max_lead")
         arm_mode = str((cfg.get("safe_stand") or {}).get("arm", "hold"))
         if arm_mode not in ("hold", "parked", "standing"):
             raise ValueError(f"controller config: safe_stand.arm '{arm_mode}' is not hold|parked|standing")
         return cls(
             joint_names=names, kp=kp, kd=kd,
             tau_max=np.asarray(robot.tau_max, dtype=float) * float(cfg.get("effort_limit_scale", 1.0)),
-            rate_hz=float(cfg.get("rate_hz", 400.0)), timing=timing,
-            late_tolerance=float(ref.get("late_tolerance", 0.0)),
+            rate_hz=float(cfg.get("rate_hz", 400.0)),
+            max_lead=float(ref.get("max_lead", 2.0)), max_buffer=int(ref.get("max_buffer", 2000)),
             hold_timeout=float(ref.get("hold_timeout", 0.25)),
             stand_timeout=float(ref.get("stand_timeout", 0.5)),
             max_step=float(ref.get("max_step", 0.15)),
@@ -188,10 +196,11 @@ def validate_sample(sample: JointReferenceSample, config: ControllerConfig, now:
     stamp = float(sample.t) if sample.t is not None else 0.0
     if not math.isfinite(stamp):
         raise ReferenceRejected("non-finite stamp")
-    if (config.timing == "stamp" and config.late_tolerance > 0 and now is not None and stamp > 0
-            and stamp < now - config.late_tolerance):
-        raise ReferenceRejected(f"late: stamp {stamp:.4f} s is {now - stamp:.4f} s old "
-                                f"(tolerance {config.late_tolerance} s)")
+    if now is not None and stamp < now - STAMP_EPS:
+        raise ReferenceRejected(f"late: stamp {stamp:.4f} s is {now - stamp:.4f} s before now")
+    if now is not None and stamp > now + config.max_lead:
+        raise ReferenceRejected(f"stamp {stamp:.4f} s is {stamp - now:.3f} s ahead of now "
+                                f"(at most {config.max_lead} s)")
     if in_order:
         return Reference(arrays["position"].copy(), arrays["velocity"].copy(), arrays["effort"].copy(), stamp,
                          int(sample.index), int(sample.count), str(sample.trajectory_id))
@@ -229,7 +238,7 @@ class JointController:
         self.arm = np.zeros(n, dtype=bool)
         self.arm[list(arm_indices)] = True
         self.stand_feedforward = stand_feedforward
-        self.counters = {"accepted": 0, "rejected": 0, "late": 0, "transitions": 0, "stand_blends": 0,
+        self.counters = {"accepted": 0, "rejected": 0, "late": 0, "missing": 0, "transitions": 0, "stand_blends": 0,
                          "ticks": 0, "saturated_ticks": 0}
         self.last_rejection = ""
         self.events: list[Event] = []
@@ -237,8 +246,10 @@ class JointController:
         self.status = STAND
         self.tau = np.zeros(n)
         self.applied = Reference(self.stand_q.copy(), np.zeros(n), self._ff(self.stand_q))
-        self._latest: Reference | None = None     # newest accepted sample
-        self._rx_t = -math.inf                    # controller time of its arrival
+        self._queue: collections.deque[Reference] = collections.deque()   # accepted, waiting for their stamp
+        self._latest: Reference | None = None     # the sample in force (stamp <= now)
+        self._next: Reference | None = None       # the one after it (interpolation), if buffered
+        self._rx_t = -math.inf                    # stamp of the sample in force
         self._consumed = True
         self._blend: dict | None = None           # blend / transition state
         self._t = 0.0
@@ -269,24 +280,49 @@ class JointController:
         q_ref = np.asarray(q_ref, dtype=float).copy()
         ff = self._ff(q_ref) if tau_ff is None else np.asarray(tau_ff, dtype=float).copy()
         self.applied = Reference(q_ref, np.zeros(self.n), ff)
-        self._latest, self._blend, self._consumed = None, None, True
+        self._latest, self._next, self._blend, self._consumed = None, None, None, True
+        self._queue.clear()
         self._rx_t = -math.inf
         self.status = STAND
         self._t = t
 
     def set_reference(self, sample: JointReferenceSample | Reference, now: float | None = None) -> bool:
-        """Offer a sample (validated unless it is already a `Reference`); False if rejected."""
+        """Offer a timed sample (validated unless it is already a `Reference`): it applies at its stamp.
+        False if rejected (invalid, late, too far ahead, out of order, buffer full)."""
         now = self._t if now is None else float(now)
-        if isinstance(sample, Reference):
-            ref = sample
-        else:
-            try:
+        try:
+            if isinstance(sample, Reference):
+                ref = sample
+                if ref.stamp < now - STAMP_EPS:
+                    raise ReferenceRejected(f"late: stamp {ref.stamp:.4f} s is {now - ref.stamp:.4f} s before now")
+            else:
                 ref = validate_sample(sample, self.config, now)
-            except ReferenceRejected as e:
-                self.reject(str(e), now)
-                return False
-        self._accept(ref, now)
+            q = self._queue
+            if q and ref.index == 0 and ref.trajectory_id != q[-1].trajectory_id:
+                q.clear()                              # a new trajectory replaces the buffered one
+            if q and ref.stamp <= q[-1].stamp + STAMP_EPS:
+                raise ReferenceRejected(f"out of order: stamp {ref.stamp:.4f} s is not after the last buffered "
+                                        f"sample's {q[-1].stamp:.4f} s")
+            if len(q) >= self.config.max_buffer:
+                raise ReferenceRejected(f"buffer full ({self.config.max_buffer} samples waiting)")
+        except ReferenceRejected as e:
+            self.reject(str(e), now)
+            return False
+        self.counters["accepted"] += 1
+        last = self._queue[-1] if self._queue else self._latest
+        if last is not None and ref.trajectory_id == last.trajectory_id and ref.index > last.index + 1:
+            self.counters["missing"] += ref.index - last.index - 1      # samples of the stream never offered
+        self._queue.append(ref)
         return True
+
+    def set_direct(self, ref: Reference, now: float | None = None) -> None:
+        """A reference that applies at once (the teleop gait, every tick); drops buffered samples."""
+        now = self._t if now is None else float(now)
+        self._queue.clear()
+        self._next = None
+        self._latest = ref
+        self._rx_t = now
+        self._consumed = False
 
     def reject(self, reason: str, now: float | None = None) -> None:
         """Count a rejected sample (also used by callers that validate themselves)."""
@@ -297,11 +333,26 @@ class JointController:
         self.last_rejection = reason
         self._event(now, "rejected", reason)
 
-    def _accept(self, ref: Reference, now: float) -> None:
-        self.counters["accepted"] += 1
-        self._latest = ref
-        self._rx_t = now
-        self._consumed = False
+    def _advance(self, t: float) -> None:
+        """The buffered samples whose time has come: the newest becomes the sample in force."""
+        q = self._queue
+        while q and q[0].stamp <= t + STAMP_EPS:
+            self._latest = q.popleft()
+            self._rx_t = self._latest.stamp
+            self._consumed = False
+        self._next = q[0] if q else None
+
+    def _interpolated(self, t: float) -> Reference:
+        """The sample in force, position and velocity interpolated towards the next one of the same trajectory."""
+        a, b = self._latest, self._next
+        if b is None or b.trajectory_id != a.trajectory_id or b.index != a.index + 1 or b.stamp <= a.stamp \
+                or t <= a.stamp + STAMP_EPS:
+            return a
+        w = min(1.0, (t - a.stamp) / (b.stamp - a.stamp))
+        ref = a.copy()
+        ref.q = a.q + w * (b.q - a.q)
+        ref.v = a.v + w * (b.v - a.v)
+        return ref
 
     # ---- the reference actually applied ------------------------------------------------------------------
     def _start_blend(self, t: float, target_q: np.ndarray, target_ff: np.ndarray, kind: str) -> None:
@@ -324,6 +375,7 @@ class JointController:
 
     def _reference_at(self, t: float) -> Reference:
         cfg = self.config
+        self._advance(t)
         fresh = not self._consumed
         if fresh:
             self._consumed = True
@@ -341,7 +393,7 @@ class JointController:
             else:
                 self._blend = None
                 self._set_status(t, TRACKING, "samples arriving")
-                return new.copy()
+                return self._interpolated(t)
         age = t - self._rx_t
         if self.status == TRANSITION:
             b = self._blend
@@ -368,7 +420,7 @@ class JointController:
                 ref = self.applied.copy()
                 ref.v = np.zeros(self.n)
                 return ref
-            return self.applied
+            return self._interpolated(t) if self.status == TRACKING else self.applied
         if self.status == BLEND_TO_STAND:
             return self._blend_ref(t)
         return self.applied          # STAND
@@ -408,15 +460,22 @@ class JointController:
 
     @property
     def last_sample(self) -> Reference | None:
+        """The sample in force (the newest whose stamp has come)."""
         return self._latest
 
     @property
+    def buffered(self) -> int:
+        """Samples waiting for their time."""
+        return len(self._queue)
+
+    @property
     def stream_age(self) -> float:
-        """[s] since the newest accepted sample arrived (inf if none)."""
+        """[s] since the stamp of the sample in force (inf if none)."""
         return self._t - self._rx_t
 
     def summary(self) -> dict:
-        return {"status": self.status, **self.counters, "last_rejection": self.last_rejection}
+        return {"status": self.status, **self.counters, "buffered": len(self._queue),
+                "last_rejection": self.last_rejection}
 
 
 # ---- stand feed-forward (Pinocchio) ------------------------------------------------------------------------

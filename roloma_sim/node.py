@@ -20,8 +20,13 @@ Published (names relative to the node's namespace unless absolute):
   /roloma/sim/status       std_msgs/String          JSON: sim time, mode, task, controller status and
                                                     counters (accepted / rejected / refused references,
                                                     last rejection, ignored joystick messages), grasp,
-                                                    prop angles, real-time factor (`status_rate_hz`)
+                                                    prop angles, real-time factor: simulated seconds per
+                                                    wall second over the last `rtf_window_s` (`status_rate_hz`)
   /roloma/sim/events       std_msgs/String          one line per event (rejections, mode changes, grasps)
+  /roloma/sim/outcome      std_msgs/String          JSON, latched (last 10): what the robot did in each task,
+                                                    measured here (roloma_sim.outcome.TaskMonitor): outcome
+                                                    and reason, prop hinge changes, grasp, fall, largest
+                                                    tracking error, late samples, sim times
 Subscribed:
   /roloma/reference        roloma_msgs/JointReference  400 Hz reference samples (param `reference_topic`);
                                                     invalid ones (NaN, wrong names, ...) are rejected,
@@ -39,6 +44,7 @@ Services (std_srvs):
 """
 from __future__ import annotations
 
+import collections
 import json
 import math
 import sys
@@ -59,10 +65,13 @@ from std_srvs.srv import SetBool, Trigger
 from roloma_msgs.msg import JointReference
 from roloma_planner.types import JointReferenceSample
 
+from .outcome import TaskMonitor
 from .simulator import Simulator
 
 LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL, reliability=ReliabilityPolicy.RELIABLE,
                      history=HistoryPolicy.KEEP_LAST)
+LATCHED_OUTCOMES = QoSProfile(depth=10, durability=DurabilityPolicy.TRANSIENT_LOCAL,
+                              reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST)
 
 
 def _stamp(t: float) -> Time:
@@ -87,7 +96,7 @@ class SimNode(Node):
              "mocap_noise_position": 0.0, "mocap_noise_rotation": 0.0, "realtime": True,
              "real_time_factor": 1.0, "initial_mode": "", "reference_topic": "/roloma/reference",
              "joy_topic": "/joy", "controller_config": "controller", "seed": 0, "props": True,
-             "publish_clock": True}
+             "publish_clock": True, "rtf_window_s": 10.0}
         P.update(overrides)
         from rcl_interfaces.msg import ParameterDescriptor
 
@@ -113,6 +122,9 @@ class SimNode(Node):
         self.clock_every = max(1, int(round(ctrl_hz / max(float(g("clock_rate_hz")), 1e-3))))
         self.status_every = max(1, int(round(ctrl_hz / max(float(g("status_rate_hz")), 1e-3))))
         self.publish_clock = bool(g("publish_clock"))
+        self.rtf_window = float(g("rtf_window_s"))
+        self._rtf_samples: collections.deque = collections.deque()     # (wall, sim) at status times
+        self._rtf_warned = -math.inf
         # ---- publishers ----------------------------------------------------------------------------------
         self.pub_js = self.create_publisher(JointState, "/joint_states", 10)
         self.pub_odom = self.create_publisher(Odometry, "/roloma/odom", 10)
@@ -121,14 +133,18 @@ class SimNode(Node):
         self.pub_status = self.create_publisher(String, "/roloma/sim/status", 10)
         self.pub_events = self.create_publisher(String, "/roloma/sim/events", 50)
         self.pub_props = self.create_publisher(JointState, "/roloma/prop_joints", 10)
+        self.pub_outcome = self.create_publisher(String, "/roloma/sim/outcome", LATCHED_OUTCOMES)
+        self.monitor = TaskMonitor(sim, on_outcome=self._on_outcome)
         self.pub_mocap = {}
         for info in sim.prop_infos:
             self.pub_mocap[info.name] = (
                 self.create_publisher(PoseStamped, f"/roloma/mocap/{info.name}/pose", 10),
                 self.create_publisher(PoseStamped, f"/roloma/mocap/{info.name}/pose_in_base", 10))
         # ---- inputs ----------------------------------------------------------------------------------------
+        # deep: the streamer sends `stream_lookahead_s` of samples (200 at 0.5 s) in one burst; a KEEP_LAST
+        # reader shallower than that drops the oldest of them silently
         self.create_subscription(JointReference, str(g("reference_topic")), self._on_reference,
-                                 QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE))
+                                 QoSProfile(depth=2000, reliability=ReliabilityPolicy.RELIABLE))
         self.create_subscription(Joy, str(g("joy_topic")), self._on_joy, 10)
         self.create_subscription(String, "/roloma/mode_request", self._on_mode_request, 10)
         self.create_service(Trigger, "/roloma/sim/start_task", self._srv_start)
@@ -145,6 +161,7 @@ class SimNode(Node):
         self._reject_log_t = -math.inf
         self._reject_suppressed = 0
         sim.log_sink = self._on_sim_log
+        sim.tick_hooks.append(self.monitor)
         sim.tick_hooks.append(self._on_tick)
         self._running = False
         self.failed = False
@@ -244,14 +261,37 @@ class SimNode(Node):
         self._last_mode = self.sim.mode
         self.pub_mode.publish(String(data=self.sim.mode))
 
+    def real_time_factor(self) -> float | None:
+        """Simulated seconds per wall second over the last `rtf_window_s` (None until 1 s has passed)."""
+        w = self._rtf_samples
+        now = (time.perf_counter(), self.sim.t)
+        w.append(now)
+        while len(w) > 2 and now[0] - w[1][0] >= self.rtf_window:
+            w.popleft()
+        dt = now[0] - w[0][0]
+        return (now[1] - w[0][1]) / dt if dt >= 1.0 else None
+
+    def _on_outcome(self, res: dict) -> None:
+        self.pub_outcome.publish(String(data=json.dumps(res)))
+        self._on_sim_log("info" if res["outcome"] == "completed" else "warn",
+                         f"task {res['trajectory_id']} {res['outcome']}: grasped '{res['grasped']}', fell "
+                         f"{res['fell']}, tracking error {res['tracking_error_max_rad']:.3f} rad, "
+                         f"{res['late_samples']} late samples, props {json.dumps(res['prop_motion_rad'])}")
+
     def _publish_status(self) -> None:
         sim = self.sim
-        wall = time.perf_counter() - self._wall0
+        rtf = self.real_time_factor()
+        if rtf is not None and self.realtime and rtf < 0.9 * self.rtf and time.monotonic() - self._rtf_warned > 10.0:
+            self._rtf_warned = time.monotonic()
+            self.get_logger().warning(f"slow: simulating at {rtf:.2f}x real time over the last {self.rtf_window:g} s "
+                                      f"(target {self.rtf:g}x); motions run in simulated time, so they stay "
+                                      f"correct, only slower")
         st = {"t": round(sim.t, 4), "mode": sim.mode, "task": sim.modes.task.task_id if sim.modes.task else "",
               "controller": sim.controller.summary(), "references": dict(sim.counters),
               "modes": sim.modes.summary(), "grasp": sim.grasps.active or "",
               "props": {k: round(v, 5) for k, v in sim.prop_angles().items()}, "fell": sim.fell,
-              "real_time_factor": round((sim.t - self._sim0) / wall, 3) if wall > 0.1 else None}
+              "real_time_factor": round(rtf, 3) if rtf is not None else None,
+              "real_time_factor_target": self.rtf if self.realtime else None}
         self.pub_status.publish(String(data=json.dumps(st)))
 
     def _on_sim_log(self, level: str, msg: str) -> None:

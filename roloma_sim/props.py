@@ -610,6 +610,11 @@ class GraspManager:
         self.log.append(msg)
         return True, msg
 
+    @property
+    def active_prop(self) -> str | None:
+        """The prop of the held grasp point (None if none)."""
+        return self.points[self.active]["prop"] if self.active is not None else None
+
     def residual(self, data: mujoco.MjData) -> float:
         """[m] distance between the end effector and the held grasp point (0 if none)."""
         if self.active is None:

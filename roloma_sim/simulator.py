@@ -358,8 +358,7 @@ class Simulator:
         current reference."""
         self.counters["references_submitted"] += 1
         try:
-            ref = validate_sample(sample, self.ctrl_config,
-                                  self.t if self.ctrl_config.timing == "stamp" else None)
+            ref = validate_sample(sample, self.ctrl_config, self.t)
         except ReferenceRejected as e:
             self.counters["references_rejected"] += 1
             with self.lock:
@@ -481,8 +480,12 @@ class Simulator:
             ref: Reference = self._inbox.popleft()
             ok, why = self.modes.accept_reference(ref.index, ref.count, ref.trajectory_id, t)
             if ok and self.mode == AUTONOMOUS:
-                self.controller.set_reference(ref, t)
-                self.counters["references_accepted"] += 1
+                if self.controller.set_reference(ref, t):
+                    self.counters["references_accepted"] += 1
+                else:
+                    self.counters["references_rejected"] += 1
+                    self._log(f"reference rejected (sample {ref.index} of '{ref.trajectory_id}'): "
+                              f"{self.controller.last_rejection}", "warn")
             else:
                 self.counters["references_refused"] += 1
                 if self.counters["references_refused"] in (1, 10, 100) or self.counters["references_refused"] % 1000 == 0:
@@ -491,7 +494,7 @@ class Simulator:
         if self.mode == TELEOP and self.gait.active:
             timeout = float(self.joy_cfg.get("timeout", 0.5))
             cmd = self._command if t - self._command_t <= timeout else Command()
-            self.controller.set_reference(self.gait.update(t, q, v, cmd), t)
+            self.controller.set_direct(self.gait.update(t, q, v, cmd), t)
         tau = self.controller.update(t, q[7:], v[6:])
         self.data.ctrl[self.rm.actuators] = tau
         for ev in self.controller.drain_events():
@@ -589,50 +592,56 @@ class Simulator:
 
 # ---- trajectories as a 400 Hz sample stream (in process) ----------------------------------------------------
 class TrajectoryStreamer:
-    """Feeds a planned trajectory to a Simulator as reference samples, one per control tick, exactly as
-    a ROS publisher of roloma_msgs/JointReference would (same validation, same controller path).
+    """Feeds a planned trajectory to a Simulator as timed reference samples, exactly as the ROS streamer
+    does (`roloma_planner.execution.ReferenceSchedule`: each sample stamped with the sim time at which it
+    applies, sent `lookahead` s ahead of the sim clock; same validation, buffer and controller path).
 
-    Attach with `sim.pre_tick_hooks.append(streamer)`; it starts at sim time `t_start` (default: now)
-    and stops after the last sample (or at `stop_at` [s] of trajectory time, to test a dying stream).
+    Attach with `sim.pre_tick_hooks.append(streamer)`; sample 0 applies at sim time `t_start` (default:
+    one control period from now); stops after the last sample (or at `stop_at` [s] of trajectory time, to test a dying stream).
     """
 
     def __init__(self, traj, sim: Simulator, t_start: float | None = None, trajectory_id: str = "",
-                 stop_at: float | None = None, rate_hz: float | None = None):
-        self.rate = float(rate_hz or sim.ctrl_config.rate_hz)
-        self.ref = traj.resample(self.rate)
-        self.names = list(sim.robot.joint_names)
-        self.count = len(self.ref["t"])
-        self.t_start = sim.t if t_start is None else float(t_start)
-        self.trajectory_id = trajectory_id or str(traj.meta.get("task", "trajectory"))
+                 stop_at: float | None = None, rate_hz: float | None = None, lookahead: float = 0.1):
+        from roloma_planner.execution import ReferenceSchedule
+
+        self.schedule = ReferenceSchedule(traj, float(rate_hz or sim.ctrl_config.rate_hz),
+                                          trajectory_id or str(traj.meta.get("task", "trajectory")),
+                                          joint_names=list(sim.robot.joint_names))
+        self.schedule.start(sim.t + sim.control_dt if t_start is None else float(t_start))
+        self.ref = self.schedule.ref
+        self.count = self.schedule.count
+        self.t_start = self.schedule.t_start
+        self.trajectory_id = self.schedule.trajectory_id
         self.stop_at = stop_at
-        self.last = -1
+        self.lookahead = float(lookahead)
         self.sent = 0
         self.results: list[tuple[bool, str]] = []
 
-    def sample(self, k: int) -> JointReferenceSample:
-        r = self.ref
-        return JointReferenceSample(t=self.t_start + float(r["t"][k]), names=self.names,
-                                    position=r["q_joints"][k], velocity=r["v_joints"][k], effort=r["tau"][k],
-                                    index=k, count=self.count, trajectory_id=self.trajectory_id)
+    @property
+    def last(self) -> int:
+        """Index of the last sample sent (-1: none)."""
+        return self.schedule.next - 1
+
+    @last.setter
+    def last(self, k: int) -> None:
+        self.schedule.next = k + 1
+
+    def index_at(self, t: float) -> int:
+        """Index of the sample in force at sim time t (-1: before the first)."""
+        if t < self.t_start - 1e-9:
+            return -1
+        return min(self.count - 1, int(math.floor((t - self.t_start) * self.schedule.rate + 1e-6)))
 
     @property
     def done(self) -> bool:
-        return self.last >= self.count - 1
+        return self.schedule.done
 
     def __call__(self, sim: Simulator) -> None:
-        k = int(math.floor((sim.t - self.t_start) * self.rate + 0.5))
-        if k < 0 or k <= self.last:
-            return
-        k = min(k, self.count - 1)
-        if self.stop_at is not None and self.ref["t"][k] > self.stop_at:
-            return
-        if k == self.last:
-            return
-        self.last = k
-        self.sent += 1
-        ok, why = sim.submit_reference(self.sample(k))
-        if not ok:
-            self.results.append((ok, why))
+        for k in self.schedule.due(sim.t, self.lookahead, self.stop_at):
+            self.sent += 1
+            ok, why = sim.submit_reference(self.schedule.sample(k))
+            if not ok:
+                self.results.append((ok, why))
 
 
 # ---- executing a planned trajectory (roloma sim-run, tests) ---------------------------------------------------
@@ -648,21 +657,31 @@ def task_prop_for(robot, traj) -> props_mod.PropPlacement | None:
 
 def execute_trajectory(traj, sim: Simulator | None = None, *, robot=None, props: bool = True,
                        grasp: bool = True, settle: float = 0.25, after: float = 0.0, realtime: bool = False,
-                       video: str | None = None, video_fps: float = 30.0, video_size=(640, 480),
-                       stop_at: float | None = None, hooks: Sequence[Callable[[Simulator], None]] = ()) -> dict:
-    """Run `traj` (a `roloma_planner.trajectory.Trajectory`) in the simulator through the 400 Hz
-    reference stream and the joint controller, grasping the task's prop when the task phase starts
-    (meta task_params.reach_time). Returns metrics (JSON-able):
+                       rtf: float = 1.0, video: str | None = None, video_fps: float = 30.0, video_size=(640, 480),
+                       stop_at: float | None = None, hooks: Sequence[Callable[[Simulator], None]] = (),
+                       lookahead: float = 0.1) -> dict:
+    """Run `traj` (a `roloma_planner.trajectory.Trajectory`) in the simulator through the timed 400 Hz
+    reference stream and the joint controller, the same path as the running system: samples stamped in
+    sim time (`ReferenceSchedule`), the grasp and release of the task's prop at their sim times
+    (`GraspSteps`, from meta["execution"]), the outcome measured by the `TaskMonitor` and judged against
+    the plan (`judge`). Returns metrics (JSON-able):
 
-    fell, ee_tracking_error_max_m / _rms_m (measured EE vs the planned EE of the same sample, world),
-    prop_angle_change_rad and prop_angle_planned_rad, foot_slip_max_m (sliding at the contact points),
-    foot_displacement_max_m (foot centres, includes rolling), base_tilt_max_deg, grasp, mode history...
+    outcome (the judged task outcome: done, why_not, prop motion achieved vs planned, grasp, fell,
+    tracking error), fell, ee_tracking_error_max_m / _rms_m (measured EE vs the planned EE of the same
+    sample, world), prop_angle_change_rad and prop_angle_planned_rad, foot_slip_max_m (sliding at the
+    contact points), foot_displacement_max_m (foot centres, includes rolling), base_tilt_max_deg, grasp,
+    mode history...
 
     sim: an existing Simulator (its robot must stand at traj.q[0]); default: a new one in autonomous
     mode with the task's prop at the trajectory's target. after: seconds simulated after the trajectory
-    plus `settle` (e.g. to see the switch back to teleop). stop_at: stop the stream at that trajectory time.
+    plus `settle` (e.g. to see the switch back to teleop). stop_at: stop the stream at that trajectory
+    time. realtime/rtf: pace the simulation at rtf x real time (the result does not depend on it).
     """
     import pinocchio as pin
+
+    from roloma_planner.execution import GraspSteps, judge
+
+    from .outcome import TaskMonitor
 
     if sim is None:
         if robot is None:
@@ -673,15 +692,14 @@ def execute_trajectory(traj, sim: Simulator | None = None, *, robot=None, props:
         sim = Simulator(robot, placements=[pl] if pl is not None else [], q0=traj.q[0], mode=AUTONOMOUS,
                         visual=video is not None)
     robot = sim.robot
-    tp = traj.meta.get("task_params") or {}
-    reach = float(tp.get("reach_time", 0.0))
-    prop_name = None
-    task = traj.meta.get("task")
-    if task in props_mod.TASK_PROPS:
-        prop_name = next((i.name for i in sim.prop_infos if i.kind == props_mod.TASK_PROPS[task]), None)
-    streamer = TrajectoryStreamer(traj, sim, stop_at=stop_at)
-    if sim.mode != AUTONOMOUS:
-        sim.start_task(streamer.trajectory_id, streamer.count)
+    streamer = TrajectoryStreamer(traj, sim, t_start=sim.t + sim.control_dt, stop_at=stop_at, lookahead=lookahead)
+    spec = streamer.schedule.spec
+    if not grasp:
+        spec.grasp = False
+    prop_name = spec.prop if spec.prop and any(i.name == spec.prop for i in sim.prop_infos) else None
+    sim.start_task(streamer.trajectory_id, streamer.count)
+    steps = GraspSteps(spec if prop_name else type(spec)(), streamer.t_start, streamer.schedule.t_end)
+    monitor = TaskMonitor(sim)
     ref = streamer.ref
     pdata = robot.model.createData()
     fid = robot.frame_id(robot.ee_frame)
@@ -689,21 +707,24 @@ def execute_trajectory(traj, sim: Simulator | None = None, *, robot=None, props:
     for k in range(streamer.count):
         pin.framesForwardKinematics(robot.model, pdata, ref["q"][k])
         ee_plan[k] = pdata.oMf[fid].translation
-    joint = f"{prop_name}_hinge" if prop_name else None
+    joint = spec.prop_joint if prop_name else None
     angle0 = sim.prop_angles().get(joint, 0.0) if joint else 0.0
     rec = {"t": [], "ee_err": [], "tilt": [], "angle": [], "q": []}
-    grasp_state = {"done": not (grasp and prop_name), "ok": False, "message": "no prop to grasp"}
+    grasp_state = {"ok": False, "message": "no prop to grasp"}
     sim.mark_feet()
     t_end = streamer.t_start + traj.duration + settle
 
     def post(s: Simulator) -> None:
-        k = streamer.last
+        action = steps.poll(s.t)
+        if action == "grasp":
+            ok, msg = s.grasp(prop=prop_name)
+            steps.grasp_result(ok)
+            grasp_state.update(ok=ok, message=msg, t=s.t - streamer.t_start, attempts=steps.attempts)
+        elif action == "release":
+            s.release()
+        k = streamer.index_at(s.t)
         if k < 0:
             return
-        if not grasp_state["done"] and s.t >= streamer.t_start + reach - 1e-9:
-            ok, msg = s.grasp(prop=prop_name)
-            if ok or s.t >= streamer.t_start + reach + 0.25:
-                grasp_state.update(done=True, ok=ok, message=msg, t=s.t - streamer.t_start)
         if s.t <= t_end + 1e-9:
             rec["t"].append(s.t - streamer.t_start)
             rec["ee_err"].append(float(np.linalg.norm(s.ee_position() - ee_plan[k])))
@@ -723,52 +744,53 @@ def execute_trajectory(traj, sim: Simulator | None = None, *, robot=None, props:
                 next_frame[0] += 1.0 / video_fps
                 frames.append(renderer.render_data(s.data))
 
-    sim.pre_tick_hooks.append(streamer)
-    sim.tick_hooks.append(post)
-    if renderer is not None:
-        sim.tick_hooks.append(grab)
-    extra = list(hooks)
-    sim.tick_hooks.extend(extra)
+    added_pre, added = [streamer], [post, monitor] + ([grab] if renderer is not None else []) + list(hooks)
+    sim.pre_tick_hooks.extend(added_pre)
+    sim.tick_hooks.extend(added)
     wall = 0.0
     slip_task = disp_task = 0.0
     try:
-        wall += sim.run(t_end - sim.t, realtime=realtime)
+        wall += sim.run(t_end - sim.t, realtime=realtime, rtf=rtf)
         slip_task, disp_task = sim.foot_slip(), sim.foot_displacement()
-        if after > 0:
-            wall += sim.run(after, realtime=realtime)
+        if after > 0 or monitor.current is not None:
+            # the task ends (completed, failed) in sim time after its last sample; wait for it, bounded
+            wall += sim.run(max(after, 0.0), realtime=realtime, rtf=rtf)
+            extra = 0.0
+            while monitor.current is not None and extra < 2.0:
+                wall += sim.run(sim.control_dt, realtime=realtime, rtf=rtf)
+                extra += sim.control_dt
     finally:
-        sim.pre_tick_hooks.remove(streamer)
-        sim.tick_hooks.remove(post)
-        for h in extra:
+        for h in added_pre:
+            sim.pre_tick_hooks.remove(h)
+        for h in added:
             sim.tick_hooks.remove(h)
         if renderer is not None:
-            sim.tick_hooks.remove(grab)
             renderer.close()
     if video is not None and frames:
         from .render import write_mp4
 
         write_mp4(frames, video, fps=video_fps)
+    measured = monitor.results[-1] if monitor.results else {
+        "trajectory_id": streamer.trajectory_id, "outcome": "running", "reason": "the task did not end",
+        "prop_motion_rad": {}, "grasped": sim.grasps.active_prop or "", "fell": bool(sim.fell)}
+    outcome = judge(spec if prop_name else type(spec)(), measured)
     ee = np.asarray(rec["ee_err"]) if rec["ee_err"] else np.zeros(1)
-    planned = None
-    if task == "turn_wheel":
-        planned = -2 * math.pi * float(tp.get("revolutions", 1.0))
-    elif task == "pull_lever":
-        planned = math.radians(float(tp.get("final_angle_deg", 0.0)) - float(tp.get("rest_angle_deg", 0.0)))
     q_end, _ = sim.robot_state()
     return {
-        "task": task, "duration_s": traj.duration, "fell": bool(sim.fell),
+        "task": traj.meta.get("task"), "duration_s": traj.duration, "fell": bool(sim.fell),
+        "outcome": outcome, "done": outcome["done"],
         "ee_tracking_error_max_m": float(ee.max()), "ee_tracking_error_rms_m": float(np.sqrt(np.mean(ee ** 2))),
         "ee_tracking_error_final_m": float(ee[-1]),
         "prop": prop_name, "prop_angle_change_rad": float(rec["angle"][-1] - angle0) if rec["angle"] else 0.0,
         "prop_angle_change_deg": math.degrees(rec["angle"][-1] - angle0) if rec["angle"] else 0.0,
-        "prop_angle_planned_rad": planned,
+        "prop_angle_planned_rad": spec.expected_prop_motion_rad if prop_name else None,
         "foot_slip_max_m": float(slip_task), "foot_displacement_max_m": float(disp_task),
         "base_tilt_max_deg": math.degrees(max(rec["tilt"])) if rec["tilt"] else 0.0,
         "base_position_final": q_end[:3].tolist(),
-        "grasp": {k: v for k, v in grasp_state.items() if k != "done"},
+        "grasp": grasp_state,
         "mode_final": sim.mode, "modes": [(round(tr.t, 4), tr.old, tr.new, tr.reason) for tr in sim.modes.history],
         "controller": sim.controller.summary(), "references_rejected": sim.counters["references_rejected"],
         "samples_sent": streamer.sent, "sim_time_s": sim.t, "wall_time_s": wall,
-        "real_time_factor": (traj.duration + settle + after) / wall if wall > 0 else None,
+        "real_time_factor": (sim.t - streamer.t_start) / wall if wall > 0 else None,
         "video": video if video is not None and frames else None, "video_frames": len(frames),
     }

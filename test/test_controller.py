@@ -118,15 +118,48 @@ def test_permuted_names_and_empty_arrays(robot, cfg):
     assert np.allclose(ref.q, q) and np.all(ref.v == 0) and np.all(ref.tau_ff == 0)
 
 
-def test_late_stamp_rejected_in_stamp_mode(robot, cfg):
-    import dataclasses
-
-    c2 = dataclasses.replace(cfg, timing="stamp", late_tolerance=0.05)
+def test_late_or_far_ahead_stamps_rejected(robot, cfg):
     s = _sample(robot, robot.q_standing[7:], t=1.0)
     with pytest.raises(ReferenceRejected, match="late"):
-        validate_sample(s, c2, now=1.2)
-    validate_sample(s, c2, now=1.02)
-    validate_sample(s, cfg, now=5.0)       # arrival timing ignores stamps
+        validate_sample(s, cfg, now=1.0 + 1e-3)
+    validate_sample(s, cfg, now=1.0)                      # on time
+    validate_sample(s, cfg, now=1.0 - cfg.max_lead)       # as far ahead as allowed
+    with pytest.raises(ReferenceRejected, match="ahead"):
+        validate_sample(s, cfg, now=1.0 - cfg.max_lead - 0.01)
+    c = _controller(robot, cfg)
+    assert not c.set_reference(s, 1.5) and c.counters["late"] == 1
+
+
+def test_samples_apply_at_their_stamp_not_on_arrival(robot, cfg):
+    """One clock: a burst of samples sent ahead is applied one by one at their times; between two
+    samples position and velocity are interpolated; out-of-order samples are refused; a new
+    trajectory's first sample replaces what was buffered."""
+    c = _controller(robot, cfg)
+    q0 = robot.q_standing[7:].copy()
+    period = 0.01                                          # samples every 10 ms, ticks every 2.5 ms
+    t0 = 0.1
+    qs = [q0 + 0.001 * k for k in range(20)]
+    for k, qk in enumerate(qs):                           # all sent at t = 0, well ahead
+        assert c.set_reference(_sample(robot, qk, np.full(18, 0.1), t=t0 + k * period, index=k, count=20), 0.0)
+    assert c.buffered == 20
+    seen = []
+    for i in range(int(0.4 / cfg.dt)):
+        t = i * cfg.dt
+        c.update(t, c.applied.q, np.zeros(18))
+        seen.append((t, c.applied.q[0] - q0[0], c.status))
+    before = [d for t, d, _ in seen if t < t0 - 1e-9]
+    assert before and all(abs(d) < 1e-12 for d in before)            # nothing before the first stamp
+    for t, d, st in seen:
+        if t0 <= t <= t0 + 19 * period:
+            assert st == TRACKING
+            assert d == pytest.approx(0.001 * (t - t0) / period, abs=1e-9)   # interpolated at the tick's time
+    assert c.buffered == 0 and c.last_sample.index == 19
+    assert c.set_reference(_sample(robot, q0, t=1.0, index=5, count=20), 0.5)
+    assert c.buffered == 1
+    assert not c.set_reference(_sample(robot, q0, t=0.9, index=6, count=20), 0.5)
+    assert "out of order" in c.last_rejection
+    assert c.set_reference(_sample(robot, q0, t=0.8, index=0, count=5, tid="other"), 0.5)
+    assert c.buffered == 1                                # the new trajectory replaced the buffered sample
 
 
 def test_stream_loss_holds_then_blends_to_stand_without_jumps(robot, cfg):
@@ -147,7 +180,7 @@ def test_stream_loss_holds_then_blends_to_stand_without_jumps(robot, cfg):
             qk = q0 + np.where(legs, 0.1, 0.3) * (t / 0.5)
             vk = np.where(legs, 0.1, 0.3) / 0.5
             target = qk
-            c.set_reference(_sample(robot, qk, vk, index=k, count=10_000), t)
+            c.set_reference(_sample(robot, qk, vk, t=t, index=k, count=10_000), t)
         c.update(t, c.applied.q, np.zeros(18))
         max_step = max(max_step, float(np.max(np.abs(c.applied.q - last_q))))
         last_q = c.applied.q.copy()
@@ -175,7 +208,7 @@ def test_far_sample_is_reached_by_a_transition(robot, cfg):
     last = c.applied.q.copy()
     steps = []
     for k in range(int(5.0 / dt)):
-        c.set_reference(_sample(robot, far, index=k), k * dt)
+        c.set_reference(_sample(robot, far, t=k * dt, index=k), k * dt)
         c.update(k * dt, c.applied.q, np.zeros(18))
         steps.append(float(np.max(np.abs(c.applied.q - last))))
         last = c.applied.q.copy()

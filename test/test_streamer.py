@@ -1,65 +1,137 @@
-"""The streamer's sample sender and its hot standby, without ROS traffic: a streaming thread that
-stalls (as when the host stops its virtual CPU) is covered by the standby on the other CPU."""
-import os
+"""The reference streamer process against a fake simulator: it follows the simulator's clock (/clock), not
+the wall clock. At 0.3x and 1x real time every sample goes out once, in order, stamped with the sim
+time at which it applies and ahead of that time; the stream takes duration / rtf of wall time; the grasp
+is asked for at the end of the reach phase in sim time."""
+from __future__ import annotations
+
+import threading
 import time
-from types import SimpleNamespace
 
-from roloma_planner.host_latency import Witness, stream_gaps
-from roloma_planner.ros.streamer import STANDBY_MARGIN_S, _SampleSender, _Standby
+import numpy as np
+import pytest
 
-RATE = 400.0
+from roloma_planner.execution import ExecutionSpec
+from roloma_planner.trajectory import Trajectory
 
-
-class _Node:
-    """What _SampleSender uses of the streamer node: a clock and the reference publisher."""
-
-    def __init__(self):
-        self.sent: list[tuple[int, float]] = []
-        self.pub_ref = SimpleNamespace(publish=lambda m: self.sent.append((m.index, time.time())))
-
-    def get_clock(self):
-        return SimpleNamespace(now=lambda: SimpleNamespace(to_msg=time.time))
+pytestmark = [pytest.mark.ros, pytest.mark.timeout(180)]
+DURATION = 2.0
 
 
-def _stream(stall_at: int, stall_s: float, n: int = 200, standby: bool = True):
-    node = _Node()
-    msgs = [SimpleNamespace(index=i, header=SimpleNamespace(stamp=None)) for i in range(n)]
-    sender = _SampleSender(node, msgs, RATE)
-    sb = _Standby(sender).start() if standby else None
+def _traj():
+    from roloma_planner.robot import load_robot
+
+    robot = load_robot()
+    n = int(DURATION * 20)
+    q = np.tile(robot.q_standing, (n + 1, 1))
+    q[:, 7:] += np.linspace(0, 0.1, n + 1)[:, None]
+    spec = ExecutionSpec(prop="lever", prop_joint="lever_hinge", grasp=True, grasp_at_s=0.8)
+    return Trajectory(np.arange(n + 1) / 20.0, q, np.zeros((n + 1, 24)), np.zeros((n, 18)), np.zeros((n, 4, 3)),
+                      np.ones((n, 4), bool), {"joint_names": list(robot.joint_names), "task": "pull_lever",
+                                              "execution": spec.to_meta()})
+
+
+class FakeSim:
+    """/clock advancing at `rtf` x wall time from sim time 100 s; the mode, grasp and release services."""
+
+    def __init__(self, ctx, rtf: float):
+        import rclpy
+        from rclpy.executors import SingleThreadedExecutor
+        from rosgraph_msgs.msg import Clock
+        from roloma_msgs.msg import JointReference
+        from std_srvs.srv import SetBool, Trigger
+
+        self.rtf, self.t0_sim = rtf, 100.0
+        self.node = rclpy.create_node("fake_sim", context=ctx)
+        self.ex = SingleThreadedExecutor(context=ctx)
+        self.ex.add_node(self.node)
+        self.pub_clock = self.node.create_publisher(Clock, "/clock", 10)
+        self.received: list[tuple[float, float, object]] = []     # (wall, sim now, msg)
+        self.grasps: list[float] = []
+        self.releases: list[float] = []
+        from rclpy.qos import QoSProfile, ReliabilityPolicy
+
+        self.node.create_subscription(JointReference, "/roloma/reference",
+                                      lambda m: self.received.append((time.monotonic(), self.now(), m)),
+                                      QoSProfile(depth=2000, reliability=ReliabilityPolicy.RELIABLE))
+        self.node.create_service(SetBool, "/roloma/sim/set_autonomous", self._ok)
+        self.node.create_service(Trigger, "/roloma/sim/grasp", self._grasp)
+        self.node.create_service(Trigger, "/roloma/sim/release", self._release)
+        self.wall0 = time.monotonic()
+        self.running = True
+        self.thread = threading.Thread(target=self._clock, daemon=True)
+        self.thread.start()
+
+    def now(self) -> float:
+        return self.t0_sim + self.rtf * (time.monotonic() - self.wall0)
+
+    def _clock(self):
+        from rosgraph_msgs.msg import Clock
+
+        from roloma_msgs_py.convert import time_to_msg
+
+        while self.running:
+            self.pub_clock.publish(Clock(clock=time_to_msg(self.now())))
+            time.sleep(0.01)
+
+    def _ok(self, req, res):
+        res.success = True
+        return res
+
+    def _grasp(self, req, res):
+        self.grasps.append(self.now())
+        res.success = len(self.grasps) >= 3         # refused twice (still a little off), then made
+        return res
+
+    def _release(self, req, res):
+        self.releases.append(self.now())
+        res.success = True
+        return res
+
+    def close(self):
+        self.running = False
+        self.thread.join(1.0)
+        self.ex.shutdown()
+        self.node.destroy_node()
+
+
+@pytest.mark.parametrize("rtf", [0.3, 1.0])
+def test_stream_follows_the_sim_clock(processes, rclpy_context, rtf):
+    from roloma_msgs.msg import WholeBodyTrajectory
+
+    from roloma_msgs_py.convert import trajectory_to_msg
+    from roloma_planner.config import load_config
+
+    cfg = load_config("system")["planner"]
+    proc = processes.start_python("streamer", "roloma_planner.ros.streamer", "--ros-args", "-p", "use_sim_time:=true")
+    assert processes.wait_for_line(proc, "streamer ready", 60), proc.lines
+    sim = FakeSim(rclpy_context, rtf)
     try:
-        stalled = False
-        while sender.next < n:                     # the streaming thread, as in Streamer._stream
-            i = sender.send_due() - 1
-            if i >= stall_at and not stalled:
-                stalled = True
-                time.sleep(stall_s)                # this thread cannot run
-            delay = sender.deadline(sender.next) - time.perf_counter()
-            if delay > 0:
-                time.sleep(delay)
+        pub = sim.node.create_publisher(WholeBodyTrajectory, "/roloma/execute", 10)
+        deadline = time.monotonic() + 20
+        while pub.get_subscription_count() == 0 and time.monotonic() < deadline:
+            sim.ex.spin_once(timeout_sec=0.05)
+        pub.publish(trajectory_to_msg(_traj(), "tid1", time.time()))
+        n = int(DURATION * cfg["stream_rate_hz"]) + 1
+        deadline = time.monotonic() + DURATION / rtf + 30
+        while (len(sim.received) < n or not sim.releases) and time.monotonic() < deadline:
+            sim.ex.spin_once(timeout_sec=0.01)
     finally:
-        if sb is not None:
-            sb.stop()
-    return node.sent, sender
-
-
-def test_standby_covers_a_stalled_streaming_thread():
-    affinity = os.sched_getaffinity(0)
-    assert len(affinity) >= 2, "the standby needs a second CPU"
-    with Witness() as w:        # a stall of the whole VM by the host (~2/min here) is not the standby's
-        sent, sender = _stream(stall_at=50, stall_s=0.040)
-        time.sleep(0.05)
-        with w.lock:
-            stalls = w.log.machine_stalls()
-    assert [i for i, _ in sent] == list(range(200))            # every sample once, in order
-    assert sender.by_standby >= 10, sender.by_standby           # 40 ms = 16 samples, most sent by the standby
-    # without the standby the stall is one 40 ms gap; with it the longest is about period + margin
-    timing = stream_gaps([t for _, t in sent], stalls)
-    assert timing["worst_own_gap_ms"] < (1.0 / RATE + STANDBY_MARGIN_S + 0.010) * 1e3, timing
-    assert os.sched_getaffinity(0) == affinity                   # the streaming thread is unpinned again
-
-
-def test_without_standby_the_stall_is_a_gap():
-    sent, sender = _stream(stall_at=50, stall_s=0.040, standby=False)
-    gaps = [b - a for (_, a), (_, b) in zip(sent, sent[1:])]
-    assert [i for i, _ in sent] == list(range(200)) and sender.by_standby == 0
-    assert max(gaps) >= 0.040
+        sim.close()
+    msgs = [m for _, _, m in sim.received]
+    assert [m.index for m in msgs] == list(range(n)), "every sample once, in order"
+    stamps = np.array([m.header.stamp.sec + m.header.stamp.nanosec * 1e-9 for m in msgs])
+    assert np.allclose(np.diff(stamps), 1.0 / cfg["stream_rate_hz"], atol=1e-6)    # 400 per simulated second
+    lead = stamps - np.array([s for _, s, _ in sim.received])
+    print(f"rtf {rtf}: lead min {lead.min():.3f} s, max {lead.max():.3f} s; grasps at {sim.grasps}")
+    assert lead.min() > 0.0, "a sample arrived after its time"
+    assert lead.max() <= cfg["stream_lookahead_s"] + cfg["stream_start_delay_s"] + 0.05
+    # paced by the sim clock: the last sample leaves about (duration - lookahead) / rtf after the first
+    wall = np.array([w for w, _, _ in sim.received])
+    expected = (DURATION - cfg["stream_lookahead_s"]) / rtf
+    assert expected * 0.85 <= wall[-1] - wall[0] <= expected * 1.3 + 0.2, (wall[-1] - wall[0], expected)
+    # the grasp at the end of the reach phase, in sim time; retried until made; released at the end
+    t_start = stamps[0]
+    assert len(sim.grasps) == 3 and sim.grasps[0] >= t_start + 0.8 - 0.02
+    assert sim.grasps[-1] - sim.grasps[0] < 0.4 + 0.05
+    assert sim.releases and sim.releases[0] >= stamps[-1] - 0.02
+    assert proc.alive()

@@ -1,5 +1,9 @@
 """Headless, bag-recorded launch test of the whole system: `roloma launch --headless --record`, the
-operator calls turn_wheel and pull_lever, then every assertion is made on the MCAP recording alone."""
+operator calls turn_wheel (robust) and pull_lever (baseline), sends bad inputs, then every assertion is
+made on the MCAP recording alone. The whole flow runs twice: with the simulator at 1x real time and
+forced to 0.3x (`--sim-rtf 0.3`, a slow host on purpose). Both must show the same: the wheel turned,
+the lever pulled, every grasp made, no fall. Whether the robot succeeds never depends on the host
+keeping real time."""
 import json
 import math
 import os
@@ -13,9 +17,13 @@ pytestmark = [pytest.mark.ros, pytest.mark.timeout(900)]
 RATE = 25.0          # planning rate [Hz] for the test (the default is 50 Hz)
 
 
-@pytest.fixture(scope="module")
-def system(tmp_path_factory):
-    """The launched stack; yields (bag path, call results); stops everything at the end."""
+SIM_RTFS = [1.0, 0.3]
+
+
+@pytest.fixture(scope="module", params=SIM_RTFS, ids=lambda r: f"sim{r:g}x")
+def system(tmp_path_factory, request):
+    """The launched stack at the simulator pace `request.param`; yields (bag path, call results, launcher
+    output); stops everything at the end."""
     from roloma_planner.processes import ProcessGroup, isolated_ros_env
     from roloma_planner.ros.client import call_task
     from test.conftest import DOMAIN_ID
@@ -26,12 +34,14 @@ def system(tmp_path_factory):
         import sys
 
         launcher = group.start("launch", [sys.executable, "-m", "roloma_planner.cli", "launch", "--headless",
-                                           "--record", str(bag)])
+                                           "--record", str(bag), "--sim-rtf", str(request.param)])
         assert group.wait_for_line(launcher, "system ready", 180), "\n".join(launcher.lines[-40:])
         import threading
 
         results = {}
-        results["turn_wheel"] = call_task("turn_wheel", rate_hz=RATE, wait=True, timeout=600, domain=DOMAIN_ID)
+        results["rtf"] = request.param
+        results["turn_wheel"] = call_task("turn_wheel", objective="robust", rate_hz=RATE, wait=True, timeout=600,
+                                          domain=DOMAIN_ID)
         # a second request while the lever plans or runs is refused; the first one is unaffected
         th = threading.Thread(target=lambda: results.__setitem__(
             "pull_lever", call_task("pull_lever", rate_hz=RATE, wait=True, timeout=600, domain=DOMAIN_ID)))
@@ -109,62 +119,73 @@ def _msgs(bag, topics):
     return list(read_messages(bag, topics))
 
 
-def test_tasks_succeed_and_execute(system):
+def test_tasks_done_as_measured_in_the_simulator(system):
+    """The operator's answer (`call --wait`) is what the robot did: done, with the measured prop motion."""
     bag, results, lines = system
     for task in ("turn_wheel", "pull_lever"):
         r = results[task]
         assert r["success"], (task, r)
-        assert r.get("executed"), (task, r)
+        o = r["outcome"]
+        print(f"[{task} at {results['rtf']}x] {o}")
+        assert r["executed"] and o["done"], (task, o)
+        assert o["outcome"] == "completed" and not o["fell"] and o["grasped"] == o["prop"]
+        assert o["late_samples"] == 0 and o["missing_samples"] == 0, o
         assert r["suf_min"] > 0 and r["suf_mean"] >= r["suf_min"]
 
 
-def test_reference_stream_rate_and_gaps(system):
-    from roloma_planner.host_latency import log_from_messages
-    from roloma_planner.ros.replay import stream_timing
+def test_reference_stream_in_sim_time(system):
+    """400 samples per simulated second, every one once and in order, each at the recorder ahead of its
+    time on the recorded sim clock."""
+    from roloma_planner.ros.replay import sim_pace, stream_timing
 
     bag, results, lines = system
     refs = [m for _, _, m in _msgs(bag, ["/roloma/reference"])]
-    host, windows = log_from_messages([json.loads(m.data) for _, _, m in _msgs(bag, ["/roloma/host/latency"])])
-    assert host.realtime, f"the host latency witness ran without SCHED_FIFO ({host.scheduling})"
     timings, stamps, _ = stream_timing(bag)
     assert len(timings) == 2
     for tid, timing in timings.items():
         ms = [m for m in refs if m.trajectory_id == tid]
         assert [m.index for m in ms] == list(range(ms[0].count))          # every sample, in order
-        # what the streamer measured itself (lateness, publish time, scheduling), for the messages
-        done = [json.loads(m.data) for _, _, m in _msgs(bag, ["/roloma/streamer/status"])]
-        done = [d for d in done if d.get("trajectory_id") == tid and d["state"] in ("done", "aborted")]
-        print(f"[stream {tid}] {timing}; {done}")
-        assert 396.0 <= timing["rate_hz"] <= 404.0, timing
-        # the witness watched the whole stream
-        st = stamps[tid]
-        assert any(a <= st[0] and st[-1] <= b for a, b in windows), (st[[0, -1]], windows)
-        # No gap > 10 ms of the system's making. A gap is only excused by the time in which the host had
-        # stalled every CPU of the machine (the witness's SCHED_FIFO 99 thread on each CPU was late at
-        # once): no software in the VM runs then. On this 2-vCPU VM such stalls of 10-57 ms come about twice
-        # a minute, idle or not (`roloma bench latency`); `gaps_over_limit_ms` lists (gap, own part).
-        assert timing["worst_own_gap_ms"] <= 10.0, (timing, done)
-        # and the jitter: 99 % of the intervals within 5 ms (without real-time scheduling ~2 % are longer)
-        assert timing["p99_ms"] < 5.0, (timing, done)
-        # the samples also arrive: a reader (the recorder, whose receipt is logged) gets each within 50 ms,
-        # host stalls aside (7-13 ms measured; while the planner's DDS threads ran at batch priority, a client
-        # leaving the domain during a stream - the busy request above - held every reader's samples ~330 ms)
-        assert timing["recorder_own_delay_max_ms"] <= 50.0, (timing, done)
+        print(f"[stream {tid} at {results['rtf']}x] {timing}")
+        assert timing["rate_per_sim_s"] == pytest.approx(400.0, rel=1e-6)
+        assert timing["lead_min_s"] > 0.0 and timing["late_at_recorder"] == 0, timing
+    pace = sim_pace(bag)
+    print(f"[sim pace at target {results['rtf']}x] {pace}")
+    assert pace["overall"] <= results["rtf"] * 1.05           # the pacing holds the target (and no more)
+    if results["rtf"] < 1.0:
+        assert pace["overall"] >= results["rtf"] * 0.8, pace     # the slow setting did slow the simulator
 
 
-def test_wheel_turned_mode_sequence_no_fall(system):
+def test_wheel_and_lever_moved_grasps_no_fall_from_the_recording(system):
+    """Read from the recording alone: prop angles against the recorded plans, grasp events, falls, modes."""
+    from roloma_msgs_py.convert import trajectory_from_msg
+    from roloma_planner.execution import ExecutionSpec
+
     bag, results, _ = system
     modes = [m.data for _, _, m in _msgs(bag, ["/roloma/mode"])]
-    # teleop -> autonomous -> teleop, twice
-    assert modes[0] == "teleop"
-    assert modes.count("autonomous") == 2
     compact = [m for i, m in enumerate(modes) if i == 0 or m != modes[i - 1]]
     assert compact == ["teleop", "autonomous", "teleop", "autonomous", "teleop"], compact
-    props = _msgs(bag, ["/roloma/prop_joints"])
-    wheel = np.array([dict(zip(m.name, m.position))["wheel_hinge"] for _, _, m in props])
-    assert np.degrees(np.abs(wheel.max() - wheel.min())) >= 330.0
+    props = [(m.header.stamp.sec + m.header.stamp.nanosec * 1e-9, dict(zip(m.name, m.position)))
+             for _, _, m in _msgs(bag, ["/roloma/prop_joints"])]
+    plans = {m.trajectory_id: trajectory_from_msg(m) for _, _, m in _msgs(bag, ["/roloma/planned_whole_body"])}
+    for task in ("turn_wheel", "pull_lever"):
+        spec = ExecutionSpec.from_meta(plans[results[task]["trajectory_id"]].meta)
+        angle = np.array([p[spec.prop_joint] for _, p in props])
+        d = angle - angle[0]
+        moved = d[np.argmax(d * np.sign(spec.expected_prop_motion_rad))]      # the furthest along the plan
+        print(f"[{task} at {results['rtf']}x] {spec.prop_joint} moved {np.degrees(moved):.1f} deg of "
+              f"{np.degrees(spec.expected_prop_motion_rad):.1f}")
+        if task == "turn_wheel":
+            assert np.degrees(abs(moved)) >= 330.0
+        else:
+            assert moved / spec.expected_prop_motion_rad >= 0.95
+    events = [m.data for _, _, m in _msgs(bag, ["/roloma/sim/events"])]
+    grasped = [e for e in events if e.startswith("grasped")]
+    assert [g.split()[1] for g in grasped] == ["wheel_grasp", "lever_grasp"], grasped
     status = [json.loads(m.data) for _, _, m in _msgs(bag, ["/roloma/sim/status"])]
-    assert not any(s.get("fell") for s in status)
+    assert status and not any(s.get("fell") for s in status)
+    assert all(s["controller"]["late"] == 0 for s in status)
+    recorded = {json.loads(m.data)["trajectory_id"]: json.loads(m.data) for _, _, m in _msgs(bag, ["/roloma/task_outcome"])}
+    assert all(recorded[results[t]["trajectory_id"]]["done"] for t in ("turn_wheel", "pull_lever"))
     sufs = [m for _, _, m in _msgs(bag, ["/roloma/suf"])]
     assert len(sufs) >= 2 and all(len(m.suf) == len(m.time) > 10 for m in sufs)
 
@@ -210,8 +231,8 @@ def test_replay_reproduces_the_recorded_references(system, processes, tmp_path):
 
 
 def test_replay_analyze_report_from_the_recording(system, tmp_path):
-    """`roloma replay LOG --analyze`: tracking error, recomputed SUF (equal to the recorded profiles) and the
-    stream's timing with the host stalls, from the recording alone, into a PNG."""
+    """`roloma replay LOG --analyze`: tracking error, recomputed SUF (equal to the recorded profiles), the
+    stream's lead over the sim clock and the simulator's pace, from the recording alone, into a PNG."""
     from roloma_planner.ros.replay import analyze
 
     bag, results, _ = system
@@ -222,7 +243,7 @@ def test_replay_analyze_report_from_the_recording(system, tmp_path):
     for e in report["trajectories"]:
         assert e["recorded_suf_max_diff"] < 1e-6 and e["suf_min"] > 0
     assert set(report["stream_timing"]) == ids
-    assert all(t["samples"] == 1601 and t["worst_own_gap_ms"] <= 10.0 for t in report["stream_timing"].values())
-    # computed and sane (typically 0.05-0.1 rad; one run in ~30 showed 0.38 rad when the references
-    # reached the simulator and the recorder ~0.3 s late while the stream itself stayed regular)
+    assert all(t["samples"] == 1601 and t["lead_min_s"] > 0 for t in report["stream_timing"].values())
+    assert report["sim_real_time_factor"]["overall"] > 0
+    # the reference in force against the measured joints, matched in sim time: computed and sane
     assert 0.0 < report["tracking_error_max_rad"] < 1.0, report["tracking_error_max_rad"]

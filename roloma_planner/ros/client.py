@@ -1,6 +1,7 @@
 """Operator tools: `roloma call TASK` (the `ros2 service call` equivalent) and `roloma joy`."""
 from __future__ import annotations
 
+import json
 import sys
 import time
 
@@ -24,8 +25,10 @@ PLANNER_GONE_S = 5.0     # [s] the task service absent this long while waiting f
 def call_task(task: str, target=None, objective: str = "baseline", execute: bool = True, duration: float = 0.0,
               rate_hz: float = 0.0, params: dict | None = None, wait: bool = False, timeout: float = 600.0,
               domain: int | None = None) -> dict:
-    """Call /roloma/<task>; with `wait`, also wait until the motion has run (mode back to teleop).
-    Returns the response as a dict (plus `executed` when waiting)."""
+    """Call /roloma/<task>; with `wait`, also wait until the robot has done the motion and the planner has
+    judged what it did (/roloma/task_outcome, measured in the simulator). Returns the response as a dict,
+    plus when waiting `outcome` (done, why_not, prop motion achieved vs planned, grasp, fall, tracking
+    error) and `executed` (= the task was done)."""
     import os
 
     os.environ.update({k: v for k, v in isolated_ros_env(0).items() if k == "ROS_AUTOMATIC_DISCOVERY_RANGE"})
@@ -42,9 +45,17 @@ def call_task(task: str, target=None, objective: str = "baseline", execute: bool
     node = rclpy.create_node("roloma_call", context=ctx)
     ex = SingleThreadedExecutor(context=ctx)
     ex.add_node(node)
-    modes = []
-    node.create_subscription(String, cfg["topics"]["mode"], lambda m: modes.append(m.data),
-                             QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL))
+    outcomes: dict = {}
+
+    def on_outcome(m):
+        try:
+            o = json.loads(m.data)
+            outcomes[o["trajectory_id"]] = o
+        except (ValueError, KeyError, TypeError):
+            pass
+
+    node.create_subscription(String, cfg["topics"]["task_outcome"], on_outcome,
+                             QoSProfile(depth=10, durability=DurabilityPolicy.TRANSIENT_LOCAL))
     try:
         client = node.create_client(Srv, cfg["services"]["task"].format(task=task))
         if not client.wait_for_service(timeout_sec=30.0):
@@ -64,15 +75,19 @@ def call_task(task: str, target=None, objective: str = "baseline", execute: bool
             return {"success": False, "reason": f"no response within {timeout} s"}
         res = task_result_from_msg(fut.result()).__dict__
         if wait and res["success"] and execute:
-            t_end = time.monotonic() + res["duration"] + 60.0
-            seen_auto = False
-            while time.monotonic() < t_end:
+            # the planner answers every execution with an outcome (it waits in simulated time); this wall
+            # bound only covers a planner that died
+            tid = res["trajectory_id"]
+            gone_since = None
+            while tid not in outcomes and time.monotonic() < deadline:
                 ex.spin_once(timeout_sec=0.05)
-                if modes and modes[-1] == "autonomous":
-                    seen_auto = True
-                if seen_auto and modes and modes[-1] == "teleop":
+                gone_since = None if client.service_is_ready() else (gone_since or time.monotonic())
+                if gone_since is not None and time.monotonic() - gone_since > PLANNER_GONE_S:
                     break
-            res["executed"] = seen_auto and bool(modes) and modes[-1] == "teleop"
+            o = outcomes.get(tid)
+            res["outcome"] = o if o is not None else {"done": False, "why_not": ["no outcome received (planner gone "
+                                                                                 "or timeout)"]}
+            res["executed"] = bool(res["outcome"].get("done"))
         return res
     finally:
         ex.shutdown()

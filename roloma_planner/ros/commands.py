@@ -8,7 +8,7 @@ import sys
 def _launch(args) -> int:
     from .launch import launch
 
-    return launch(headless=args.headless, record=args.record, config=args.config)
+    return launch(headless=args.headless, record=args.record, config=args.config, sim_rtf=args.sim_rtf)
 
 
 def _call(args) -> int:
@@ -24,6 +24,13 @@ def _call(args) -> int:
     res = call_task(args.task, target, args.objective, not args.no_execute, args.duration or 0.0,
                     args.rate or 0.0, params, wait=args.wait, timeout=args.timeout)
     print(json.dumps(res))
+    if args.wait and res.get("success") and not args.no_execute:
+        o = res.get("outcome") or {}
+        if o.get("done"):
+            print(f"{args.task}: done", file=sys.stderr)
+        else:
+            print(f"{args.task}: NOT done: {'; '.join(o.get('why_not') or ['?'])}", file=sys.stderr)
+            return 1
     return 0 if res.get("success") else 1
 
 
@@ -44,6 +51,9 @@ def register(sub) -> None:
     s.add_argument("--headless", action="store_true", help="no viewer (offscreen rendering only)")
     s.add_argument("--record", metavar="DIR", help="record every topic to this rosbag2/MCAP folder")
     s.add_argument("--config", default="system", help="system config (config/<name>.yaml or a path)")
+    s.add_argument("--sim-rtf", type=float, default=None, metavar="F",
+                   help="pace the simulator at F x real time (default: the config's simulator.real_time_factor); "
+                        "F < 1 emulates a slow host: tasks run in simulated time and must still succeed")
     s.set_defaults(func=_launch)
 
     s = sub.add_parser("call", help="ask the running planner for a task (plans, then executes)")
@@ -54,7 +64,8 @@ def register(sub) -> None:
     s.add_argument("--duration", type=float)
     s.add_argument("--rate", type=float)
     s.add_argument("--params", help="task parameters as JSON")
-    s.add_argument("--wait", action="store_true", help="wait until the motion has been executed")
+    s.add_argument("--wait", action="store_true",
+                   help="wait until the robot has done the motion; print its outcome, exit 1 if it was not done")
     s.add_argument("--timeout", type=float, default=600.0)
     s.set_defaults(func=_call)
 

@@ -27,9 +27,14 @@ def system_domain(cfg: dict | None = None) -> int:
 
 
 def launch(headless: bool = True, record: str | None = None, config: str = "system", sim_args: list[str] = (),
-           ready_timeout: float = 120.0, until=None) -> int:
-    """Run the system until Ctrl-C / SIGTERM (or until `until()` returns True). Returns 0 on a clean stop."""
+           ready_timeout: float = 120.0, until=None, sim_rtf: float | None = None) -> int:
+    """Run the system until Ctrl-C / SIGTERM (or until `until()` returns True). Returns 0 on a clean stop.
+    sim_rtf: the simulator's pace (simulated s per wall s; default config simulator.real_time_factor)."""
     cfg = load_config(config)
+    rtf = float(cfg.get("simulator", {}).get("real_time_factor", 1.0) if sim_rtf is None else sim_rtf)
+    if not (0.01 <= rtf <= 100.0):
+        print(f"[launch] error: --sim-rtf {rtf} outside 0.01..100", file=sys.stderr)
+        return 2
     env = isolated_ros_env(system_domain(cfg))
     if headless:
         env.setdefault("MUJOCO_GL", "egl")
@@ -58,17 +63,19 @@ def launch(headless: bool = True, record: str | None = None, config: str = "syst
             procs.append(mon)
             if not group.wait_for_line(mon, "host monitor ready", 30):
                 raise RuntimeError("the host monitor did not start:\n" + "\n".join(mon.lines[-20:]))
-        sim = group.start_python("sim", "roloma_sim.node", "--ros-args", "-p", "realtime:=true", *sim_args)
+        sim = group.start_python("sim", "roloma_sim.node", "--ros-args", "-p", "realtime:=true",
+                                 "-p", f"real_time_factor:={rtf}", *sim_args)
         # asynchronous DDS writes: publish() hands the sample to FastDDS's sender thread and returns.
         # (Every process's DDS threads run SCHED_FIFO 1 - the planner's too: with them at batch priority a
         # client leaving the domain during a stream held the sender thread, and so every reader's samples,
         # back ~330 ms; synchronously, publish() itself blocked 150 ms.)
         # (UDP-only for the streamer was tried: publish() no longer blocked, but lost datagrams left the
         # simulator without samples for up to 0.5 s until reliable repair; shared memory stays.)
+        # every node on the simulator's clock (/clock): stamps and waits are in simulated time
         streamer = group.start_python("streamer", "roloma_planner.ros.streamer", "--ros-args",
-                                      "-p", f"config:={config}", env=STREAMER_DDS_ENV)
+                                      "-p", f"config:={config}", "-p", "use_sim_time:=true", env=STREAMER_DDS_ENV)
         planner = group.start_python("planner", "roloma_planner.ros.planner_node", "--ros-args",
-                                     "-p", f"config:={config}")
+                                     "-p", f"config:={config}", "-p", "use_sim_time:=true")
         procs += [sim, streamer, planner]
         for p, text in ((planner, "planner ready"), (streamer, "streamer ready"), (sim, "ready")):
             if not group.wait_for_line(p, text, ready_timeout):
@@ -89,8 +96,16 @@ def launch(headless: bool = True, record: str | None = None, config: str = "syst
                 if not stop["flag"]:
                     missing = [w.split()[1] for w in wanted if not any(w in line for line in rec.lines)]
                     print(f"[launch] warning: the recorder has not subscribed to {missing} yet", flush=True)
-        print("[launch] system ready", flush=True)
+        print(f"[launch] system ready (simulator at {rtf:g}x real time)", flush=True)
+        scanned = len(sim.lines)
         while not stop["flag"]:
+            n_lines = len(sim.lines)
+            new, scanned = sim.lines[scanned:n_lines], n_lines
+            for line in new:
+                if "slow: simulating at" in line:
+                    print("[launch] warning: the simulator is below its real-time target "
+                          f"({line.split('slow: ', 1)[1][:60]}...): tasks stay correct (they run in simulated "
+                          "time) but take longer in wall time", flush=True)
             dead = [p for p in procs if not p.alive()]
             if dead:
                 print(f"[launch] {dead[0].name} exited with {dead[0].popen.returncode}; stopping", flush=True)

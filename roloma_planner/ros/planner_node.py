@@ -55,6 +55,9 @@ from roloma_planner.types import Pose, TaskResult
 
 LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL, reliability=ReliabilityPolicy.RELIABLE,
                      history=HistoryPolicy.KEEP_LAST)
+LATCHED_OUTCOMES = QoSProfile(depth=10, durability=DurabilityPolicy.TRANSIENT_LOCAL,
+                              reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST)
+SIM_SILENT_S = 30.0      # [s, wall] no simulator status for this long while executing: the simulator is gone
 
 
 class PlannerNode(Node):
@@ -88,6 +91,15 @@ class PlannerNode(Node):
         self.create_subscription(String, T["mode"], self._on_mode, LATCHED, callback_group=state)
         self.pub_execute = self.create_publisher(WholeBodyTrajectory, T["execute"], 10)
         self.create_subscription(String, T["streamer_status"], self._on_stream_status, LATCHED, callback_group=state)
+        self.sim_time: float | None = None          # [s] the robot's clock, from the simulator's status (10 Hz)
+        self.sim_time_wall = 0.0
+        self.sim_rtf = None
+        self.outcomes: dict[str, dict] = {}         # trajectory id -> what the simulator measured
+        self.stream_result: dict = {}
+        self.create_subscription(String, T["sim_status"], self._on_sim_status, 10, callback_group=state)
+        self.create_subscription(String, T["sim_outcome"], self._on_sim_outcome, LATCHED_OUTCOMES,
+                                 callback_group=state)
+        self.pub_outcome = self.create_publisher(String, T["task_outcome"], LATCHED_OUTCOMES)
         self.pub_traj = self.create_publisher(JointTrajectory, T["trajectory"], LATCHED)
         self.pub_wbt = self.create_publisher(WholeBodyTrajectory, T["whole_body_trajectory"], LATCHED)
         self.pub_suf = self.create_publisher(SufProfile,
@@ -113,6 +125,21 @@ class PlannerNode(Node):
 
     def _on_mode(self, m: String) -> None:
         self.mode = m.data
+
+    def _on_sim_status(self, m: String) -> None:
+        try:
+            st = json.loads(m.data)
+            self.sim_time, self.sim_rtf = float(st["t"]), st.get("real_time_factor")
+            self.sim_time_wall = time.monotonic()
+        except (ValueError, KeyError, TypeError):
+            pass
+
+    def _on_sim_outcome(self, m: String) -> None:
+        try:
+            res = json.loads(m.data)
+            self.outcomes[str(res["trajectory_id"])] = res
+        except (ValueError, KeyError, TypeError):
+            self.get_logger().warn(f"unreadable simulator outcome: {m.data[:200]}")
 
     def _status(self, state: str, **kw) -> None:
         if self.closing:                # a watcher thread finishing while the node shuts down
@@ -156,9 +183,10 @@ class PlannerNode(Node):
         self.state_node.destroy_node()
         return super().destroy_node()
 
-    def current_state(self) -> tuple[np.ndarray, float]:
-        """(q (25, Pinocchio), max |v|) from the latest joint states and odometry (inside `watching_state`;
-        waits up to `state_timeout` for the first messages); PlanningError if missing or stale."""
+    def current_state(self) -> tuple[np.ndarray, float, float]:
+        """(q (25, Pinocchio), max |v|, sim time [s] of the joint states) from the latest joint states and
+        odometry (inside `watching_state`; waits up to `state_timeout` for the first messages); PlanningError
+        if missing or stale."""
         timeout = float(self.pcfg["state_timeout"])
         self._pump(timeout, until=lambda: self.js is not None and self.odom is not None)
         now = time.monotonic()
@@ -179,7 +207,7 @@ class PlannerNode(Node):
         q = np.concatenate([[p.x, p.y, p.z], [o.x, o.y, o.z, o.w], qj])
         speed = float(np.max(np.abs(np.concatenate([vj, [tw.linear.x, tw.linear.y, tw.linear.z,
                                                          tw.angular.x, tw.angular.y, tw.angular.z]]))))
-        return q, speed
+        return q, speed, js.header.stamp.sec + js.header.stamp.nanosec * 1e-9
 
     # ---- services -----------------------------------------------------------------------------------
     def _fail(self, res, reason: str):
@@ -230,11 +258,15 @@ class PlannerNode(Node):
     def _prepare(self, request):
         """Start state, target and solve parameters of `request`, or a failed TaskResult."""
         try:
-            q0, speed = self.current_state()
-            deadline = time.monotonic() + float(self.pcfg.get("rest_timeout", 0.0))
-            while speed > float(self.pcfg["max_start_speed"]) and time.monotonic() < deadline:
-                self._pump(0.05)                    # e.g. the arm still parking after the last task
-                q0, speed = self.current_state()
+            q0, speed, t_sim = self.current_state()
+            # wait in simulated time (the joint states' stamps) for the robot to come to rest, e.g. the arm
+            # still parking after the last task; the wall-clock bound only guards against a frozen simulator
+            sim_deadline = t_sim + float(self.pcfg.get("rest_timeout", 0.0))
+            wall_deadline = time.monotonic() + 20.0 * float(self.pcfg.get("rest_timeout", 0.0))
+            while speed > float(self.pcfg["max_start_speed"]) and t_sim < sim_deadline \
+                    and time.monotonic() < wall_deadline:
+                self._pump(0.05)
+                q0, speed, t_sim = self.current_state()
             if speed > float(self.pcfg["max_start_speed"]):
                 raise PlanningError(f"the robot is moving ({speed:.2f} > {self.pcfg['max_start_speed']} m/s or "
                                     "rad/s): plan from rest")
@@ -361,9 +393,10 @@ class PlannerNode(Node):
     # ---- execution -----------------------------------------------------------------------------------
     def _start_execution(self, task: str, traj: Trajectory) -> tuple[bool, str]:
         """Hand the trajectory to the streamer process (it switches to autonomous mode right before the
-        first sample); busy until it is done."""
+        first sample); busy until the simulator has reported what the robot did."""
         tid = traj.meta.get("trajectory_id", "")
         self.stream_refused = ""
+        self.stream_result = {}
         with self.lock:
             self.busy = "executing"
             self.executing = tid
@@ -375,7 +408,7 @@ class PlannerNode(Node):
                 self.busy, self.executing = "", ""
             return False, self.stream_refused or "the reference streamer did not start"
         self._status("executing", task=task, trajectory_id=tid)
-        threading.Thread(target=self._watch_execution, args=(tid, traj.duration), daemon=True).start()
+        threading.Thread(target=self._watch_execution, args=(task, tid, traj), daemon=True).start()
         return True, ""
 
     def _on_stream_status(self, m: String) -> None:
@@ -387,18 +420,48 @@ class PlannerNode(Node):
                 self.stream_refused = st.get("reason", "refused")
                 self.stream_started.set()
             elif st["state"] in ("done", "aborted"):
+                self.stream_result = st
                 self.stream_done.set()
                 self.get_logger().info(f"stream {st['state']}: {st}")
 
-    def _watch_execution(self, tid: str, duration: float) -> None:
-        """Busy until the streamer is done and the mode switcher has returned to teleop."""
-        ok = self.stream_done.wait(duration + 30.0)
+    def _watch_execution(self, task: str, tid: str, traj: Trajectory) -> None:
+        """Busy until the simulator reports the task's end; then judge what the robot did against the plan
+        (`roloma_planner.execution.judge`) and publish it (/roloma/task_outcome, and in the status). Waits in
+        simulated time: `execution_timeout` s of sim time after the trajectory's end."""
+        from roloma_planner.execution import ExecutionSpec, judge
+
+        t0 = self.sim_time if self.sim_time is not None else 0.0
+        sim_deadline = t0 + traj.duration + float(self.pcfg["execution_timeout"])
+        measured = None
+        while measured is None:
+            measured = self.outcomes.get(tid)
+            if measured is not None:
+                break
+            if self.sim_time is not None and self.sim_time > sim_deadline:
+                measured = {"trajectory_id": tid, "outcome": "failed", "reason": "no outcome from the simulator "
+                            f"{self.pcfg['execution_timeout']} s (sim) after the trajectory's end"}
+            elif time.monotonic() - self.sim_time_wall > SIM_SILENT_S and self.stream_done.is_set():
+                measured = {"trajectory_id": tid, "outcome": "failed",
+                            "reason": f"the simulator went silent for {SIM_SILENT_S:.0f} s"}
+            elif self.closing:
+                return
+            else:
+                time.sleep(0.02)
+        outcome = judge(ExecutionSpec.from_meta(traj.meta), measured)
+        outcome.update(task=task, stream={k: self.stream_result.get(k) for k in
+                                          ("state", "samples", "late_samples", "lead_min_s", "reason")})
         deadline = time.monotonic() + 5.0
         while self.mode == "autonomous" and time.monotonic() < deadline:
             time.sleep(0.02)
+        if not self.closing:
+            self.pub_outcome.publish(String(data=json.dumps(outcome, default=str)))
+        if outcome["done"]:         # (rclpy: one severity per call site)
+            self.get_logger().info(f"{task} {tid}: done")
+        else:
+            self.get_logger().warning(f"{task} {tid}: NOT done: {'; '.join(outcome['why_not'])}")
         with self.lock:
             self.busy, self.executing = "", ""
-        self._status("idle", last=f"executed {tid}" if ok else f"stream of {tid} timed out")
+        self._status("idle", last=f"executed {tid}", outcome=outcome)
 
     def shutdown(self) -> None:
         self.closing = True

@@ -155,34 +155,66 @@ def render(log: Path, out: Path, fps: float = 30.0, task: str | None = "turn_whe
     return out
 
 
-def stream_timing(log: Path) -> tuple[dict, dict[str, "np.ndarray"], list[tuple[float, float]]]:
-    """Per streamed trajectory: rate, worst and p99 interval of the reference stamps, which gaps over
-    10 ms the host monitor's recorded machine stalls explain (`host_latency.stream_gaps`), and how late
-    the recorder received the samples (a delivery delay the stamps cannot show; `own`: less host
-    stalls); also the stamps [s] per
-    trajectory and the machine stalls, for the plot."""
-    from roloma_planner.host_latency import log_from_messages, stream_gaps, unexplained
+def sim_clock(log: Path) -> tuple[np.ndarray, np.ndarray]:
+    """The recorded /clock: (log time [s, wall], sim time [s]) arrays."""
+    wall, sim = [], []
+    for _, t, m in read_messages(log, ["/clock"]):
+        wall.append(t * 1e-9)
+        sim.append(m.clock.sec + m.clock.nanosec * 1e-9)
+    return np.array(wall), np.array(sim)
 
+
+def sim_pace(log: Path, window_s: float = 10.0) -> dict:
+    """How fast the simulator ran [simulated s per wall s], from the recorded /clock: over the whole log,
+    during the planner's solves (its status 'planning'), and per `window_s` window (min, max)."""
+    wall, sim = sim_clock(log)
+    if wall.size < 2:
+        return {"overall": None}
+    rate = lambda a, b: float((np.interp(b, wall, sim) - np.interp(a, wall, sim)) / (b - a)) if b > a else None  # noqa: E731
+    solves, since = [], None
+    for _, t, m in read_messages(log, ["/roloma/planner/status"]):
+        state = json.loads(m.data).get("state")
+        if state == "planning" and since is None:
+            since = t * 1e-9
+        elif state != "planning" and since is not None:
+            solves.append((since, t * 1e-9))
+            since = None
+    solve_wall = sum(b - a for a, b in solves)
+    solve_sim = sum(np.interp(b, wall, sim) - np.interp(a, wall, sim) for a, b in solves)
+    edges = np.arange(wall[0], wall[-1], window_s)
+    per = [rate(a, min(a + window_s, wall[-1])) for a in edges if min(a + window_s, wall[-1]) - a > 1.0]
+    per = [r for r in per if r is not None]
+    return {"overall": rate(wall[0], wall[-1]), "sim_s": float(sim[-1] - sim[0]), "wall_s": float(wall[-1] - wall[0]),
+            "during_solves": float(solve_sim / solve_wall) if solve_wall > 0 else None,
+            "solve_wall_s": float(solve_wall), "window_s": window_s,
+            "window_min": min(per) if per else None, "window_max": max(per) if per else None}
+
+
+def stream_timing(log: Path) -> tuple[dict, dict[str, "np.ndarray"], dict[str, "np.ndarray"]]:
+    """Per streamed trajectory: samples, their rate per simulated second (from the stamps: the sim time at
+    which each applies), and their lead at the recorder: stamp minus the sim time at which the recorder
+    received it (from the recorded /clock; > 0 = on time, it applies later). Also the wall-clock receive
+    rate. Returns (timing, stamps per trajectory, (receipt log time [s], lead [s]) per trajectory)."""
+    wall, sim = sim_clock(log)
     stamps: dict[str, list[float]] = {}
     received: dict[str, list[float]] = {}
-    host = []
-    for topic, t, m in read_messages(log, ["/roloma/reference", "/roloma/host/latency"]):
-        if topic == "/roloma/reference":
-            stamps.setdefault(m.trajectory_id, []).append(m.header.stamp.sec + m.header.stamp.nanosec * 1e-9)
-            received.setdefault(m.trajectory_id, []).append(t * 1e-9)
-        else:
-            host.append(json.loads(m.data))
-    stalls = log_from_messages(host)[0].machine_stalls()
-    arrays = {tid: np.array(s) for tid, s in stamps.items()}
+    for _, t, m in read_messages(log, ["/roloma/reference"]):
+        stamps.setdefault(m.trajectory_id, []).append(m.header.stamp.sec + m.header.stamp.nanosec * 1e-9)
+        received.setdefault(m.trajectory_id, []).append(t * 1e-9)
+    arrays = {tid: np.array(v) for tid, v in stamps.items()}
+    leads = {}
     timing = {}
-    for tid, s in arrays.items():
+    for tid, st in arrays.items():
         rec = np.array(received[tid])
-        delay = rec - s                               # publish (stamp) -> the recorder's receipt [s]
-        own = max(unexplained(a, b, stalls) for a, b in zip(s, rec))
-        timing[tid] = {**stream_gaps(s, stalls), "recorder_delay_max_ms": float(delay.max() * 1e3),
-                       "recorder_delay_p99_ms": float(np.percentile(delay, 99) * 1e3),
-                       "recorder_own_delay_max_ms": float(own * 1e3)}
-    return timing, arrays, stalls
+        lead = st - np.interp(rec, wall, sim) if wall.size > 1 else np.full(st.shape, np.nan)
+        leads[tid] = np.stack([rec, lead])
+        span = float(st[-1] - st[0]) if st.size > 1 else 0.0
+        timing[tid] = {"samples": int(st.size), "rate_per_sim_s": (st.size - 1) / span if span > 0 else None,
+                       "stamp_interval_max_ms": float(np.diff(st).max() * 1e3) if st.size > 1 else None,
+                       "lead_min_s": float(np.nanmin(lead)), "lead_median_s": float(np.nanmedian(lead)),
+                       "late_at_recorder": int(np.sum(lead < 0)),
+                       "wall_receive_rate_hz": (rec.size - 1) / float(rec[-1] - rec[0]) if rec.size > 1 else None}
+    return timing, arrays, leads
 
 
 def analyze(log: Path, out: Path) -> dict:
@@ -200,35 +232,44 @@ def analyze(log: Path, out: Path) -> dict:
     refs, js, modes, sufs, plans = [], [], [], [], []
     for topic, t, m in read_messages(log, ["/roloma/reference", "/joint_states", "/roloma/mode",
                                            "/roloma/suf", "/roloma/planned_whole_body"]):
-        if topic == "/roloma/reference":
-            refs.append((t, m.trajectory_id, np.array(m.position)))
-        elif topic == "/joint_states":
+        if topic == "/roloma/reference":      # stamp: the sim time at which it applies
+            refs.append((m.header.stamp.sec + m.header.stamp.nanosec * 1e-9, m.trajectory_id, np.array(m.position)))
+        elif topic == "/joint_states":        # stamp: the sim time of the measurement
             idx = {n: i for i, n in enumerate(m.name)}
-            js.append((t, np.array([m.position[idx[n]] for n in robot.joint_names])))
+            js.append((m.header.stamp.sec + m.header.stamp.nanosec * 1e-9,
+                       np.array([m.position[idx[n]] for n in robot.joint_names])))
         elif topic == "/roloma/mode":
             modes.append((t, m.data))
         elif topic == "/roloma/suf":
             sufs.append(m)
         else:
             plans.append(m)
-    timing, stamps, stalls = stream_timing(log)
-    report = {"n_references": len(refs), "modes": [m for _, m in modes], "stream_timing": timing}
-    t0 = min([t for t, *_ in refs] + [t for t, _ in js] or [0])
+    timing, stamps, leads = stream_timing(log)
+    pace = sim_pace(log)
+    report = {"n_references": len(refs), "modes": [m for _, m in modes], "stream_timing": timing,
+              "sim_real_time_factor": pace}
+    clock_wall, clock_sim = sim_clock(log)
     fig, axes = plt.subplots(4, 1, figsize=(9, 11.5))
     if refs and js:
+        # the reference in force at each measured state, matched in sim time (the stamps of both)
         jt = np.array([t for t, _ in js])
-        err = []
-        for t, _, qr in refs:
-            i = min(np.searchsorted(jt, t), len(js) - 1)
-            err.append(np.abs(js[i][1] - qr).max())
-        err = np.array(err)
+        err, err_t, err_tid = [], [], []
+        for t, tid, qr in refs:
+            i = int(np.searchsorted(jt, t))
+            if i < len(js) and abs(jt[i] - t) <= 0.003:
+                err.append(np.abs(js[i][1] - qr).max())
+                err_t.append(t)
+                err_tid.append(tid)
+        err = np.array(err) if err else np.zeros(1)
         report["tracking_error_max_rad"] = float(err.max())
         report["tracking_error_median_rad"] = float(np.median(err))
-        tids = np.array([tid for _, tid, _ in refs])
-        tr = np.array([(t - t0) * 1e-9 for t, *_ in refs])
+        tids = np.array(err_tid)
+        sim0 = clock_sim[0] if clock_sim.size else 0.0
+        tr = np.array(err_t) - sim0
         for tid in dict.fromkeys(tids):                # one line per trajectory, none across the pause
             axes[1].plot(tr[tids == tid], np.degrees(err[tids == tid]), lw=0.8)
     axes[1].set_ylabel("max joint tracking error [deg]")
+    axes[1].set_xlabel("sim time [s]")
     report["trajectories"] = []
     for m in plans:
         traj = trajectory_from_msg(m)
@@ -245,33 +286,29 @@ def analyze(log: Path, out: Path) -> dict:
     axes[0].set_xlabel("time in trajectory [s]")
     if plans:
         axes[0].legend(fontsize=8)
-    t_end = max([t for t, *_ in refs] + [t for t, _ in js] or [t0]) * 1e-9
+    t0 = clock_wall[0] if clock_wall.size else min([t * 1e-9 for t, _ in modes] or [0.0])
+    t_end = clock_wall[-1] if clock_wall.size else t0 + 1.0
     if modes:
-        tm = [(t - t0) * 1e-9 for t, _ in modes] + [t_end - t0 * 1e-9]     # the last mode holds to the end
+        tm = [t * 1e-9 - t0 for t, _ in modes] + [t_end - t0]     # the last mode holds to the end
         level = [1 if m == "autonomous" else 0 for _, m in modes]
         axes[2].step(tm, level + level[-1:], where="post")
     axes[2].set_yticks([0, 1], ["teleop", "autonomous"])
     axes[2].set_xlabel("log time [s]")
-    # the reference stream's intervals, and where the host had stalled the whole machine (host monitor)
-    for tid, st in stamps.items():
-        if st.size > 1:
-            own = timing[tid]["worst_own_gap_ms"]
-            axes[3].plot(st[1:] - t0 * 1e-9, np.diff(st) * 1e3, ".", ms=2,
-                         label=f"{tid}: worst {own:.1f} ms outside host stalls")
-    big = [(a, b) for a, b in stalls if b - a >= 0.001 and t0 * 1e-9 <= a <= t_end]
-    if big:
-        axes[3].plot([a - t0 * 1e-9 for a, _ in big], [(b - a) * 1e3 for a, b in big], "x", color="tab:red", ms=5,
-                     label="host stalled every CPU (its length)")
-    axes[3].axhline(10.0, color="k", lw=0.6, ls="--")
-    axes[3].set_yscale("log")
-    axes[3].set_yticks([0.1, 1.0, 2.5, 10.0, 100.0], ["0.1", "1", "2.5", "10", "100"])
-    axes[3].minorticks_off()
-    axes[3].set_ylabel("reference interval [ms]")
+    # how fast the simulator ran (1 s windows), and each reference's lead over the sim clock at the recorder
+    if clock_wall.size > 2:
+        edges = np.arange(clock_wall[0], clock_wall[-1], 1.0)
+        rtf = [(np.interp(e + 1.0, clock_wall, clock_sim) - np.interp(e, clock_wall, clock_sim)) for e in edges]
+        axes[3].step(edges - t0, rtf, where="post", color="k", lw=0.8,
+                     label=f"simulated s per wall s (overall {pace['overall']:.2f})")
+    for tid, (rec, lead) in leads.items():
+        axes[3].plot(rec - t0, lead, ".", ms=2, label=f"{tid}: lead of the samples [sim s], min "
+                                                       f"{timing[tid]['lead_min_s'] * 1e3:.0f} ms")
+    axes[3].axhline(0.0, color="tab:red", lw=0.6, ls="--")
+    axes[3].set_ylabel("real-time factor / lead [s]")
     axes[3].set_xlabel("log time [s]")
-    if stamps or big:
-        axes[3].legend(fontsize=8)
-    for ax in axes[1:]:                                 # one log-time axis for the three lower plots
-        ax.set_xlim(0.0, max(t_end - t0 * 1e-9, 1e-3))
+    axes[3].legend(fontsize=8)
+    for ax in (axes[2], axes[3]):
+        ax.set_xlim(0.0, max(t_end - t0, 1e-3))
     fig.suptitle(f"roloma replay report: {log.name}")
     fig.tight_layout()
     out.parent.mkdir(parents=True, exist_ok=True)

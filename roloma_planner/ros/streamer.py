@@ -1,26 +1,23 @@
-"""The reference streamer: turns a planned trajectory into the controller's 400 Hz reference stream.
+"""The reference streamer: turns a planned trajectory into the controller's reference stream, paced by
+the robot's clock (the simulator's /clock), not the wall clock.
 
     python -m roloma_planner.ros.streamer
 
-A process of its own (started by `roloma launch`), so nothing else competes with its 400 Hz loop for the
-Python interpreter: it receives a roloma_msgs/WholeBodyTrajectory on /roloma/execute, resamples it
-(`Trajectory.resample`: positions/velocities linear, torques held), asks the mode switcher for
-autonomous mode right before the first sample, and publishes JointReference samples
-paced by absolute wall-clock deadlines. One Python thread does the work (no executor thread to share
-the GIL with): the loop waits for a trajectory, then streams it at SCHED_FIFO (where permitted),
-serving service answers and /roloma/streamer/stop between samples (`spin_once(0)` every 8th cycle or
-while an answer is due). While it streams it is pinned to one CPU and a hot-standby thread (`_Standby`)
-to another, which sends any sample still unsent 2 ms after its deadline: the host can stop one virtual
-CPU for ~10 ms. It asks the simulator to grasp the task's prop at the end of the reach phase and to
-release it at the end. Status (JSON on /roloma/streamer/status, latched):
-{"state": "idle"|"streaming"|"done"|"aborted"|"refused", ...} with the worst lateness and publish time
-of the last stream and how many samples the standby sent. /roloma/streamer/stop aborts.
+A process of its own (started by `roloma launch`). It receives a roloma_msgs/WholeBodyTrajectory on
+/roloma/execute, resamples it (`roloma_planner.execution.ReferenceSchedule`: 400 samples per simulated
+second, positions/velocities linear, torques held), asks the mode switcher for autonomous mode, and
+then publishes every sample stamped with the sim time at which it applies, `stream_lookahead_s` ahead
+of the latest /clock. The controller buffers them and applies each at its stamp: a simulator running
+at 0.3x real time gets the motion at 0.3x the wall-clock pace, identical in simulated time. A sample
+that would go out after its time is late (the controller rejects it and counts it); the status reports
+how many and the smallest lead. It asks the simulator to grasp the task's prop at the end of the
+reach phase (retried for the spec's window) and to release it at the end (`GraspSteps`, in sim time),
+as the task wrote in the trajectory (meta["execution"]). Status (JSON on /roloma/streamer/status,
+latched): {"state": "idle"|"streaming"|"done"|"aborted"|"refused", ...}. /roloma/streamer/stop aborts.
 """
 from __future__ import annotations
 
-import gc
 import json
-import os
 import sys
 import threading
 import time
@@ -31,19 +28,19 @@ from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from roloma_msgs.msg import JointReference, WholeBodyTrajectory
+from rosgraph_msgs.msg import Clock
 from std_msgs.msg import String
 from std_srvs.srv import SetBool, Trigger
 
-from roloma_msgs_py.convert import trajectory_from_msg
+from roloma_msgs_py.convert import time_to_msg, trajectory_from_msg
 from roloma_planner.config import load_config
+from roloma_planner.execution import GraspSteps, ReferenceSchedule
 from roloma_planner.processes import realtime
 
 LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL, reliability=ReliabilityPolicy.RELIABLE,
                      history=HistoryPolicy.KEEP_LAST)
 
-
-GRASP_RETRY_S = 0.4     # [s] keep asking for the grasp this long after the end of the reach phase
-STANDBY_MARGIN_S = 0.002  # [s] the standby sends what the streaming thread has not, this long after the deadline
+CLOCK_TIMEOUT_S = 10.0   # [s, wall] no /clock for this long while streaming: the simulator is gone, abort
 
 # reliable: the controller and the recorder get every sample (best effort lost ~10 % at the recorder)
 # depth: a reliable KEEP_LAST writer drops unacknowledged samples beyond it; 2000 = 5 s of stream covers a
@@ -58,7 +55,12 @@ class Streamer(Node):
         cfg = load_config(str(self.get_parameter("config").value))
         T, S, P = cfg["topics"], cfg["services"], cfg["planner"]
         self.rate = float(P["stream_rate_hz"])
-        self.grasp_tasks = set(P["grasp_tasks"])
+        self.lookahead = float(P["stream_lookahead_s"])
+        self.start_delay = float(P["stream_start_delay_s"])
+        self.sim_time: float | None = None        # latest /clock [s]
+        self.sim_time_wall = 0.0                  # time.monotonic() of its arrival
+        # depth 1: the newest sim time, never a queued old one
+        self.create_subscription(Clock, "/clock", self._on_clock, 1)
         self.pub_ref = self.create_publisher(JointReference, T["reference"], REFERENCE_QOS)
         self.pub_status = self.create_publisher(String, T["streamer_status"], LATCHED)
         self.create_subscription(WholeBodyTrajectory, T["execute"], self._on_execute, 10)
@@ -77,6 +79,10 @@ class Streamer(Node):
     def _status(self, state: str, **kw) -> None:
         if rclpy.ok(context=self.context):
             self.pub_status.publish(String(data=json.dumps({"state": state, **kw})))
+
+    def _on_clock(self, m: Clock) -> None:
+        self.sim_time = m.clock.sec + m.clock.nanosec * 1e-9
+        self.sim_time_wall = time.monotonic()
 
     def _on_stop(self, req, res):
         self.stop.set()
@@ -128,146 +134,78 @@ class Streamer(Node):
 
     def _stream(self, traj, tid: str, task: str) -> None:
         sched = realtime(10)           # above this process's DDS threads (5); back to 5 afterwards
-        ref = traj.resample(self.rate)
-        names = list(traj.meta.get("joint_names", []))
-        n = len(ref["t"])
-        msgs = [JointReference(name=names, position=ref["q_joints"][i].tolist(), velocity=ref["v_joints"][i].tolist(),
-                               effort=ref["tau"][i].tolist(), index=i, count=n, trajectory_id=tid) for i in range(n)]
-        grasp_at = int(traj.meta.get("task_params", {}).get("reach_time", 0.0) * self.rate) \
-            if task in self.grasp_tasks else -1
-        # everything is prepared: switch to autonomous right before the first sample, so the controller
-        # never waits for references (it would blend to its safe stand after a timeout)
+        schedule = ReferenceSchedule(traj, self.rate, tid)
+        n = schedule.count
+        ref = schedule.ref
+        msgs = [JointReference(name=schedule.names, position=ref["q_joints"][i].tolist(),
+                               velocity=ref["v_joints"][i].tolist(), effort=ref["tau"][i].tolist(), index=i,
+                               count=n, trajectory_id=tid) for i in range(n)]
         ok, why = self._request_autonomous()
+        if ok:
+            ok, why = self._wait_for_clock()
         if not ok:
             self._status("refused", trajectory_id=tid, reason=why)
             self.get_logger().warn(f"not executing {tid}: {why}")
-            return
-        self._status("streaming", trajectory_id=tid, samples=n)
-        gc.collect()
-        gc.disable()                   # no collector pauses inside the 2.5 ms cycle
-        sender = _SampleSender(self, msgs, self.rate)
-        standby = _Standby(sender).start()
-        grasp_fut = None
-        grasped = False
-        retry_until = grasp_at + int(GRASP_RETRY_S * self.rate)
-        next_ask = grasp_at            # sample index at which to ask for the grasp (again)
-        cycle = 0
-        try:
-            while sender.next < n:
-                if self.stop.is_set() or not rclpy.ok(context=self.context):
-                    break
-                i = sender.send_due() - 1      # the last sample sent (by this thread or the standby)
-                cycle += 1
-                # grasp at the end of the reach phase; while the gripper is still a little off the handle
-                # the simulator refuses, so ask again every 20 ms for GRASP_RETRY_S
-                if grasp_at >= 0 and not grasped and grasp_at <= i <= retry_until:
-                    if grasp_fut is not None and grasp_fut.done():
-                        grasped = bool(grasp_fut.result() and grasp_fut.result().success)
-                        grasp_fut = None
-                    if not grasped and grasp_fut is None and i >= next_ask:
-                        grasp_fut = self.cli_grasp.call_async(Trigger.Request())
-                        next_ask = i + 8
-                # answers and the stop service, between samples (one callback, ~0.1 ms)
-                if grasp_fut is not None or cycle % 8 == 0:
-                    try:
-                        self.executor.spin_once(timeout_sec=0.0)
-                    except ExternalShutdownException:
-                        break
-                delay = sender.deadline(sender.next) - time.perf_counter()
-                if delay > 0:
-                    time.sleep(delay)
-        finally:
-            standby.stop()
-            gc.enable()
             realtime(5)
-            if grasp_at >= 0:
-                self.cli_release.call_async(Trigger.Request())
-            sent = sender.next
-            state = "done" if sent == n else "aborted"
-            self._status(state, trajectory_id=tid, samples=sent, late_max_ms=sender.late_max * 1e3,
-                         publish_max_ms=sender.pub_max * 1e3, standby_samples=sender.by_standby,
-                         cpus=standby.cpus, scheduling=sched, grasped=grasped if grasp_at >= 0 else None)
-            self.get_logger().info(f"{state} {tid}: {sent}/{n} samples at {self.rate:.0f} Hz, latest wake-up "
-                                   f"{sender.late_max * 1e3:.1f} ms, longest publish {sender.pub_max * 1e3:.1f} ms, "
-                                   f"{sender.by_standby} sent by the standby ({sched})")
-
-
-class _SampleSender:
-    """Publishes the prepared samples in order, each exactly once, at their deadlines (t0 + i / rate on
-    `time.perf_counter`), from whichever thread gets there first; stamps each with the publish time."""
-
-    def __init__(self, node: Streamer, msgs: list, rate: float):
-        self.node, self.msgs, self.rate = node, msgs, rate
-        self.lock = threading.Lock()
-        self.next = 0                              # the first sample not yet sent
-        self.late_max = self.pub_max = 0.0         # [s] worst lateness at publish, longest publish()
-        self.by_standby = 0
-        self.t0 = time.perf_counter()
-
-    def deadline(self, i: int) -> float:
-        return self.t0 + i / self.rate
-
-    def send_due(self, standby: bool = False) -> int:
-        """Publish every sample whose deadline has passed; returns the index of the next one."""
-        with self.lock:
-            while self.next < len(self.msgs) and self.deadline(self.next) <= time.perf_counter() + 1e-4:
-                msg = self.msgs[self.next]
-                now = time.perf_counter()
-                self.late_max = max(self.late_max, now - self.deadline(self.next))
-                msg.header.stamp = self.node.get_clock().now().to_msg()
-                self.node.pub_ref.publish(msg)
-                self.pub_max = max(self.pub_max, time.perf_counter() - now)
-                self.by_standby += standby
-                self.next += 1
-            return self.next
-
-
-class _Standby:
-    """Hot standby for the stream on a second CPU. The host can deschedule one virtual CPU for up to
-    ~10 ms (measured here on the idle machine: `host_latency`, silent spans of one CPU) and a timer on
-    that CPU fires only when it runs again. So while a trajectory streams, the streaming thread is
-    pinned to one CPU and this thread to another; it wakes STANDBY_MARGIN_S after each deadline and, if
-    that sample has not been sent yet, sends what is due. One CPU: no standby."""
-
-    def __init__(self, sender: _SampleSender):
-        self.sender = sender
-        self.done = threading.Event()
-        self.thread: threading.Thread | None = None
-        self.old_affinity = None
-        self.cpus: list[int] = []
-
-    def start(self) -> "_Standby":
+            return
+        schedule.start(self.sim_time + self.start_delay)
+        steps = GraspSteps(schedule.spec, schedule.t_start, schedule.t_end)
+        self._status("streaming", trajectory_id=tid, samples=n, sim_time_start=schedule.t_start)
+        grasp_fut, grasp_asked = None, 0.0
+        lead_min = float("inf")        # [s, sim] smallest margin between a sample's send and its time
+        late = 0
+        reason = ""
         try:
-            allowed = sorted(os.sched_getaffinity(0))
-        except (AttributeError, OSError):
-            return self
-        if len(allowed) < 2:
-            return self
-        self.old_affinity = set(allowed)
-        self.cpus = allowed[:2]
-        os.sched_setaffinity(0, {self.cpus[0]})    # this (the streaming) thread
-        # created from the streaming thread: inherits its SCHED_FIFO priority
-        self.thread = threading.Thread(target=self._run, name="stream-standby", daemon=True)
-        self.thread.start()
-        return self
+            while not (schedule.done and steps.finished and self.sim_time >= schedule.t_end):
+                if self.stop.is_set() or not rclpy.ok(context=self.context):
+                    reason = "stop requested"
+                    break
+                if time.monotonic() - self.sim_time_wall > CLOCK_TIMEOUT_S:
+                    reason = f"no simulator clock for {CLOCK_TIMEOUT_S:.0f} s"
+                    break
+                now = self.sim_time
+                for k in schedule.due(now, self.lookahead):
+                    st = schedule.stamp(k)
+                    lead_min = min(lead_min, st - now)
+                    late += st < now
+                    msgs[k].header.stamp = time_to_msg(st)
+                    self.pub_ref.publish(msgs[k])
+                if grasp_fut is not None and (grasp_fut.done() or time.monotonic() - grasp_asked > 2.0):
+                    r = grasp_fut.result() if grasp_fut.done() else None    # (unanswered for 2 s: failed)
+                    steps.grasp_result(bool(r is not None and r.success))
+                    grasp_fut = None
+                action = steps.poll(now)
+                if action == "grasp":
+                    grasp_fut = self.cli_grasp.call_async(Trigger.Request())
+                    grasp_asked = time.monotonic()
+                elif action == "release":
+                    self.cli_release.call_async(Trigger.Request())
+                try:       # /clock (100 Hz of sim time), service answers, the stop service
+                    self.executor.spin_once(timeout_sec=0.005)
+                except ExternalShutdownException:
+                    reason = "shutdown"
+                    break
+        finally:
+            realtime(5)
+            if steps.grasped and not steps.released:
+                self.cli_release.call_async(Trigger.Request())
+            sent = schedule.next
+            state = "done" if sent == n and not reason else "aborted"
+            self._status(state, trajectory_id=tid, samples=sent, reason=reason, lead_min_s=lead_min,
+                         late_samples=late, scheduling=sched,
+                         grasped=steps.grasped if schedule.spec.grasp else None, grasp_attempts=steps.attempts)
+            self.get_logger().info(f"{state} {tid}: {sent}/{n} samples at {self.rate:.0f} per simulated second, "
+                                   f"smallest lead {lead_min:.3f} s, {late} late, grasped {steps.grasped} "
+                                   f"({sched}){': ' + reason if reason else ''}")
 
-    def _run(self) -> None:
-        os.sched_setaffinity(0, {self.cpus[1]})
-        s = self.sender
-        while not self.done.is_set() and s.next < len(s.msgs):
-            k = s.next
-            delay = s.deadline(k) + STANDBY_MARGIN_S - time.perf_counter()
-            if delay > 0:
-                time.sleep(delay)
-            if s.next == k and not self.done.is_set():
-                s.send_due(standby=True)
-
-    def stop(self) -> None:
-        self.done.set()
-        if self.thread is not None:
-            self.thread.join(1.0)
-        if self.old_affinity is not None:
-            os.sched_setaffinity(0, self.old_affinity)
+    def _wait_for_clock(self, timeout: float = CLOCK_TIMEOUT_S) -> tuple[bool, str]:
+        """A fresh /clock (received after this call): the start time is then based on the current sim time."""
+        t0 = time.monotonic()
+        while time.monotonic() - t0 < timeout and rclpy.ok(context=self.context):
+            if self.sim_time is not None and self.sim_time_wall > t0:
+                return True, ""
+            self.executor.spin_once(timeout_sec=0.01)
+        return False, f"no simulator clock (/clock) for {timeout:.0f} s"
 
 
 def main(argv: list[str] | None = None) -> int:

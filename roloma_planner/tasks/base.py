@@ -72,6 +72,13 @@ class Task:
     def approach(self, ctx: TaskContext, s: np.ndarray) -> np.ndarray:
         raise NotImplementedError
 
+    def execution(self, params: dict):
+        """What execution needs (`roloma_planner.execution.ExecutionSpec`): the prop, the grasp, the
+        prop motion the plan expects. Default: no prop."""
+        from ..execution import ExecutionSpec
+
+        return ExecutionSpec()
+
     def validate_params(self, params: dict) -> None:
         for key in ("duration", "rate_hz", "reach_time", "hold_time"):
             if not (isinstance(params[key], (int, float)) and math.isfinite(params[key])):
@@ -126,7 +133,7 @@ class Task:
         params_meta["target_position"] = T.translation.tolist()
         params_meta["target_rotation"] = T.rotation.tolist()
         return Problem(robot, q_start, dur, rate, schedule, targets, objective, task=self.name,
-                       task_params=params_meta, start=start)
+                       task_params=params_meta, start=start, execution=self.execution(p).to_meta())
 
     def check_reachable(self, ctx: TaskContext, points: np.ndarray, base_motion: float = 0.15) -> None:
         """UnreachableTarget if a target point is farther from the arm's shoulder than the arm's

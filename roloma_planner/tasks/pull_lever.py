@@ -12,6 +12,14 @@ class PullLever(Task):
     name = "pull_lever"
     approach_mode = "perpendicular"     # the gripper closes around the handle bar (along the hinge axis)
 
+    def execution(self, params: dict):
+        """Grasp the lever at the end of the reach phase; the plan turns its hinge by this much [rad]."""
+        from ..execution import ExecutionSpec
+
+        return ExecutionSpec(prop="lever", prop_joint="lever_hinge", grasp=True,
+                             grasp_at_s=float(params["reach_time"]),
+                             expected_prop_motion_rad=math.radians(float(params["final_angle_deg"]) - float(params["rest_angle_deg"])))
+
     def validate_params(self, params: dict) -> None:
         super().validate_params(params)
         from ..transcription import PlanningError

@@ -11,6 +11,15 @@ from .base import Task, TaskContext
 class TurnWheel(Task):
     name = "turn_wheel"
 
+    def execution(self, params: dict):
+        """Grasp the wheel at the end of the reach phase; the plan turns its hinge by this much [rad]."""
+        from ..execution import ExecutionSpec
+
+        return ExecutionSpec(prop="wheel", prop_joint="wheel_hinge", grasp=True,
+                             grasp_at_s=float(params["reach_time"]),
+                             expected_prop_motion_rad=-2 * math.pi * float(params["revolutions"]),
+                             min_prop_motion_ratio=330.0 / 360.0)   # the gripper slips a little on the rim
+
     def validate_params(self, params: dict) -> None:
         super().validate_params(params)
         from ..transcription import PlanningError
