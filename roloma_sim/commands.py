@@ -44,7 +44,9 @@ def _cmd_sim_run(args: argparse.Namespace) -> int:
               + (f" (x{res['real_time_factor']:.1f})" if res["real_time_factor"] else ""))
         if res["video"]:
             print(f"[sim-run] wrote {res['video']} ({res['video_frames']} frames)")
-    return 1 if res["fell"] else 0
+        o = res["outcome"]
+        print(f"[sim-run] {res['task']}: " + ("done" if o["done"] else "NOT done: " + "; ".join(o["why_not"])))
+    return 0 if res["done"] else 1
 
 
 def _cmd_push_test(args: argparse.Namespace) -> int:

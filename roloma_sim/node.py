@@ -47,6 +47,7 @@ from __future__ import annotations
 import collections
 import json
 import math
+import os
 import sys
 import threading
 import time
@@ -125,6 +126,11 @@ class SimNode(Node):
         self.rtf_window = float(g("rtf_window_s"))
         self._rtf_samples: collections.deque = collections.deque()     # (wall, sim) at status times
         self._rtf_warned = -math.inf
+        t = os.times()
+        self.profile = {"wall0": time.perf_counter(), "run_s": 0.0, "publish_s": 0.0, "proc0": t.user + t.system}
+        self._profile_every = max(1, int(round(self.rtf_window * float(g("status_rate_hz")))))
+        self._last_profile: dict = {}
+        self._status_count = 0
         # ---- publishers ----------------------------------------------------------------------------------
         self.pub_js = self.create_publisher(JointState, "/joint_states", 10)
         self.pub_odom = self.create_publisher(Odometry, "/roloma/odom", 10)
@@ -189,9 +195,12 @@ class SimNode(Node):
     def _loop(self) -> None:
         sim = self.sim
         self._wall0, self._sim0 = time.perf_counter(), sim.t
+        prof = self.profile
         try:
             while self._running:
+                t0 = time.perf_counter()
                 sim.run(sim.control_dt)
+                prof["run_s"] += time.perf_counter() - t0
                 if self.realtime:
                     ahead = (sim.t - self._sim0) / self.rtf - (time.perf_counter() - self._wall0)
                     if ahead > 0:
@@ -210,6 +219,29 @@ class SimNode(Node):
 
     # ---- per tick (sim thread) ----------------------------------------------------------------------------
     def _on_tick(self, sim: Simulator) -> None:
+        t_pub = time.perf_counter()
+        try:
+            self._publish_tick(sim)
+        finally:
+            self.profile["publish_s"] += time.perf_counter() - t_pub
+
+    def loop_profile(self) -> dict:
+        """Where the simulation thread's time went since the last call (fractions of wall time): stepping
+        physics + controller, publishing (inside the steps), and the CPU used by the whole process (DDS and
+        executor threads included; 1.0 = one core)."""
+        p = self.profile
+        now, proc = time.perf_counter(), os.times()
+        wall = now - p["wall0"]
+        if wall <= 0:
+            return {}
+        out = {"window_s": round(wall, 2),
+               "physics_and_control": round((p["run_s"] - p["publish_s"]) / wall, 3),
+               "publishing": round(p["publish_s"] / wall, 3),
+               "process_cpu": round((proc.user + proc.system - p["proc0"]) / wall, 3)}
+        p.update(wall0=now, run_s=0.0, publish_s=0.0, proc0=proc.user + proc.system)
+        return out
+
+    def _publish_tick(self, sim: Simulator) -> None:
         n = sim.ticks
         stamp = _stamp(sim.t)
         if n % self.js_every == 0:
@@ -281,6 +313,9 @@ class SimNode(Node):
     def _publish_status(self) -> None:
         sim = self.sim
         rtf = self.real_time_factor()
+        self._status_count += 1
+        if self._status_count % self._profile_every == 0:
+            self._last_profile = self.loop_profile()
         if rtf is not None and self.realtime and rtf < 0.9 * self.rtf and time.monotonic() - self._rtf_warned > 10.0:
             self._rtf_warned = time.monotonic()
             self.get_logger().warning(f"slow: simulating at {rtf:.2f}x real time over the last {self.rtf_window:g} s "
@@ -291,7 +326,7 @@ class SimNode(Node):
               "modes": sim.modes.summary(), "grasp": sim.grasps.active or "",
               "props": {k: round(v, 5) for k, v in sim.prop_angles().items()}, "fell": sim.fell,
               "real_time_factor": round(rtf, 3) if rtf is not None else None,
-              "real_time_factor_target": self.rtf if self.realtime else None}
+              "real_time_factor_target": self.rtf if self.realtime else None, "loop": self._last_profile}
         self.pub_status.publish(String(data=json.dumps(st)))
 
     def _on_sim_log(self, level: str, msg: str) -> None:

@@ -38,10 +38,13 @@ def _spin_until(ex, cond, timeout):
     return cond()
 
 
-def _reference(names, q, index, count, tid):
+def _reference(names, q, index, count, tid, stamp=0.0):
     from roloma_msgs.msg import JointReference
 
+    from roloma_msgs_py.convert import time_to_msg
+
     m = JointReference()
+    m.header.stamp = time_to_msg(stamp)
     m.name = list(names)
     m.position = [float(x) for x in q]
     m.velocity = [0.0] * len(names)
@@ -90,23 +93,28 @@ def test_sim_node_topics_references_and_mode(sim_node):
     pub = node.create_publisher(JointReference, "/roloma/reference", 10)
     assert _spin_until(ex, lambda: pub.get_subscription_count() > 0, 10.0)
     names = list(robot.joint_names)
-    pub.publish(_reference(names, robot.q_arm_parked, 0, 2, "ros-test"))
 
     def counters():
         return status[-1]["references"] if status else {}
 
+    # one clock: a sample applies at its stamp (sim time); one stamped in the past is late and refused
+    pub.publish(_reference(names, robot.q_arm_parked, 0, 2, "ros-late", stamp=0.0))
+    assert _spin_until(ex, lambda: bool(status) and status[-1]["controller"]["late"] >= 1, 10.0), status[-1:]
+    assert counters().get("references_accepted", 0) == 0
+    now = js[-1][1]
+    pub.publish(_reference(names, robot.q_arm_parked, 0, 2, "ros-test", stamp=now + 0.3))
     assert _spin_until(ex, lambda: counters().get("references_accepted", 0) >= 1, 10.0), status[-1:]
     assert _spin_until(ex, lambda: "autonomous" in modes, 5.0), modes
     # ---- a NaN reference is rejected, counted and logged ----------------------------------------------
     bad = np.array(robot.q_arm_parked, dtype=float)
     bad[2] = math.nan
-    pub.publish(_reference(names, bad, 1, 2, "ros-test"))
+    pub.publish(_reference(names, bad, 1, 2, "ros-test", stamp=now + 0.31))
     assert _spin_until(ex, lambda: counters().get("references_rejected", 0) >= 1, 10.0), status[-1:]
     assert counters()["references_accepted"] == 1
     assert _spin_until(ex, lambda: any("reference rejected" in e and "non-finite" in e for e in events), 5.0)
     assert _spin_until(ex, lambda: any("reference rejected" in line for line in proc.lines), 5.0)
+    assert _spin_until(ex, lambda: "non-finite" in status[-1]["controller"]["last_rejection"], 5.0), status[-1]
     st = status[-1]
-    assert "non-finite" in st["controller"]["last_rejection"]
     assert not st["fell"]
     # ---- services: mode switch and a refused grasp -----------------------------------------------------
     cli = node.create_client(SetBool, "/roloma/sim/set_autonomous")
