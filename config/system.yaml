@@ -30,7 +30,11 @@ services:
   release: /roloma/sim/release           # std_srvs/Trigger
   stream_stop: /roloma/streamer/stop     # std_srvs/Trigger
 host_monitor:                            # roloma_planner/host_latency.py: is a stall ours or the host's?
-  enabled: true
+  enabled: false                         # off by default: its SCHED_FIFO 99 witness preempts every CPU 4000
+                                         # times a second, which cost the simulator ~0.28 of its loop's wall
+                                         # time (measured); execution runs in sim time, so host stalls no
+                                         # longer change what the robot does. `roloma bench latency` or
+                                         # enabled: true to watch the host
   period_us: 250                         # [µs] wake-up period of the SCHED_FIFO 99 witness thread on each CPU
   threshold_us: 500                      # [µs] later wake-ups are reported as silent intervals
 simulator:                               # the simulator node as `roloma launch` starts it

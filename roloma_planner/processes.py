@@ -59,16 +59,21 @@ def realtime_children(priority: int = 1):
             os.setpriority(os.PRIO_PROCESS, 0, old_nice)
 
 
-def background(policy: str, nice: int = 10) -> str:
+def background(policy: str, nice: int = 10, batch_nice: int = 0) -> str:
     """Mark the calling thread (and the threads it starts later) as background work, which needs no
     privilege: "batch" (SCHED_BATCH: CPU-bound work that never pre-empts a waking thread; the planner's
     solves) or "nice" (niceness `nice`: ~1/10 of the CPU share at 10; the recorder, whose reader queues
     are deep). A waking time-critical thread (the 400 Hz streamer, the simulator) then gets the CPU
     first, also where real-time scheduling is refused. (SCHED_IDLE starved the recorder's DDS threads so
-    much that readers matched late and samples were lost.) Returns what was set, for the log."""
+    much that readers matched late and samples were lost.) `batch_nice`: also this niceness with "batch"
+    (the planner: 19, so the simulator, the recorder and the streamer get a core first whenever both
+    cores are busy). Returns what was set, for the log."""
     try:
         if policy == "batch":
             os.sched_setscheduler(0, os.SCHED_BATCH, os.sched_param(0))
+            if batch_nice:
+                os.setpriority(os.PRIO_PROCESS, 0, int(batch_nice))
+                return f"SCHED_BATCH nice {int(batch_nice)}"
             return "SCHED_BATCH"
         if policy == "nice":
             os.setpriority(os.PRIO_PROCESS, 0, int(nice))      # per thread on Linux

@@ -131,6 +131,8 @@ class TeleopGait:
         self.p_lo = self.p_nom.copy()          # lift-off positions
         self.swing = np.zeros(4, dtype=bool)
         self.q_ik = self.robot.q_standing[7:].copy()
+        self._ik_key = None                   # (feet, arm) targets of q_ik when it is a converged solution
+        self.ik_converged = False
         self.q_prev: np.ndarray | None = None
         self.v_filt = np.zeros(len(self.robot.joint_names))
         self.blend: dict | None = None
@@ -143,6 +145,7 @@ class TeleopGait:
         self.t_prev = t
         q_ref = np.asarray(q_ref, dtype=float)
         self.q_ik = q_ref.copy()
+        self._ik_key = None
         p0 = self._fk_feet(q_ref)           # feet in the base frame (= desired horizontal frame)
         dist = float(np.max(np.linalg.norm(p0 - self.p_nom, axis=1)))
         dq_arm = float(np.max(np.abs(self.q_parked[self.arm_idx] - q_ref[self.arm_idx])))
@@ -173,6 +176,7 @@ class TeleopGait:
         """Leg joints putting the feet at base-frame positions p_b (4, 3); arm joints copied from q_guess."""
         m, d = self.model, self.data
         q18 = np.asarray(q_guess, dtype=float).copy()
+        self.ik_converged = False
         for _ in range(self.ik_iterations):
             qf = self._q_full(q18)
             pin.computeJointJacobians(m, d, qf)
@@ -190,6 +194,7 @@ class TeleopGait:
                     dq *= 0.3 / n
                 q18[idx] += dq
             if done:
+                self.ik_converged = True
                 break
         return q18
 
@@ -239,10 +244,15 @@ class TeleopGait:
         # desired: a level base, so the feet go where they would be in the base frame with zero roll and
         # pitch; the joint PD then also restores the attitude (the legs' stiffness acts on roll/pitch)
         p_b = self.p_h
-        q_ref = self.q_ik.copy()
-        q_ref[self.arm_idx] = arm_q
-        q_ref = self.ik(p_b, q_ref)
-        self.q_ik = q_ref
+        key = (p_b.tobytes(), arm_q.tobytes())
+        if key == self._ik_key:                 # standing still: the same feet and arm, the same solution
+            q_ref = self.q_ik.copy()
+        else:
+            q_ref = self.q_ik.copy()
+            q_ref[self.arm_idx] = arm_q
+            q_ref = self.ik(p_b, q_ref)
+            self.q_ik = q_ref
+            self._ik_key = key if self.ik_converged else None     # reuse only a converged solution
         if self.q_prev is None or dt <= 0:
             v_ref = np.zeros_like(q_ref)
         else:

@@ -97,7 +97,7 @@ class SimNode(Node):
              "mocap_noise_position": 0.0, "mocap_noise_rotation": 0.0, "realtime": True,
              "real_time_factor": 1.0, "initial_mode": "", "reference_topic": "/roloma/reference",
              "joy_topic": "/joy", "controller_config": "controller", "seed": 0, "props": True,
-             "publish_clock": True, "rtf_window_s": 10.0}
+             "publish_clock": True, "rtf_window_s": 10.0, "pace_period_s": 0.01}
         P.update(overrides)
         from rcl_interfaces.msg import ParameterDescriptor
 
@@ -124,10 +124,12 @@ class SimNode(Node):
         self.status_every = max(1, int(round(ctrl_hz / max(float(g("status_rate_hz")), 1e-3))))
         self.publish_clock = bool(g("publish_clock"))
         self.rtf_window = float(g("rtf_window_s"))
+        self.pace_period = float(g("pace_period_s"))
         self._rtf_samples: collections.deque = collections.deque()     # (wall, sim) at status times
         self._rtf_warned = -math.inf
         t = os.times()
-        self.profile = {"wall0": time.perf_counter(), "run_s": 0.0, "publish_s": 0.0, "proc0": t.user + t.system}
+        self.profile = {"wall0": time.perf_counter(), "run_s": 0.0, "run_cpu_s": 0.0, "publish_s": 0.0,
+                        "proc0": t.user + t.system}
         self._profile_every = max(1, int(round(self.rtf_window * float(g("status_rate_hz")))))
         self._last_profile: dict = {}
         self._status_count = 0
@@ -141,11 +143,17 @@ class SimNode(Node):
         self.pub_props = self.create_publisher(JointState, "/roloma/prop_joints", 10)
         self.pub_outcome = self.create_publisher(String, "/roloma/sim/outcome", LATCHED_OUTCOMES)
         self.monitor = TaskMonitor(sim, on_outcome=self._on_outcome)
-        self.pub_mocap = {}
+        self.pub_mocap = {}                      # prop -> ((publisher, its preallocated message) world, base)
+
+        def posed(frame: str) -> PoseStamped:
+            m = PoseStamped()
+            m.header.frame_id = frame
+            return m
+
         for info in sim.prop_infos:
             self.pub_mocap[info.name] = (
-                self.create_publisher(PoseStamped, f"/roloma/mocap/{info.name}/pose", 10),
-                self.create_publisher(PoseStamped, f"/roloma/mocap/{info.name}/pose_in_base", 10))
+                (self.create_publisher(PoseStamped, f"/roloma/mocap/{info.name}/pose", 10), posed("world")),
+                (self.create_publisher(PoseStamped, f"/roloma/mocap/{info.name}/pose_in_base", 10), posed("base")))
         # ---- inputs ----------------------------------------------------------------------------------------
         # deep: the streamer sends `stream_lookahead_s` of samples (200 at 0.5 s) in one burst; a KEEP_LAST
         # reader shallower than that drops the oldest of them silently
@@ -161,6 +169,9 @@ class SimNode(Node):
         # ---- wiring ----------------------------------------------------------------------------------------
         self._js = JointState()
         self._js.name = list(sim.robot.joint_names)
+        self._odom = Odometry()
+        self._odom.header.frame_id = "world"
+        self._odom.child_frame_id = "base"
         self._last_mode = None
         self._event_lock = threading.Lock()
         self._events: list[tuple[str, str]] = []
@@ -196,11 +207,20 @@ class SimNode(Node):
         sim = self.sim
         self._wall0, self._sim0 = time.perf_counter(), sim.t
         prof = self.profile
+        chunk = max(sim.control_dt, self.pace_period)
         try:
             while self._running:
-                t0 = time.perf_counter()
-                sim.run(sim.control_dt)
+                t0, c0 = time.perf_counter(), time.thread_time()
+                # one wake-up per `pace_period_s` (several control ticks: the stamps carry the time, so
+                # nothing needs a wake-up per tick), at most `chunk` of sim time per lock hold
+                if self.realtime:
+                    target = self._sim0 + self.rtf * (t0 - self._wall0)
+                    todo = min(max(target - sim.t, sim.control_dt), 4 * chunk)
+                else:
+                    todo = chunk
+                sim.run(todo)
                 prof["run_s"] += time.perf_counter() - t0
+                prof["run_cpu_s"] += time.thread_time() - c0
                 if self.realtime:
                     ahead = (sim.t - self._sim0) / self.rtf - (time.perf_counter() - self._wall0)
                     if ahead > 0:
@@ -237,8 +257,9 @@ class SimNode(Node):
         out = {"window_s": round(wall, 2),
                "physics_and_control": round((p["run_s"] - p["publish_s"]) / wall, 3),
                "publishing": round(p["publish_s"] / wall, 3),
+               "loop_thread_cpu": round(p["run_cpu_s"] / wall, 3),
                "process_cpu": round((proc.user + proc.system - p["proc0"]) / wall, 3)}
-        p.update(wall0=now, run_s=0.0, publish_s=0.0, proc0=proc.user + proc.system)
+        p.update(wall0=now, run_s=0.0, run_cpu_s=0.0, publish_s=0.0, proc0=proc.user + proc.system)
         return out
 
     def _publish_tick(self, sim: Simulator) -> None:
@@ -252,27 +273,22 @@ class SimNode(Node):
             js.velocity = v[6:].tolist()
             js.effort = sim.controller.tau.tolist()
             self.pub_js.publish(js)
-            od = Odometry()
+            od = self._odom                      # preallocated: building an Odometry costs more than publishing it
             od.header.stamp = stamp
-            od.header.frame_id = "world"
-            od.child_frame_id = "base"
             p, o = od.pose.pose.position, od.pose.pose.orientation
-            p.x, p.y, p.z = (float(x) for x in q[:3])
-            o.x, o.y, o.z, o.w = (float(x) for x in q[3:7])
+            p.x, p.y, p.z = float(q[0]), float(q[1]), float(q[2])
+            o.x, o.y, o.z, o.w = float(q[3]), float(q[4]), float(q[5]), float(q[6])
             tl, ta = od.twist.twist.linear, od.twist.twist.angular
-            tl.x, tl.y, tl.z = (float(x) for x in v[:3])
-            ta.x, ta.y, ta.z = (float(x) for x in v[3:6])
+            tl.x, tl.y, tl.z = float(v[0]), float(v[1]), float(v[2])
+            ta.x, ta.y, ta.z = float(v[3]), float(v[4]), float(v[5])
             self.pub_odom.publish(od)
         if self.publish_clock and n % self.clock_every == 0:
             self.pub_clock.publish(Clock(clock=stamp))
         if n % self.mocap_every == 0:
             for name, mp in sim.mocap().items():
-                pw, pb = self.pub_mocap[name]
-                for pub, frame, pos, quat in ((pw, "world", mp.position, mp.quaternion),
-                                              (pb, "base", mp.base_position, mp.base_quaternion)):
-                    m = PoseStamped()
+                for (pub, m), pos, quat in zip(self.pub_mocap[name], (mp.position, mp.base_position),
+                                               (mp.quaternion, mp.base_quaternion)):
                     m.header.stamp = stamp
-                    m.header.frame_id = frame
                     m.pose.position.x, m.pose.position.y, m.pose.position.z = (float(x) for x in pos)
                     o = m.pose.orientation
                     o.x, o.y, o.z, o.w = (float(x) for x in quat)

@@ -200,6 +200,7 @@ class Simulator:
         self._q, self._v = self.scene.get_state(self.data)
         self._foot_geom_ids = [mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_GEOM, f"{f}_contact")
                                for f in robot.foot_frames]
+        self._foot_of_geom = {g: k for k, g in enumerate(self._foot_geom_ids)}
         self._contact = np.zeros(len(self.foot_sites), dtype=bool)
         self._last_slip_t = 0.0
         self._vel6 = np.zeros(6)
@@ -288,12 +289,14 @@ class Simulator:
         if d.ncon:
             geoms = d.contact.geom          # (ncon, 2)
             frames = d.contact.frame        # (ncon, 9): normal first
-            for k, gid in enumerate(self._foot_geom_ids):
-                hit = np.flatnonzero((geoms[:, 0] == gid) | (geoms[:, 1] == gid))
-                if hit.size:
-                    contact[k] = True
-                    n = frames[hit[0], :3]
-                    normals[k] = n if n[2] >= 0 else -n          # ground normal, pointing up
+            lut = self._foot_of_geom
+            for c in range(d.ncon):         # the first contact of each foot gives its ground normal
+                for gid in geoms[c]:
+                    k = lut.get(int(gid))
+                    if k is not None and not contact[k]:
+                        contact[k] = True
+                        n = frames[c, :3]
+                        normals[k] = n if n[2] >= 0 else -n          # ground normal, pointing up
         self._contact = contact
         if dt <= 0 or not contact.any():
             return

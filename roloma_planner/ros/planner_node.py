@@ -473,7 +473,9 @@ def main(argv: list[str] | None = None) -> int:
 
     from .runtime import run_node
 
-    print(f"[planner] scheduling: {background('batch')}", flush=True)   # solves yield to the 400 Hz loops
+    # solves yield to the simulator, streamer and recorder: SCHED_BATCH at nice 19 (measured: the simulator held
+    # 0.93x real time during NLP 3 solves at nice 0, see `roloma bench pace`)
+    print(f"[planner] scheduling: {background('batch', batch_nice=19)}", flush=True)
     # its DDS threads at SCHED_FIFO 1 like every reader's: a batch-priority receive thread starved while
     # holding its shared-memory port blocked the streamer's sends to it
     return run_node(PlannerNode, argv, executor=lambda: MultiThreadedExecutor(num_threads=4),
