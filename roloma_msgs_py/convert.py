@@ -51,6 +51,14 @@ def task_request_to_msg(r: TaskRequest) -> TaskRequestSrv.Request:
 
 def task_request_from_msg(m: TaskRequestSrv.Request, task: str | None = None) -> TaskRequest:
     """`task` overrides the message's field (task-specific services). Bad JSON raises ValueError."""
+    from roloma_planner.validation import LIMITS
+
+    size = len(m.params_json.encode("utf-8", "replace"))
+    if size > LIMITS["max_params_json_bytes"]:
+        raise ValueError(f"params_json: {size} bytes (at most {LIMITS['max_params_json_bytes']})")
+    for name, value in (("task", m.task), ("objective", m.objective)):
+        if len(value) > LIMITS["max_name_chars"]:
+            raise ValueError(f"{name}: {len(value)} characters (at most {LIMITS['max_name_chars']})")
     try:
         params = json.loads(m.params_json) if m.params_json.strip() else {}
     except json.JSONDecodeError as e:

@@ -732,7 +732,8 @@ def static_torques_forces(robot: RobotDescription, q: np.ndarray, stance: np.nda
 
 # ---- solving ----------------------------------------------------------------------------------------------
 class _Progress(ca.Callback):
-    """IPOPT iteration callback: prints / forwards one line per iteration."""
+    """IPOPT iteration callback: prints / forwards one line per iteration; a sink that returns True stops
+    the solve (e.g. the planner's memory guard)."""
 
     def __init__(self, nx: int, ng: int, lbg, ubg, sink, every: int = 1):
         ca.Callback.__init__(self)
@@ -770,10 +771,11 @@ class _Progress(ca.Callback):
         g = np.asarray(arg[ca.nlpsol_out().index("g")]).ravel()
         f = float(arg[ca.nlpsol_out().index("f")])
         viol = float(np.max(np.concatenate([[0.0], self.lbg - g, g - self.ubg])))
+        stop = False
         if self.sink is not None and self.it % self.every == 0:
-            self.sink(self.it, f, viol, time.perf_counter() - self.t0)
+            stop = bool(self.sink(self.it, f, viol, time.perf_counter() - self.t0))
         self.it += 1
-        return [0]
+        return [1 if stop else 0]          # non-zero: the sink asked to stop (IPOPT: User_Requested_Stop)
 
 
 def print_progress(it: int, f: float, viol: float, elapsed: float) -> None:

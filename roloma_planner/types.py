@@ -54,9 +54,17 @@ class TaskRequest:
             reason = self.target.validate()
             if reason:
                 return reason
+        from .validation import LIMITS
+
         for name in ("duration", "rate_hz"):
             if not math.isfinite(getattr(self, name)):
                 return f"{name} is not finite"
+        if self.duration > LIMITS["max_duration_s"]:
+            return f"duration: {self.duration:g} s is longer than the {LIMITS['max_duration_s']:g} s one plan may last"
+        if self.rate_hz > LIMITS["max_rate_hz"]:
+            return f"rate_hz: {self.rate_hz:g} Hz is above {LIMITS['max_rate_hz']:g} Hz"
+        if len(self.task) > LIMITS["max_name_chars"]:
+            return f"task: a name of {len(self.task)} characters (at most {LIMITS['max_name_chars']})"
         if self.objective not in OBJECTIVES:
             return f"unknown objective '{self.objective}' (expected one of {', '.join(OBJECTIVES)})"
         return None

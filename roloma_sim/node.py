@@ -56,7 +56,7 @@ from builtin_interfaces.msg import Time
 from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Odometry
 
-from rclpy.node import Node
+from roloma_planner.ros.runtime import GuardedNode
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState, Joy
@@ -86,7 +86,7 @@ def _sample_from_msg(m: JointReference) -> JointReferenceSample:
                                 index=int(m.index), count=int(m.count), trajectory_id=str(m.trajectory_id))
 
 
-class SimNode(Node):
+class SimNode(GuardedNode):
     """The simulator as a ROS node (see the module docstring for the interface)."""
 
     def __init__(self, **overrides):

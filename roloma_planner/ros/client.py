@@ -56,16 +56,33 @@ def call_task(task: str, target=None, objective: str = "baseline", execute: bool
 
     node.create_subscription(String, cfg["topics"]["task_outcome"], on_outcome,
                              QoSProfile(depth=10, durability=DurabilityPolicy.TRANSIENT_LOCAL))
+    boots: list[str] = []             # the planner process ids seen on its latched status
+
+    def on_status(m):
+        try:
+            b = json.loads(m.data).get("boot")
+        except (ValueError, AttributeError):
+            return
+        if b and (not boots or boots[-1] != b):
+            boots.append(b)
+
+    node.create_subscription(String, cfg["topics"]["planner_status"], on_status,
+                             QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL))
     try:
         client = node.create_client(Srv, cfg["services"]["task"].format(task=task))
         if not client.wait_for_service(timeout_sec=30.0):
             return {"success": False, "reason": f"service for task '{task}' not available (is the system running?)"}
         req = TaskRequest(task, target, duration, rate_hz, objective, execute, params or {})
+        t_wait = time.monotonic() + 2.0             # the latched status tells which planner answers
+        while not boots and time.monotonic() < t_wait:
+            ex.spin_once(timeout_sec=0.05)
         fut = client.call_async(task_request_to_msg(req))
         deadline = time.monotonic() + timeout
         gone_since = None
         while not fut.done() and time.monotonic() < deadline:
             ex.spin_once(timeout_sec=0.1)
+            if len(boots) > 1:
+                return {"success": False, "reason": "the planner went away (it was restarted) before it answered"}
             # a planner that died mid-request never answers: give up after it has been gone for a while
             gone_since = None if client.service_is_ready() else (gone_since or time.monotonic())
             if gone_since is not None and time.monotonic() - gone_since > PLANNER_GONE_S:
@@ -79,7 +96,7 @@ def call_task(task: str, target=None, objective: str = "baseline", execute: bool
             # bound only covers a planner that died
             tid = res["trajectory_id"]
             gone_since = None
-            while tid not in outcomes and time.monotonic() < deadline:
+            while tid not in outcomes and time.monotonic() < deadline and len(boots) < 2:
                 ex.spin_once(timeout_sec=0.05)
                 gone_since = None if client.service_is_ready() else (gone_since or time.monotonic())
                 if gone_since is not None and time.monotonic() - gone_since > PLANNER_GONE_S:

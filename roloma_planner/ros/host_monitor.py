@@ -20,7 +20,7 @@ import json
 import threading
 
 import rclpy
-from rclpy.node import Node
+from .runtime import GuardedNode
 from std_msgs.msg import String
 
 from roloma_planner.config import load_config
@@ -30,7 +30,7 @@ PUBLISH_PERIOD_S = 0.5
 WARN_STALL_S = 0.005
 
 
-class HostMonitor(Node):
+class HostMonitor(GuardedNode):
     def __init__(self):
         super().__init__("roloma_host_monitor")
         self.declare_parameter("config", "system")

@@ -23,6 +23,7 @@ from __future__ import annotations
 import contextlib
 import json
 import math
+import os
 import threading
 import time
 import uuid
@@ -34,7 +35,7 @@ from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Odometry
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
 from rclpy.executors import MultiThreadedExecutor, SingleThreadedExecutor
-from rclpy.node import Node
+from .runtime import GuardedNode
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from roloma_msgs.msg import SolverProgress, SufProfile, WholeBodyTrajectory
 from roloma_msgs.srv import AnalyzeTrajectory, TaskRequest
@@ -52,15 +53,25 @@ from roloma_planner.tasks import TASKS
 from roloma_planner.trajectory import Trajectory
 from roloma_planner.transcription import PlanningError
 from roloma_planner.types import Pose, TaskResult
+from roloma_planner.validation import ValidationError, check_solver_options, check_string, load_trajectory_checked
 
 LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL, reliability=ReliabilityPolicy.RELIABLE,
                      history=HistoryPolicy.KEEP_LAST)
 LATCHED_OUTCOMES = QoSProfile(depth=10, durability=DurabilityPolicy.TRANSIENT_LOCAL,
                               reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST)
+def rss_mb() -> float:
+    """[MiB] resident memory of this process (Linux /proc; 0 where unavailable)."""
+    try:
+        with open("/proc/self/statm") as f:
+            return int(f.read().split()[1]) * os.sysconf("SC_PAGE_SIZE") / 2 ** 20
+    except (OSError, ValueError, IndexError):
+        return 0.0
+
+
 SIM_SILENT_S = 30.0      # [s, wall] no simulator status for this long while executing: the simulator is gone
 
 
-class PlannerNode(Node):
+class PlannerNode(GuardedNode):
     def __init__(self):
         super().__init__("roloma_planner")
         self.declare_parameter("config", "system")
@@ -68,6 +79,7 @@ class PlannerNode(Node):
         self.cfg = cfg
         T, S, P = cfg["topics"], cfg["services"], cfg["planner"]
         self.pcfg = P
+        self.boot = uuid.uuid4().hex[:8]
         self.robot = load_robot()
         self.lock = threading.Lock()
         self.busy = ""                          # "" | "planning" | "executing"
@@ -144,7 +156,8 @@ class PlannerNode(Node):
     def _status(self, state: str, **kw) -> None:
         if self.closing:                # a watcher thread finishing while the node shuts down
             return
-        self.pub_status.publish(String(data=json.dumps({"state": state, **kw})))
+        # boot: this process's id, so a client sees a restarted planner (its request will never be answered)
+        self.pub_status.publish(String(data=json.dumps({"state": state, "boot": self.boot, **kw}, default=str)))
 
     @contextlib.contextmanager
     def watching_state(self):
@@ -282,10 +295,10 @@ class PlannerNode(Node):
                     o = m.pose.orientation
                     target = Pose([m.pose.position.x, m.pose.position.y, m.pose.position.z], [o.x, o.y, o.z, o.w])
             params = dict(request.params)
-            solver_options = params.pop("solver_options", None)
-            if solver_options is not None and not (isinstance(solver_options, dict) and all(
-                    isinstance(k, str) and isinstance(v, (int, float, str)) for k, v in solver_options.items())):
-                raise PlanningError("params_json 'solver_options' must map option names to numbers or strings")
+            solver_options = check_solver_options(params.pop("solver_options", None))
+            # every request is bounded in wall time: IPOPT stops at the limit (a request may ask for less)
+            limit = float(self.pcfg["solve_time_limit_s"])
+            solver_options["max_wall_time"] = min(float(solver_options.get("max_wall_time", limit)), limit)
             if request.duration > 0:
                 params["duration"] = request.duration
             rate = request.rate_hz if request.rate_hz > 0 else float(self.pcfg["default_rate_hz"])
@@ -317,7 +330,13 @@ class PlannerNode(Node):
         every = int(self.pcfg.get("progress_every", 1))
         t_start = time.perf_counter()
 
+        limit_mb = float(self.pcfg["solve_memory_limit_mb"])
+        guard = {"rss_mb": 0.0}
+
         def progress(it, f, viol, elapsed):
+            guard["rss_mb"] = rss_mb()
+            if guard["rss_mb"] > limit_mb:           # the memory guard: stop this solve, keep the node
+                return True
             if it % every == 0:
                 m = SolverProgress(task=request.task, objective=request.objective, iteration=it, objective_value=f,
                                    constraint_violation=viol, elapsed_s=time.perf_counter() - t_start,
@@ -327,6 +346,13 @@ class PlannerNode(Node):
 
         res = plan(request.task, q_start=q0, target=target, params=params, objective=request.objective,
                    robot=self.robot, progress=progress, solver_options=solver_options)
+        if guard["rss_mb"] > limit_mb:
+            res.success = False
+            res.reason = (f"memory limit: the planner reached {guard['rss_mb']:.0f} MiB (limit {limit_mb:.0f} MiB, "
+                          "planner.solve_memory_limit_mb); the solve was stopped")
+        elif not res.success and "Maximum_WallTime" in str(res.status):
+            res.reason = (f"time limit: the solve was stopped after {self.pcfg['solve_time_limit_s']} s of wall time "
+                          "(planner.solve_time_limit_s, or the request's max_wall_time)")
         done = SolverProgress(task=request.task, objective=request.objective, iteration=res.iterations,
                               elapsed_s=time.perf_counter() - t_start,
                               status="solved" if res.success else f"failed: {res.reason}")
@@ -376,10 +402,20 @@ class PlannerNode(Node):
         from roloma_planner.robustness import leg_fault_profiles, suf_profile
 
         try:
-            traj = Trajectory.load(req.trajectory_path) if req.trajectory_path else self.last
+            check_string("trajectory_path", req.trajectory_path, "max_path_chars")
+            check_string("frame", req.frame)
+            traj = load_trajectory_checked(req.trajectory_path) if req.trajectory_path else self.last
             if traj is None:
-                raise ValueError("no trajectory planned yet and no trajectory_path given")
+                raise ValidationError("trajectory_path: empty, and no trajectory planned yet")
             frame = req.frame or None
+            if frame is not None:
+                try:
+                    self.robot.frame_id(frame)
+                except ValueError as e:
+                    raise ValidationError(f"frame: {e}") from None
+            if traj.q.shape[1] != self.robot.nq or traj.tau.shape[1] != self.robot.nv - 6:
+                raise ValidationError(f"trajectory_path: q has {traj.q.shape[1]} and tau {traj.tau.shape[1]} columns; "
+                                      f"this robot has nq {self.robot.nq} and {self.robot.nv - 6} joints")
             if req.legs:
                 s = leg_fault_profiles(self.robot, traj, frame).full
             else:

@@ -18,7 +18,7 @@ import time
 from pathlib import Path
 
 import rclpy
-from rclpy.node import Node
+from .runtime import GuardedNode
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.rosbag2.enums import CompressionFormat, CompressionMode
@@ -30,7 +30,7 @@ from .bag import typestore
 DRAIN = 100      # messages taken directly per executor callback (rclpy's dispatch costs ~0.1 ms each)
 
 
-class Recorder(Node):
+class Recorder(GuardedNode):
     def __init__(self, out: Path, exclude: list[str], flush_period: float = 1.0):
         super().__init__("roloma_recorder")
         self.ts = typestore()
@@ -109,8 +109,8 @@ def _msg_class(msgtype: str):
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="python -m roloma_planner.ros.recorder")
     ap.add_argument("out", help="rosbag2 folder to create (must not exist)")
-    ap.add_argument("--exclude", nargs="*", default=[r"^/rosout$", r"^/parameter_events$"],
-                    help="topic regexes not to record")
+    ap.add_argument("--exclude", nargs="*", default=[r"^/parameter_events$"],
+                    help="topic regexes not to record (/rosout is recorded: node logs, restarts)")
     args = ap.parse_args(rclpy.utilities.remove_ros_args(argv if argv is not None else sys.argv)[1:])
     out = Path(args.out)
     if out.exists():

@@ -2,11 +2,54 @@
 from __future__ import annotations
 
 import contextlib
+import functools
+import os
 import sys
+import traceback
 from typing import Callable
 
 import rclpy
 from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+
+
+class GuardedNode(Node):
+    """A Node whose service, subscription and timer callbacks never let an exception escape: an
+    unexpected error is logged with its traceback and counted (`callback_errors`); a service answers
+    success = false with the reason (its `reason` or `message` field), and the node keeps serving.
+    (An escaping exception ends rclpy's spin, and with it the process.)"""
+
+    callback_errors = 0
+
+    def _guard(self, what: str, fn: Callable, service: bool = False) -> Callable:
+        @functools.wraps(fn)
+        def guarded(*args):
+            try:
+                return fn(*args)
+            except Exception as e:      # the whole point: contain it, report it, keep serving
+                self.callback_errors += 1
+                self.get_logger().error(f"{what}: unexpected {type(e).__name__}: {e}\n{traceback.format_exc()}")
+                if service and len(args) >= 2:
+                    res = args[1]
+                    if hasattr(res, "success"):
+                        res.success = False
+                    for field in ("reason", "message"):
+                        if hasattr(res, field):
+                            setattr(res, field, f"unexpected error in {what} (logged; the node keeps running): "
+                                               f"{type(e).__name__}: {e}")
+                    return res
+                return None
+        return guarded
+
+    def create_service(self, srv_type, srv_name, callback, **kw):
+        return super().create_service(srv_type, srv_name, self._guard(f"service {srv_name}", callback, True), **kw)
+
+    def create_subscription(self, msg_type, topic, callback, qos_profile, **kw):
+        return super().create_subscription(msg_type, topic, self._guard(f"subscription {topic}", callback),
+                                           qos_profile, **kw)
+
+    def create_timer(self, timer_period_sec, callback, **kw):
+        return super().create_timer(timer_period_sec, self._guard("timer", callback), **kw)
 
 
 def run_node(factory: Callable[[], "rclpy.node.Node"], argv: list[str] | None = None,
@@ -23,6 +66,9 @@ def run_node(factory: Callable[[], "rclpy.node.Node"], argv: list[str] | None = 
         with realtime_children(1) if realtime_dds else contextlib.nullcontext():
             rclpy.init(args=sys.argv if argv is None else [sys.argv[0]] + list(argv))
             node = factory()            # the DDS participant and its threads are created here
+        why = os.environ.get("ROLOMA_RESTARTED")
+        if why:                             # (set by the launcher's supervisor; recorded on /rosout)
+            node.get_logger().warning(f"restarted by the launcher: {why}")
         if on_start is not None:
             on_start(node)
         ex = executor()

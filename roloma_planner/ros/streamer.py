@@ -25,7 +25,7 @@ import time
 
 import rclpy
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
-from rclpy.node import Node
+from .runtime import GuardedNode
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from roloma_msgs.msg import JointReference, WholeBodyTrajectory
 from rosgraph_msgs.msg import Clock
@@ -48,7 +48,7 @@ CLOCK_TIMEOUT_S = 10.0   # [s, wall] no /clock for this long while streaming: th
 REFERENCE_QOS = QoSProfile(depth=2000, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST)
 
 
-class Streamer(Node):
+class Streamer(GuardedNode):
     def __init__(self):
         super().__init__("roloma_streamer")
         self.declare_parameter("config", "system")

@@ -45,14 +45,14 @@ class Task:
     def defaults(self) -> dict:
         return dict(load_config(f"tasks/{self.name}"))
 
+    nullable_params: tuple[str, ...] = ()   # parameters (dotted paths) that may be null
+
     def resolve_params(self, overrides: dict | None) -> dict:
-        p = self.defaults()
-        for k, v in (overrides or {}).items():
-            if k not in p:
-                raise PlanningError(f"unknown parameter '{k}' for task {self.name} "
-                                    f"(known: {', '.join(sorted(p))})")
-            p[k] = v
-        return p
+        """The YAML defaults overridden by `overrides`, each value checked against its default's type
+        (`roloma_planner.validation.check_params`: names the field, refuses null, NaN, wrong types)."""
+        from ..validation import check_params
+
+        return check_params(self.defaults(), overrides, self.nullable_params)
 
     def default_target(self, robot: RobotDescription, q_start: np.ndarray, params: dict) -> pin.SE3:
         """The target pose from `target_in_base` relative to the start base frame (yaw only)."""
@@ -80,9 +80,18 @@ class Task:
         return ExecutionSpec()
 
     def validate_params(self, params: dict) -> None:
+        from ..validation import ValidationError, check_problem_size
+
         for key in ("duration", "rate_hz", "reach_time", "hold_time"):
             if not (isinstance(params[key], (int, float)) and math.isfinite(params[key])):
                 raise PlanningError(f"{key} must be a finite number")
+        check_problem_size(float(params["duration"]), float(params["rate_hz"]))
+        for key in ("reach_time", "hold_time", "pos_tol"):
+            if key in params and params[key] is not None and params[key] < 0:
+                raise ValidationError(f"params_json.{key}: {params[key]} must be >= 0")
+        tol = params.get("angle_tol_deg")
+        if tol is not None and not 0.0 <= float(tol) <= 180.0:
+            raise ValidationError(f"params_json.angle_tol_deg: {tol} outside 0..180 deg")
         if params["duration"] <= params["reach_time"] + params["hold_time"] - 1e-9 or \
                 (params["hold_time"] > 0 and params["duration"] <= params["reach_time"] + params["hold_time"]):
             raise PlanningError(f"duration {params['duration']} s leaves no time after reach "

@@ -19,6 +19,7 @@ def _seconds_to_interval(t: float, duration: float, n: int) -> int:
 
 class RaiseFoot(Task):
     name = "raise_foot"
+    nullable_params = ("target_in_base",)    # null: hold the gripper where it is at the start
 
     def default_target(self, robot: RobotDescription, q_start: np.ndarray, params: dict) -> pin.SE3:
         if params.get("target_in_base") is None:          # hold where the gripper is at the start
