@@ -52,6 +52,8 @@ def hardened(tmp_path_factory):
                                           "--record", str(bag)])
         assert group.wait_for_line(launcher, "system ready", 180), "\n".join(launcher.lines[-40:])
         out["adversary"] = adversary(DOMAIN_ID)
+        out["time_limited"] = call_task("turn_wheel", rate_hz=RATE, execute=False, domain=DOMAIN_ID,
+                                        params={"solver_options": {"max_wall_time": 0.3}})
         # the planner dies (SIGKILL) while it solves a request
         pid = _pid_of("roloma_planner.ros.planner_node", DOMAIN_ID)
         assert pid is not None
@@ -91,6 +93,11 @@ def test_every_bad_input_gets_a_reason_naming_the_field(hardened):
     assert len(big) == 2 and all(r["seconds"] < 5.0 for r in big), big      # refused at once
     assert not any("exited with" in ln for ln in lines[: len(lines)] if "planner" not in ln), \
         [ln for ln in lines if "exited with" in ln]
+
+
+def test_solve_bounded_in_wall_time(hardened):
+    r = hardened[1]["time_limited"]
+    assert not r["success"] and r["reason"].startswith("time limit"), r
 
 
 def test_planner_killed_mid_request_comes_back(hardened):

@@ -245,9 +245,12 @@ class PlannerNode(GuardedNode):
             self.busy = "planning"
         try:
             result, traj = self._plan(request)
-        except Exception as e:          # never let a bad request take the node down
-            self.get_logger().error(f"planning crashed: {e!r}")
-            result, traj = TaskResult(False, f"internal error: {e}"), None
+        except Exception as e:          # never let a bad request take the node down (a bug: inputs are validated)
+            import traceback
+
+            self.get_logger().error(f"unexpected error while planning: {e!r}\n{traceback.format_exc()}")
+            result, traj = TaskResult(False, f"unexpected error (logged; the planner keeps serving): "
+                                             f"{type(e).__name__}: {e}"), None
         if not result.success or not request.execute:
             with self.lock:
                 self.busy = ""
