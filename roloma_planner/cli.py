@@ -9,6 +9,8 @@ import argparse
 import importlib
 import sys
 
+from roloma_planner.cli_args import UsageError, parse_floats, parse_json_object, parse_pose  # noqa: F401
+
 # Modules that add their own subcommands: each has `register(subparsers)` and imports its heavy
 # dependencies inside the handlers (so `roloma --help` stays fast).
 COMMAND_MODULES = ("roloma_planner.analysis_commands", "roloma_sim.commands", "roloma_planner.ros.commands",
@@ -43,11 +45,7 @@ def _cmd_render(args: argparse.Namespace) -> int:
     from roloma_sim.render import render_png
 
     robot = load_robot()
-    q = robot.q_standing.copy() if args.q is None else np.array([float(x) for x in args.q.split(",")])
-    if q.shape != (robot.nq,) or not np.all(np.isfinite(q)):
-        print(f"error: --q needs {robot.nq} finite comma-separated numbers (Pinocchio convention)",
-              file=sys.stderr)
-        return 2
+    q = robot.q_standing.copy() if args.q is None else np.array(parse_floats(args.q, "--q (Pinocchio q)", robot.nq))
     render_png(q, args.out, width=args.width, height=args.height)
     print(f"[render] wrote {args.out}")
     return 0
@@ -63,18 +61,6 @@ def _cmd_model(args: argparse.Namespace) -> int:
     return 0
 
 
-def _parse_pose(text: str | None):
-    """'x,y,z[,qx,qy,qz,qw]' -> Pose (world frame), or None."""
-    if text is None:
-        return None
-    from roloma_planner.types import Pose
-
-    vals = [float(x) for x in text.split(",")]
-    if len(vals) not in (3, 7):
-        raise ValueError("--target needs x,y,z or x,y,z,qx,qy,qz,qw")
-    return Pose(vals[:3], vals[3:] if len(vals) == 7 else [0.0, 0.0, 0.0, 1.0])
-
-
 def _cmd_plan(args: argparse.Namespace) -> int:
     import json
     import math
@@ -85,7 +71,7 @@ def _cmd_plan(args: argparse.Namespace) -> int:
     from roloma_planner.verify import check_trajectory
 
     robot = load_robot()
-    params = json.loads(args.params) if args.params else {}
+    params = parse_json_object(args.params)
     if args.rate is not None:
         params["rate_hz"] = args.rate
     if args.duration is not None:
@@ -93,7 +79,7 @@ def _cmd_plan(args: argparse.Namespace) -> int:
     x, y, yaw = args.base_offset
     q0 = robot.standing(x, y, math.radians(yaw))
     try:
-        res = plan(args.task, q_start=q0, target=_parse_pose(args.target), params=params,
+        res = plan(args.task, q_start=q0, target=parse_pose(args.target), params=params,
                    objective=args.objective, solver=args.solver,
                    progress=None if args.quiet else print_progress)
     except (PlanningError, ValueError) as e:
@@ -196,8 +182,16 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
-    return int(args.func(args) or 0)
+    """Bad input: one line on stderr and exit code 2; Ctrl-C: exit code 130; never a traceback for either."""
+    try:
+        args = build_parser().parse_args(argv)
+        return int(args.func(args) or 0)
+    except UsageError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("interrupted", file=sys.stderr)
+        return 130
 
 
 if __name__ == "__main__":

@@ -9,6 +9,8 @@ import json
 import math
 import sys
 
+from roloma_planner.cli_args import positive_float, positive_int
+
 
 def _load_traj(path: str):
     from roloma_planner.trajectory import Trajectory
@@ -96,9 +98,9 @@ def register(subparsers) -> None:
     s = subparsers.add_parser("push-test", help="largest end-effector push survived per direction (simulator)")
     s.add_argument("--trajectory", help="push during this trajectory (.npz); default: a held standing pose")
     s.add_argument("--frame", help="site / body / Pinocchio frame pushed (default: the end effector)")
-    s.add_argument("--directions", type=int, default=8, help="horizontal directions (default 8)")
+    s.add_argument("--directions", type=positive_int, default=8, help="horizontal directions (default 8)")
     s.add_argument("--vertical", action="store_true", help="also push up and down")
-    s.add_argument("--rate", type=float, default=25.0, help="[N/s] force ramp (default 25)")
+    s.add_argument("--rate", type=positive_float, default=25.0, help="[N/s] force ramp (default 25)")
     s.add_argument("--max-force", type=float, default=400.0, help="[N] stop a trial there (default 400)")
     s.add_argument("--ee-threshold", type=float, default=0.10, help="[m] EE deviation counted as failure")
     s.add_argument("--slip-threshold", type=float, default=0.01, help="[m] foot slip counted as failure")

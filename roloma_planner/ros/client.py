@@ -112,6 +112,34 @@ def call_task(task: str, target=None, objective: str = "baseline", execute: bool
         ctx.try_shutdown()
 
 
+def parse_joy_script(script: str, axes_cfg: dict | None = None) -> list[tuple[dict, float]]:
+    """'vx=0.5,yaw_rate=0:2.0;vx=0:1' -> [({axis: value}, seconds), ...]; UsageError if malformed."""
+    from ..cli_args import UsageError
+
+    axes_cfg = axes_cfg if axes_cfg is not None else load_config("controller")["joystick"]["axes"]
+    steps = []
+    for step in script.split(";"):
+        vals, sep, secs = step.partition(":")
+        try:
+            seconds = float(secs) if sep else 1.0
+            values = {}
+            for kv in filter(None, vals.split(",")):
+                name, eq, val = kv.partition("=")
+                if not eq:
+                    raise ValueError(kv)
+                values[name.strip()] = float(val)
+        except ValueError:
+            raise UsageError(f"--script step '{step}': expected axis=value[,axis=value...]:seconds, "
+                             "e.g. 'vx=0.5:3;yaw_rate=0.5:2'") from None
+        unknown = [n for n in values if n not in axes_cfg]
+        if unknown:
+            raise UsageError(f"--script: unknown joystick axis {unknown} (known: {', '.join(axes_cfg)})")
+        if not (seconds > 0 and seconds < 3600):
+            raise UsageError(f"--script step '{step}': seconds must be in (0, 3600)")
+        steps.append((values, seconds))
+    return steps
+
+
 def joy(script: str | None, rate_hz: float = 20.0, domain: int | None = None) -> int:
     """Publish sensor_msgs/Joy. `script`: 'vx=0.5,yaw=0:2.0;vx=0:1' — axis values (-1..1, names from
     config/controller.yaml joystick.axes) held for the given seconds. Without a script, read keys from
@@ -140,9 +168,8 @@ def joy(script: str | None, rate_hz: float = 20.0, domain: int | None = None) ->
 
     try:
         if script:
-            for step in script.split(";"):
-                vals, _, secs = step.partition(":")
-                send({k: v for k, v in (kv.split("=") for kv in vals.split(",") if kv)}, float(secs or 1.0))
+            for values, seconds in parse_joy_script(script, axes_cfg):
+                send(values, seconds)
             send({}, 0.5)
             return 0
         keys = {"w": {"vx": 1.0}, "s": {"vx": -1.0}, "a": {"vy": 1.0}, "d": {"vy": -1.0},

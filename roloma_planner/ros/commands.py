@@ -4,23 +4,28 @@ from __future__ import annotations
 import json
 import sys
 
+from ..cli_args import UsageError, parse_json_object, parse_pose, positive_float
+
 
 def _launch(args) -> int:
+    from ..config import load_config
     from .launch import launch
 
+    try:
+        load_config(args.config)
+    except (FileNotFoundError, ValueError) as e:
+        raise UsageError(f"--config: {e}") from None
     return launch(headless=args.headless, record=args.record, config=args.config, sim_rtf=args.sim_rtf)
 
 
 def _call(args) -> int:
-    from ..cli import _parse_pose
+    from ..tasks import TASKS
     from .client import call_task
 
-    try:
-        target = _parse_pose(args.target)
-        params = json.loads(args.params) if args.params else {}
-    except ValueError as e:
-        print(f"error: {e}", file=sys.stderr)
-        return 2
+    if args.task not in TASKS:
+        raise UsageError(f"unknown task '{args.task}' (available: {', '.join(sorted(TASKS))})")
+    target = parse_pose(args.target)
+    params = parse_json_object(args.params)
     res = call_task(args.task, target, args.objective, not args.no_execute, args.duration or 0.0,
                     args.rate or 0.0, params, wait=args.wait, timeout=args.timeout)
     print(json.dumps(res))
@@ -35,8 +40,10 @@ def _call(args) -> int:
 
 
 def _joy(args) -> int:
-    from .client import joy
+    from .client import joy, parse_joy_script
 
+    if args.script:
+        parse_joy_script(args.script)          # bad scripts are refused before anything is published
     return joy(args.script, args.rate)
 
 
@@ -71,12 +78,12 @@ def register(sub) -> None:
 
     s = sub.add_parser("joy", help="send joystick commands from the keyboard or a script")
     s.add_argument("--script", help="e.g. 'vx=0.5:3;vx=0,yaw_rate=0.5:2' (axis=value,...:seconds;...)")
-    s.add_argument("--rate", type=float, default=20.0)
+    s.add_argument("--rate", type=positive_float, default=20.0, help="[Hz] Joy messages per second")
     s.set_defaults(func=_joy)
 
     s = sub.add_parser("replay", help="republish, render or analyse a recording")
     s.add_argument("log", help="rosbag2 folder")
-    s.add_argument("--rate", type=float, default=1.0, help="playback speed factor")
+    s.add_argument("--rate", type=positive_float, default=1.0, help="playback speed factor (> 0)")
     s.add_argument("--topics", nargs="*", help="only these topics")
     s.add_argument("--render", metavar="OUT.mp4", help="render the executed motions (autonomous mode) offscreen")
     s.add_argument("--all", action="store_true", help="with --render: the whole log, not only the motions")

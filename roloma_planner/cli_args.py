@@ -1,0 +1,72 @@
+"""Command-line argument parsing shared by every `roloma` subcommand (no heavy imports).
+
+Bad input raises `UsageError`; `roloma_planner.cli.main` prints it as one line and exits with code 2.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import math
+
+
+class UsageError(ValueError):
+    """Bad command-line input: one line, exit code 2."""
+
+
+def positive_float(text: str) -> float:
+    """argparse type: a finite number > 0."""
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"'{text}' is not a number") from None
+    if not (math.isfinite(v) and v > 0):
+        raise argparse.ArgumentTypeError(f"{text} must be a finite number > 0")
+    return v
+
+
+def positive_int(text: str) -> int:
+    """argparse type: a whole number >= 1."""
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"'{text}' is not a whole number") from None
+    if v < 1:
+        raise argparse.ArgumentTypeError(f"{text} must be >= 1")
+    return v
+
+
+def parse_floats(text: str, what: str, count: int | tuple[int, ...] | None = None) -> list[float]:
+    """'1,2,3' -> [1.0, 2.0, 3.0], finite, with `count` entries (or one of `count`)."""
+    try:
+        vals = [float(x) for x in text.split(",")]
+    except ValueError:
+        raise UsageError(f"{what} needs comma-separated numbers, got '{text}'") from None
+    if not all(math.isfinite(v) for v in vals):
+        raise UsageError(f"{what} needs finite numbers, got '{text}'")
+    counts = (count,) if isinstance(count, int) else count
+    if counts is not None and len(vals) not in counts:
+        raise UsageError(f"{what} needs {' or '.join(str(c) for c in counts)} numbers, got {len(vals)}")
+    return vals
+
+
+def parse_pose(text: str | None):
+    """'x,y,z[,qx,qy,qz,qw]' -> Pose (world frame), or None."""
+    if text is None:
+        return None
+    from roloma_planner.types import Pose
+
+    vals = parse_floats(text, "--target", (3, 7))
+    return Pose(vals[:3], vals[3:] if len(vals) == 7 else [0.0, 0.0, 0.0, 1.0])
+
+
+def parse_json_object(text: str | None, what: str = "--params") -> dict:
+    """A JSON object from the command line ({} for None or empty)."""
+    if not text:
+        return {}
+    try:
+        v = json.loads(text)
+    except json.JSONDecodeError as e:
+        raise UsageError(f"{what} is not valid JSON: {e}") from None
+    if not isinstance(v, dict):
+        raise UsageError(f"{what} must be a JSON object, e.g. '{{\"radius\": 0.2}}'")
+    return v
