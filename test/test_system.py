@@ -43,8 +43,8 @@ def system(tmp_path_factory, request):
         results["turn_wheel"] = call_task("turn_wheel", objective="robust", rate_hz=RATE, wait=True, timeout=600,
                                           domain=DOMAIN_ID)
         # a second request while the lever plans or runs is refused; the first one is unaffected
-        th = threading.Thread(target=lambda: results.__setitem__(
-            "pull_lever", call_task("pull_lever", rate_hz=RATE, wait=True, timeout=600, domain=DOMAIN_ID)))
+        # the lever through the operator's command line: `roloma call --wait` prints what the robot did
+        th = threading.Thread(target=lambda: results.__setitem__("pull_lever", _cli_call("pull_lever")))
         with PlannerStateWatch(DOMAIN_ID) as watch:      # subscribed (and matched) before the request goes out
             th.start()
             assert watch.wait_for(("planning", "executing"), 60), ("the lever request never started", watch.seen)
@@ -56,6 +56,18 @@ def system(tmp_path_factory, request):
         yield bag, results, launcher.lines
     finally:
         group.stop(timeout=10.0)
+
+
+def _cli_call(task: str) -> dict:
+    """`roloma call TASK --wait`: its JSON answer, plus its exit code and last stderr line."""
+    import subprocess
+    import sys
+
+    p = subprocess.run([sys.executable, "-m", "roloma_planner.cli", "call", task, "--rate", str(RATE), "--wait",
+                        "--timeout", "600"], capture_output=True, text=True, timeout=700)
+    res = json.loads(p.stdout.strip().splitlines()[-1])
+    res.update(exit_code=p.returncode, said=(p.stderr.strip().splitlines() or [""])[-1])
+    return res
 
 
 class PlannerStateWatch:
@@ -131,6 +143,8 @@ def test_tasks_done_as_measured_in_the_simulator(system):
         assert o["outcome"] == "completed" and not o["fell"] and o["grasped"] == o["prop"]
         assert o["late_samples"] == 0 and o["missing_samples"] == 0, o
         assert r["suf_min"] > 0 and r["suf_mean"] >= r["suf_min"]
+    lever = results["pull_lever"]                     # via `roloma call --wait`
+    assert lever["exit_code"] == 0 and lever["said"] == "pull_lever: done", lever
 
 
 def test_reference_stream_in_sim_time(system):
