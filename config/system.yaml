@@ -44,7 +44,8 @@ simulator:                               # the simulator node as `roloma launch`
 planner:
   stream_rate_hz: 400.0                  # reference samples per simulated second
   stream_lookahead_s: 0.5                # [s, sim] samples are sent this far ahead of the sim clock
-  stream_start_delay_s: 0.1              # [s, sim] the first sample applies this long after the clock seen
+  stream_start_delay_s: 0.25             # [s, sim] the first sample applies this long after the clock seen
+                                         # (covers the /clock message's own delivery delay on a busy host)
   default_objective: baseline
   default_rate_hz: 0.0                   # <= 0: the task's own default
   max_start_speed: 0.05                  # [m/s, rad/s] the robot must be at rest to plan from its state

@@ -52,6 +52,7 @@ import sys
 import threading
 import time
 
+import rclpy
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Odometry
@@ -155,10 +156,16 @@ class SimNode(GuardedNode):
                 (self.create_publisher(PoseStamped, f"/roloma/mocap/{info.name}/pose", 10), posed("world")),
                 (self.create_publisher(PoseStamped, f"/roloma/mocap/{info.name}/pose_in_base", 10), posed("base")))
         # ---- inputs ----------------------------------------------------------------------------------------
-        # deep: the streamer sends `stream_lookahead_s` of samples (200 at 0.5 s) in one burst; a KEEP_LAST
-        # reader shallower than that drops the oldest of them silently
-        self.create_subscription(JointReference, str(g("reference_topic")), self._on_reference,
-                                 QoSProfile(depth=2000, reliability=ReliabilityPolicy.RELIABLE))
+        # The references are taken by the simulation thread itself, before every control tick, from a reader
+        # on a node of their own that no executor spins: they never wait for the executor thread, which a
+        # simulator running flat out (behind real time) starves of the GIL (measured under load: samples
+        # reached the controller after their time). Deep: the streamer sends `stream_lookahead_s` of samples
+        # (200 at 0.5 s) in one burst; a KEEP_LAST reader shallower than that drops the oldest silently.
+        self.ref_node = rclpy.create_node("roloma_sim_references", context=self.context)
+        self.ref_sub = self.ref_node.create_subscription(
+            JointReference, str(g("reference_topic")), lambda m: None,
+            QoSProfile(depth=2000, reliability=ReliabilityPolicy.RELIABLE))
+        sim.pre_tick_hooks.append(self._take_references)
         self.create_subscription(Joy, str(g("joy_topic")), self._on_joy, 10)
         self.create_subscription(String, "/roloma/mode_request", self._on_mode_request, 10)
         self.create_service(Trigger, "/roloma/sim/start_task", self._srv_start)
@@ -221,11 +228,14 @@ class SimNode(GuardedNode):
                 sim.run(todo)
                 prof["run_s"] += time.perf_counter() - t0
                 prof["run_cpu_s"] += time.thread_time() - c0
-                if self.realtime:
-                    ahead = (sim.t - self._sim0) / self.rtf - (time.perf_counter() - self._wall0)
-                    if ahead > 0:
-                        time.sleep(ahead)
-                    elif ahead < -0.5:          # far behind (overloaded machine): do not try to catch up
+                ahead = (sim.t - self._sim0) / self.rtf - (time.perf_counter() - self._wall0) if self.realtime else 0.0
+                if ahead > 0:
+                    time.sleep(ahead)
+                else:
+                    # behind (or as fast as possible): still hand the GIL to the executor thread between
+                    # chunks, so services (grasp, mode) are answered within a chunk of sim time
+                    time.sleep(0)
+                    if ahead < -0.5:            # far behind (overloaded machine): do not try to catch up
                         self._wall0 = time.perf_counter() - (sim.t - self._sim0) / self.rtf
         except Exception as e:  # pragma: no cover - reported, and the node exits (status 1)
             import traceback
@@ -373,8 +383,19 @@ class SimNode(GuardedNode):
                 log.info(msg)
 
     # ---- callbacks (executor thread) ----------------------------------------------------------------------
-    def _on_reference(self, m: JointReference) -> None:
-        self.sim.submit_reference(_sample_from_msg(m))
+    def _take_references(self, sim: Simulator) -> None:
+        """Every reference sample waiting in the reader (simulation thread, before the tick)."""
+        sub = self.ref_sub
+        for _ in range(4000):
+            with sub.handle:
+                taken = sub.handle.take_message(JointReference, False)
+            if taken is None:
+                return
+            sim.submit_reference(_sample_from_msg(taken[0]))
+
+    def destroy_node(self):
+        self.ref_node.destroy_node()
+        return super().destroy_node()
 
     def _on_joy(self, m: Joy) -> None:
         self.sim.submit_joy(list(m.axes), list(m.buttons))

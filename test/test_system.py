@@ -47,7 +47,9 @@ def system(tmp_path_factory, request):
         th = threading.Thread(target=lambda: results.__setitem__("pull_lever", _cli_call("pull_lever")))
         with PlannerStateWatch(DOMAIN_ID) as watch:      # subscribed (and matched) before the request goes out
             th.start()
-            assert watch.wait_for(("planning", "executing"), 60), ("the lever request never started", watch.seen)
+            # (accepted at once; on a busy host at 0.3x the CLI's start-up and the wait for rest take a while)
+            assert watch.wait_for(("preparing", "planning", "executing"), 180), \
+                ("the lever request never started", watch.seen)
             results["busy"] = call_task("turn_wheel", rate_hz=RATE, domain=DOMAIN_ID)
         th.join(700)
         results["bad"] = _bad_inputs(call_task, DOMAIN_ID)

@@ -243,6 +243,7 @@ class PlannerNode(GuardedNode):
             if self.busy:
                 return self._fail(res, f"busy: another motion is {self.busy}")
             self.busy = "planning"
+        self._status("preparing", task=request.task)      # start state, rest, targets (sim time)
         try:
             result, traj = self._plan(request)
         except Exception as e:          # never let a bad request take the node down (a bug: inputs are validated)
