@@ -14,6 +14,7 @@
   <buildtool_depend>ament_python</buildtool_depend>
 
   <depend>roloma_msgs</depend>
+  <depend>tf2_msgs</depend>
   <exec_depend>rclpy</exec_depend>
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>std_srvs</exec_depend>

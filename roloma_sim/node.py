@@ -22,6 +22,10 @@ Published (names relative to the node's namespace unless absolute):
                                                     last rejection, ignored joystick messages), grasp,
                                                     prop angles, real-time factor: simulated seconds per
                                                     wall second over the last `rtf_window_s` (`status_rate_hz`)
+  /robot_description       std_msgs/String          the URDF, latched
+  /tf, /tf_static          tf2_msgs/TFMessage       world -> base and every URDF link from the joint states
+                                                    (Pinocchio, `roloma_sim.tf_tree`) at `tf_rate_hz`; links behind
+                                                    fixed joints once on /tf_static (latched)
   /roloma/sim/events       std_msgs/String          one line per event (rejections, mode changes, grasps)
   /roloma/sim/outcome      std_msgs/String          JSON, latched (last 10): what the robot did in each task,
                                                     measured here (roloma_sim.outcome.TaskMonitor): outcome
@@ -54,20 +58,22 @@ import time
 
 import rclpy
 from builtin_interfaces.msg import Time
-from geometry_msgs.msg import PoseStamped
+from geometry_msgs.msg import PoseStamped, TransformStamped
 from nav_msgs.msg import Odometry
 
-from roloma_planner.ros.runtime import GuardedNode
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState, Joy
 from std_msgs.msg import String
 from std_srvs.srv import SetBool, Trigger
+from tf2_msgs.msg import TFMessage
 
 from roloma_msgs.msg import JointReference
+from roloma_planner.ros.runtime import GuardedNode
 from roloma_planner.types import JointReferenceSample
 
 from .outcome import TaskMonitor
+from .tf_tree import TfTree
 from .simulator import Simulator
 
 LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL, reliability=ReliabilityPolicy.RELIABLE,
@@ -98,7 +104,7 @@ class SimNode(GuardedNode):
              "mocap_noise_position": 0.0, "mocap_noise_rotation": 0.0, "realtime": True,
              "real_time_factor": 1.0, "initial_mode": "", "reference_topic": "/roloma/reference",
              "joy_topic": "/joy", "controller_config": "controller", "seed": 0, "props": True,
-             "publish_clock": True, "rtf_window_s": 10.0, "pace_period_s": 0.01}
+             "publish_clock": True, "rtf_window_s": 10.0, "pace_period_s": 0.01, "tf_rate_hz": 50.0}
         P.update(overrides)
         from rcl_interfaces.msg import ParameterDescriptor
 
@@ -123,6 +129,7 @@ class SimNode(GuardedNode):
         self.mocap_every = max(1, int(round(ctrl_hz / max(float(g("mocap_rate_hz")), 1e-3))))
         self.clock_every = max(1, int(round(ctrl_hz / max(float(g("clock_rate_hz")), 1e-3))))
         self.status_every = max(1, int(round(ctrl_hz / max(float(g("status_rate_hz")), 1e-3))))
+        self.tf_every = max(1, int(round(ctrl_hz / max(float(g("tf_rate_hz")), 1e-3))))
         self.publish_clock = bool(g("publish_clock"))
         self.rtf_window = float(g("rtf_window_s"))
         self.pace_period = float(g("pace_period_s"))
@@ -143,6 +150,13 @@ class SimNode(GuardedNode):
         self.pub_events = self.create_publisher(String, "/roloma/sim/events", 50)
         self.pub_props = self.create_publisher(JointState, "/roloma/prop_joints", 10)
         self.pub_outcome = self.create_publisher(String, "/roloma/sim/outcome", LATCHED_OUTCOMES)
+        # the robot for Foxglove / RViz: its URDF and transform tree
+        self.tf_tree = TfTree(sim.robot)
+        self.pub_tf = self.create_publisher(TFMessage, "/tf", QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE))
+        self.pub_tf_static = self.create_publisher(TFMessage, "/tf_static", LATCHED)
+        self.pub_description = self.create_publisher(String, "/robot_description", LATCHED)
+        self.pub_description.publish(String(data=sim.robot.urdf_path.read_text()))
+        self.pub_tf_static.publish(self._tf_message(self.tf_tree.static(), _stamp(sim.t)))
         self.monitor = TaskMonitor(sim, on_outcome=self._on_outcome)
         self.pub_mocap = {}                      # prop -> ((publisher, its preallocated message) world, base)
 
@@ -294,6 +308,8 @@ class SimNode(GuardedNode):
             self.pub_odom.publish(od)
         if self.publish_clock and n % self.clock_every == 0:
             self.pub_clock.publish(Clock(clock=stamp))
+        if n % self.tf_every == 0:
+            self.pub_tf.publish(self._tf_message(self.tf_tree.moving(sim._q), stamp))
         if n % self.mocap_every == 0:
             for name, mp in sim.mocap().items():
                 for (pub, m), pos, quat in zip(self.pub_mocap[name], (mp.position, mp.base_position),
@@ -314,6 +330,19 @@ class SimNode(GuardedNode):
         if n % self.status_every == 0:
             self._publish_status()
         self._flush_events()
+
+    @staticmethod
+    def _tf_message(transforms, stamp) -> TFMessage:
+        msg = TFMessage()
+        for tr in transforms:
+            ts = TransformStamped()
+            ts.header.stamp = stamp
+            ts.header.frame_id, ts.child_frame_id = tr.parent, tr.child
+            t, r = ts.transform.translation, ts.transform.rotation
+            t.x, t.y, t.z = (float(x) for x in tr.translation)
+            r.x, r.y, r.z, r.w = (float(x) for x in tr.quaternion)
+            msg.transforms.append(ts)
+        return msg
 
     def _publish_mode(self) -> None:
         self._last_mode = self.sim.mode

@@ -9,7 +9,7 @@ VENV=$ROOT/.venv
 STAMPS=$VENV/.roloma
 PY=${PYTHON:-python3.11}
 log() { printf '[install] %s\n' "$*"; }
-hash_of() { cat "$@" 2>/dev/null | sha256sum | cut -c1-16; }
+hash_of() { { cat "$@" 2>/dev/null || true; } | sha256sum | cut -c1-16; }   # (missing files: skipped)
 stamp_ok() { [ -f "$STAMPS/$1" ] && [ "$(cat "$STAMPS/$1")" = "$2" ]; }
 stamp_set() { mkdir -p "$STAMPS"; echo "$2" > "$STAMPS/$1"; }
 
@@ -44,24 +44,31 @@ if ! stamp_ok requirements "$h"; then
   stamp_set requirements "$h"
 fi
 
-# 4. roloma_msgs: generated with the pip rosidl wheels, installed into the venv prefix.
-MSGS=roloma_msgs_py/roloma_msgs
-h=$(hash_of $MSGS/CMakeLists.txt $MSGS/package.xml $MSGS/msg/* $MSGS/srv/* requirements.txt)
-if ! stamp_ok msgs "$h" || ! "$VENV/bin/python" -c 'import roloma_msgs.srv' 2>/dev/null; then
-  log "building roloma_msgs (CMake, ~30 s)"
-  rm -rf build/roloma_msgs
+# 4. Interface packages generated with the pip rosidl wheels, installed into the venv prefix: roloma_msgs, and
+#    tf2_msgs (the standard TFMessage for /tf: no wheel of it exists).
+build_interfaces() {
+  local NAME=$1 SRC=roloma_msgs_py/$1
+  local h
+  h=$(hash_of $SRC/CMakeLists.txt $SRC/package.xml $SRC/msg/* $SRC/srv/* requirements.txt)
+  if stamp_ok "msgs_$NAME" "$h" && "$VENV/bin/python" -c "import $NAME.msg" 2>/dev/null; then
+    return 0
+  fi
+  log "building $NAME (CMake, ~30 s)"
+  rm -rf "build/$NAME"
   mkdir -p build
   export AMENT_PREFIX_PATH=$VENV CMAKE_PREFIX_PATH=$VENV
-  cmake -S $MSGS -B build/roloma_msgs -G Ninja -DCMAKE_PREFIX_PATH="$VENV" \
+  cmake -S $SRC -B "build/$NAME" -G Ninja -DCMAKE_PREFIX_PATH="$VENV" \
     -DCMAKE_INSTALL_PREFIX="$VENV" -DPython3_EXECUTABLE="$VENV/bin/python" \
-    -DBUILD_TESTING=OFF -DCMAKE_BUILD_TYPE=Release > build/roloma_msgs.log 2>&1 \
-    || { tail -30 build/roloma_msgs.log; exit 1; }
-  cmake --build build/roloma_msgs >> build/roloma_msgs.log 2>&1 || { tail -30 build/roloma_msgs.log; exit 1; }
-  cmake --install build/roloma_msgs >> build/roloma_msgs.log 2>&1 || { tail -30 build/roloma_msgs.log; exit 1; }
-  # Installed as <venv>/lib/python3.11/site-packages/roloma_msgs: check it imports in a fresh interpreter.
-  "$VENV/bin/python" -c 'import roloma_msgs.msg, roloma_msgs.srv' || { log "roloma_msgs does not import"; exit 1; }
-  stamp_set msgs "$h"
-fi
+    -DBUILD_TESTING=OFF -DCMAKE_BUILD_TYPE=Release > "build/$NAME.log" 2>&1 \
+    || { tail -30 "build/$NAME.log"; exit 1; }
+  cmake --build "build/$NAME" >> "build/$NAME.log" 2>&1 || { tail -30 "build/$NAME.log"; exit 1; }
+  cmake --install "build/$NAME" >> "build/$NAME.log" 2>&1 || { tail -30 "build/$NAME.log"; exit 1; }
+  # Installed as <venv>/lib/python3.11/site-packages/<name>: check it imports in a fresh interpreter.
+  "$VENV/bin/python" -c "import $NAME.msg" || { log "$NAME does not import"; exit 1; }
+  stamp_set "msgs_$NAME" "$h"
+}
+build_interfaces roloma_msgs
+build_interfaces tf2_msgs
 
 # 5. The package itself (editable: config/ and models/ are read from the checkout).
 h=$(hash_of setup.py package.xml)
