@@ -141,6 +141,7 @@ class SimNode(GuardedNode):
         self._profile_every = max(1, int(round(self.rtf_window * float(g("status_rate_hz")))))
         self._last_profile: dict = {}
         self._status_count = 0
+        self._diag_every = max(1, int(round(float(g("status_rate_hz")))))      # /diagnostics at 1 Hz
         # ---- publishers ----------------------------------------------------------------------------------
         self.pub_js = self.create_publisher(JointState, "/joint_states", 10)
         self.pub_odom = self.create_publisher(Odometry, "/roloma/odom", 10)
@@ -358,6 +359,18 @@ class SimNode(GuardedNode):
         dt = now[0] - w[0][0]
         return (now[1] - w[0][1]) / dt if dt >= 1.0 else None
 
+    def _publish_diagnostics(self, st: dict, rtf: float | None) -> None:
+        c = st["controller"]
+        slow = rtf is not None and self.realtime and rtf < 0.9 * self.rtf
+        level = "error" if st["fell"] else "warn" if (slow or c["late"] or c["missing"]) else "ok"
+        msg = ("robot fell" if st["fell"] else f"simulating at {rtf:.2f}x (target {self.rtf:g}x)" if slow
+               else f"{c['late']} late samples" if c["late"] else "ok")
+        self.publish_diagnostics("simulator", level, msg, {
+            "sim_time_s": st["t"], "real_time_factor": rtf, "real_time_factor_target": self.rtf, "mode": st["mode"],
+            "task": st["task"], "controller": c["status"], "references_accepted": c["accepted"],
+            "references_rejected": c["rejected"], "late_samples": c["late"], "missing_samples": c["missing"],
+            "buffered_samples": c["buffered"], "grasp": st["grasp"], "fell": st["fell"]})
+
     def _on_outcome(self, res: dict) -> None:
         self.pub_outcome.publish(String(data=json.dumps(res)))
         self._on_sim_log("info" if res["outcome"] == "completed" else "warn",
@@ -383,6 +396,8 @@ class SimNode(GuardedNode):
               "real_time_factor": round(rtf, 3) if rtf is not None else None,
               "real_time_factor_target": self.rtf if self.realtime else None, "loop": self._last_profile}
         self.pub_status.publish(String(data=json.dumps(st)))
+        if self._status_count % self._diag_every == 0:
+            self._publish_diagnostics(st, rtf)
 
     def _on_sim_log(self, level: str, msg: str) -> None:
         with self._event_lock:

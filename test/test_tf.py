@@ -1,6 +1,7 @@
 """The robot in Foxglove: /robot_description, /tf and /tf_static from the simulator node, read back from a
 recording. Every URDF link resolves to `world`, and the composed chain equals Pinocchio's forward
-kinematics at the recorded joint states and base pose."""
+kinematics at the recorded joint states and base pose. /diagnostics of the simulator and the recorder are
+in the recording too."""
 from __future__ import annotations
 
 import os
@@ -27,7 +28,7 @@ def test_tf_tree_resolves_from_a_recording(processes, tmp_path):
     while time.monotonic() < deadline and not all(any(f"recording {t} " in ln for ln in rec.lines)
                                                   for t in ("/tf", "/tf_static", "/robot_description")):
         time.sleep(0.1)
-    time.sleep(2.0)
+    time.sleep(3.0)                       # (the real-time factor needs 1 s of history, diagnostics come at 1 Hz)
     os.killpg(rec.popen.pid, signal.SIGINT)
     assert rec.popen.wait(20) == 0
     robot = load_robot()
@@ -66,3 +67,8 @@ def test_tf_tree_resolves_from_a_recording(processes, tmp_path):
         M = to_world(name)
         assert np.allclose(M.homogeneous, d.oMf[robot.model.getFrameId(name)].homogeneous, atol=1e-6), name
     print(f"{len(links)} links resolve to world ({len(static)} static, {len(last)} on /tf)")
+    diags = {st.name: {kv.key: kv.value for kv in st.values}
+             for _, _, m in read_messages(bag, ["/diagnostics"]) for st in m.status}
+    assert "roloma_sim: simulator" in diags and "roloma_recorder: recorder" in diags, sorted(diags)
+    assert float(diags["roloma_sim: simulator"]["real_time_factor"]) > 0.5
+    assert diags["roloma_sim: simulator"]["late_samples"] == "0"

@@ -125,7 +125,9 @@ class PlannerNode(GuardedNode):
         self.create_service(TaskRequest, S["plan"], lambda req, res: self._on_task(req, res, None),
                             callback_group=services)
         self.create_service(AnalyzeTrajectory, S["analyze"], self._on_analyze, callback_group=services)
+        self.last_status: dict = {}
         self._status("idle")
+        self.create_timer(1.0, self._diagnostics, callback_group=state)
         self.get_logger().info(f"planner ready: tasks {', '.join(TASKS)}")
 
     # ---- state ------------------------------------------------------------------------------------
@@ -158,6 +160,16 @@ class PlannerNode(GuardedNode):
             return
         # boot: this process's id, so a client sees a restarted planner (its request will never be answered)
         self.pub_status.publish(String(data=json.dumps({"state": state, "boot": self.boot, **kw}, default=str)))
+        self.last_status = {"state": state, **kw}
+
+    def _diagnostics(self) -> None:
+        st = self.last_status
+        o = st.get("outcome") or {}
+        level = "warn" if o and not o.get("done") else "ok"
+        msg = st.get("state", "") + (f"; last task {'done' if o.get('done') else 'NOT done'}" if o else "")
+        self.publish_diagnostics("planner", level, msg, {
+            "state": st.get("state"), "task": st.get("task", ""), "last": st.get("last", ""),
+            "last_task_done": o.get("done", ""), "sim_time_s": self.sim_time, "sim_real_time_factor": self.sim_rtf})
 
     @contextlib.contextmanager
     def watching_state(self):

@@ -43,6 +43,7 @@ class Recorder(GuardedNode):
         self.count = 0
         self.create_timer(0.5, self.discover)
         self.create_timer(flush_period, self.flush)
+        self.create_timer(1.0, self._diagnostics)
         self.discover()
         self.get_logger().info(f"recording to {out}")
 
@@ -85,6 +86,11 @@ class Recorder(GuardedNode):
                 return
             self.writer.write(conn, time.time_ns(), taken[0])
             self.count += 1
+
+    def _diagnostics(self) -> None:
+        topics = sum(c is not None for c in self.conns.values())
+        self.publish_diagnostics("recorder", "ok", f"{self.count} messages on {topics} topics",
+                                 {"messages": self.count, "topics": topics})
 
     def flush(self) -> None:
         """Close the pending chunk and flush it to disk (rosbags only closes chunks at 1 MiB)."""

@@ -41,6 +41,20 @@ class GuardedNode(Node):
                 return None
         return guarded
 
+    def publish_diagnostics(self, what: str, level: str, message: str, values: dict) -> None:
+        """One diagnostic_msgs/DiagnosticStatus on /diagnostics (level "ok" | "warn" | "error"), named
+        '<node>: <what>', with `values` as key-value pairs (Foxglove plots them)."""
+        from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+
+        if not hasattr(self, "_pub_diagnostics"):
+            self._pub_diagnostics = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
+        st = DiagnosticStatus(level={"ok": DiagnosticStatus.OK, "warn": DiagnosticStatus.WARN}.get(level, DiagnosticStatus.ERROR),
+                              name=f"{self.get_name()}: {what}", message=message, hardware_id="roloma")
+        st.values = [KeyValue(key=str(k), value=str(v)) for k, v in values.items()]
+        arr = DiagnosticArray(status=[st])
+        arr.header.stamp = self.get_clock().now().to_msg()
+        self._pub_diagnostics.publish(arr)
+
     def create_service(self, srv_type, srv_name, callback, **kw):
         return super().create_service(srv_type, srv_name, self._guard(f"service {srv_name}", callback, True), **kw)
 

@@ -73,12 +73,22 @@ class Streamer(GuardedNode):
         self.streaming = False
         self.executor: SingleThreadedExecutor | None = None   # set by `run`; spun between samples
         self.stop = threading.Event()
+        self.last_status: dict = {}
         self._status("idle")
+        self.create_timer(1.0, self._diagnostics)
         self.get_logger().info("streamer ready")
 
     def _status(self, state: str, **kw) -> None:
         if rclpy.ok(context=self.context):
             self.pub_status.publish(String(data=json.dumps({"state": state, **kw})))
+            self.last_status = {"state": state, **kw}
+
+    def _diagnostics(self) -> None:
+        st = dict(self.last_status)
+        late = st.get("late_samples") or 0
+        level = "warn" if (late or st.get("state") in ("aborted", "refused")) else "ok"
+        self.publish_diagnostics("reference stream", level, f"{st.get('state')}" + (f", {late} late" if late else ""),
+                                 {k: v for k, v in st.items() if not isinstance(v, (dict, list))})
 
     def _on_clock(self, m: Clock) -> None:
         self.sim_time = m.clock.sec + m.clock.nanosec * 1e-9
