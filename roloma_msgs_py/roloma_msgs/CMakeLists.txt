@@ -1,12 +1,10 @@
 cmake_minimum_required(VERSION 3.21)
 project(roloma_msgs)
 
-find_package(ament_cmake REQUIRED)
-find_package(rosidl_default_generators REQUIRED)
+include(${CMAKE_CURRENT_SOURCE_DIR}/../cmake/pip_ros_wheels.cmake)
 find_package(builtin_interfaces REQUIRED)
 find_package(std_msgs REQUIRED)
 find_package(geometry_msgs REQUIRED)
-find_package(Python3 REQUIRED COMPONENTS Interpreter Development NumPy)
 
 rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/JointReference.msg"
@@ -17,15 +15,6 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "srv/AnalyzeTrajectory.srv"
   DEPENDENCIES builtin_interfaces std_msgs geometry_msgs
 )
-
-# The pip ROS wheels export include paths of the machine that built them
-# (/opt/python/cp311-cp311/include/python3.11). Point the imported Python
-# generator targets at this interpreter's headers instead.
-foreach(dep builtin_interfaces std_msgs geometry_msgs service_msgs)
-  if(TARGET ${dep}::${dep}__rosidl_generator_py)
-    set_target_properties(${dep}::${dep}__rosidl_generator_py PROPERTIES
-      INTERFACE_INCLUDE_DIRECTORIES "${Python3_INCLUDE_DIRS};${Python3_NumPy_INCLUDE_DIRS}")
-  endif()
-endforeach()
+roloma_fix_wheel_includes(builtin_interfaces std_msgs geometry_msgs)
 
 ament_package()
