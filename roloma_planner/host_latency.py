@@ -7,8 +7,8 @@ interval* of that CPU: time in which a top-priority thread on it was due but not
 every CPU is silent at once, no process on the machine could run: a *machine stall*, which on a
 virtual machine is the hypervisor pausing or throttling it (on the 2-vCPU CI machine, idle: stalls
 over 10 ms twice a minute, the worst 85 ms in 2 minutes; `roloma bench latency`).
-`unexplained(t0, t1, stalls)` is the part of an interval in which the machine was not stalled: what a
-software latency bound can be held to.
+Execution runs in simulated time, so such stalls no longer change what the robot does; the witness is a
+diagnostic (`roloma bench latency`, or `host_monitor.enabled` in config/system.yaml).
 
 Times are CLOCK_REALTIME seconds, the clock of ROS header stamps. No ROS here; the ROS adapter is
 `roloma_planner.ros.host_monitor`.
@@ -134,30 +134,6 @@ def machine_stalls(silent: dict[int, list[Interval]], cpus: int) -> list[Interva
 def overlap(t0: float, t1: float, intervals: list[Interval]) -> float:
     """[s] length of [t0, t1] covered by `intervals` (disjoint)."""
     return sum(max(0.0, min(t1, b) - max(t0, a)) for a, b in intervals)
-
-
-def unexplained(t0: float, t1: float, stalls: list[Interval]) -> float:
-    """[s] the part of [t0, t1] in which the machine was not stalled."""
-    return (t1 - t0) - overlap(t0, t1, stalls)
-
-
-def stream_gaps(stamps, stalls: list[Interval], limit_s: float = 0.010) -> dict:
-    """Timing of a stream from its stamps [s] (sorted): worst and p99 interval, the worst interval
-    less the machine stalls inside it (`own`, what the software is answerable for), the gaps over
-    `limit_s` as (gap, own) pairs [ms], and the machine stalls that overlap the stream [ms]."""
-    import numpy as np
-
-    stamps = np.asarray(stamps, float)
-    dt = np.diff(stamps)
-    if dt.size == 0:
-        return {"samples": int(stamps.size)}
-    own = np.array([unexplained(stamps[i], stamps[i + 1], stalls) for i in range(dt.size)])
-    return {"samples": int(stamps.size), "rate_hz": float(dt.size / (stamps[-1] - stamps[0])),
-            "worst_gap_ms": float(dt.max() * 1e3), "worst_gap_after_sample": int(dt.argmax()),
-            "p99_ms": float(np.percentile(dt, 99) * 1e3), "worst_own_gap_ms": float(own.max() * 1e3),
-            "gaps_over_limit_ms": [(round(float(dt[i]) * 1e3, 1), round(float(own[i]) * 1e3, 1))
-                                   for i in np.flatnonzero(dt > limit_s)],
-            "host_stalls_ms": [round((b - a) * 1e3, 1) for a, b in stalls if a < stamps[-1] and b > stamps[0]]}
 
 
 def log_from_messages(messages: list[dict]) -> tuple[WitnessLog, list[Interval]]:

@@ -6,8 +6,7 @@ import time
 
 import pytest
 
-from roloma_planner.host_latency import (Witness, WitnessLog, log_from_messages, machine_stalls, overlap,
-                                         stream_gaps, unexplained)
+from roloma_planner.host_latency import Witness, WitnessLog, log_from_messages, machine_stalls, overlap
 
 
 def _flat(intervals):
@@ -21,27 +20,6 @@ def test_machine_stalls_need_every_cpu():
     assert machine_stalls({0: [(0.0, 1.0)], 1: []}, 2) == []
     # overlapping reports of one CPU are merged first
     assert _flat(machine_stalls({0: [(0.0, 0.5), (0.4, 1.0)], 1: [(0.2, 0.9)]}, 2)) == pytest.approx([0.2, 0.9])
-
-
-def test_overlap_and_unexplained():
-    stalls = [(1.0, 1.03), (1.05, 1.06)]
-    assert overlap(0.99, 1.055, stalls) == pytest.approx(0.035)
-    assert unexplained(0.99, 1.055, stalls) == pytest.approx(0.03)
-    assert unexplained(2.0, 2.0025, stalls) == pytest.approx(0.0025)
-
-
-def test_stream_gaps_subtract_only_machine_stalls():
-    stamps = [0.0025 * i for i in range(400)]
-    stamps = stamps[:100] + [t + 0.030 for t in stamps[101:200]] + [t + 0.045 for t in stamps[201:]]
-    # a 35 ms gap after sample 99 with a 30 ms machine stall in it; a 20 ms gap after sample 198 without
-    t99 = stamps[99]
-    timing = stream_gaps(stamps, [(t99 + 0.001, t99 + 0.031), (10.0, 10.1)])
-    assert timing["samples"] == 398 and timing["worst_gap_after_sample"] == 99
-    assert timing["worst_gap_ms"] == pytest.approx(35.0)
-    assert timing["gaps_over_limit_ms"] == [(35.0, 5.0), (20.0, 20.0)]
-    assert timing["worst_own_gap_ms"] == pytest.approx(20.0)
-    assert timing["host_stalls_ms"] == [30.0]                 # the one at t = 10 s is outside the stream
-    assert timing["p99_ms"] == pytest.approx(2.5)
 
 
 def test_log_from_messages_joins_windows():
