@@ -700,8 +700,10 @@ def execute_trajectory(traj, sim: Simulator | None = None, *, robot=None, props:
     if not grasp:
         spec.grasp = False
     prop_name = spec.prop if spec.prop and any(i.name == spec.prop for i in sim.prop_infos) else None
+    if prop_name is None:                  # no such prop in this scene: nothing to grasp or to judge it by
+        spec = type(spec)()
     sim.start_task(streamer.trajectory_id, streamer.count)
-    steps = GraspSteps(spec if prop_name else type(spec)(), streamer.t_start, streamer.schedule.t_end)
+    steps = GraspSteps(spec, streamer.t_start, streamer.schedule.t_end)
     monitor = TaskMonitor(sim)
     ref = streamer.ref
     pdata = robot.model.createData()
@@ -776,7 +778,7 @@ def execute_trajectory(traj, sim: Simulator | None = None, *, robot=None, props:
     measured = monitor.results[-1] if monitor.results else {
         "trajectory_id": streamer.trajectory_id, "outcome": "running", "reason": "the task did not end",
         "prop_motion_rad": {}, "grasped": sim.grasps.active_prop or "", "fell": bool(sim.fell)}
-    outcome = judge(spec if prop_name else type(spec)(), measured)
+    outcome = judge(spec, measured)
     ee = np.asarray(rec["ee_err"]) if rec["ee_err"] else np.zeros(1)
     q_end, _ = sim.robot_state()
     return {
@@ -786,7 +788,7 @@ def execute_trajectory(traj, sim: Simulator | None = None, *, robot=None, props:
         "ee_tracking_error_final_m": float(ee[-1]),
         "prop": prop_name, "prop_angle_change_rad": float(rec["angle"][-1] - angle0) if rec["angle"] else 0.0,
         "prop_angle_change_deg": math.degrees(rec["angle"][-1] - angle0) if rec["angle"] else 0.0,
-        "prop_angle_planned_rad": spec.expected_prop_motion_rad if prop_name else None,
+        "prop_angle_planned_rad": spec.expected_prop_motion_rad,
         "foot_slip_max_m": float(slip_task), "foot_displacement_max_m": float(disp_task),
         "base_tilt_max_deg": math.degrees(max(rec["tilt"])) if rec["tilt"] else 0.0,
         "base_position_final": q_end[:3].tolist(),
