@@ -190,6 +190,10 @@ def launch(headless: bool = True, record: str | None = None, config: str = "syst
         if record:
             _wait_for_recorder(cfg, sup.members[0].proc, flags)
         print(f"[launch] system ready (simulator at {rtf:g}x real time)", flush=True)
+        if rtf < 1.0:
+            print(f"[launch] warning: the simulator is paced below real time on purpose ({rtf:g}x, --sim-rtf or "
+                  f"simulator.real_time_factor): every motion takes {1.0 / rtf:.3g}x its duration in wall time",
+                  flush=True)
         sim = next(m for m in sup.members if m.name == "sim")
         scanned = len(sim.proc.lines)
         while not flags["flag"]:
