@@ -57,11 +57,10 @@ import threading
 import time
 
 import rclpy
-from builtin_interfaces.msg import Time
 from geometry_msgs.msg import PoseStamped, TransformStamped
 from nav_msgs.msg import Odometry
 
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState, Joy
 from std_msgs.msg import String
@@ -69,29 +68,13 @@ from std_srvs.srv import SetBool, Trigger
 from tf2_msgs.msg import TFMessage
 
 from roloma_msgs.msg import JointReference
+from roloma_msgs_py.convert import joint_reference_from_msg, time_to_msg
+from roloma_planner.ros.qos import LATCHED, LATCHED_OUTCOMES
 from roloma_planner.ros.runtime import GuardedNode
-from roloma_planner.types import JointReferenceSample
 
 from .outcome import TaskMonitor
 from .tf_tree import TfTree
 from .simulator import Simulator
-
-LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL, reliability=ReliabilityPolicy.RELIABLE,
-                     history=HistoryPolicy.KEEP_LAST)
-LATCHED_OUTCOMES = QoSProfile(depth=10, durability=DurabilityPolicy.TRANSIENT_LOCAL,
-                              reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST)
-
-
-def _stamp(t: float) -> Time:
-    sec = math.floor(t)
-    return Time(sec=int(sec), nanosec=int(round((t - sec) * 1e9)) % 1_000_000_000)
-
-
-def _sample_from_msg(m: JointReference) -> JointReferenceSample:
-    return JointReferenceSample(t=m.header.stamp.sec + m.header.stamp.nanosec * 1e-9, names=list(m.name),
-                                position=list(m.position), velocity=list(m.velocity), effort=list(m.effort),
-                                index=int(m.index), count=int(m.count), trajectory_id=str(m.trajectory_id))
-
 
 class SimNode(GuardedNode):
     """The simulator as a ROS node (see the module docstring for the interface)."""
@@ -157,7 +140,7 @@ class SimNode(GuardedNode):
         self.pub_tf_static = self.create_publisher(TFMessage, "/tf_static", LATCHED)
         self.pub_description = self.create_publisher(String, "/robot_description", LATCHED)
         self.pub_description.publish(String(data=sim.robot.urdf_path.read_text()))
-        self.pub_tf_static.publish(self._tf_message(self.tf_tree.static(), _stamp(sim.t)))
+        self.pub_tf_static.publish(self._tf_message(self.tf_tree.static(), time_to_msg(sim.t)))
         self.monitor = TaskMonitor(sim, on_outcome=self._on_outcome)
         self.pub_mocap = {}                      # prop -> ((publisher, its preallocated message) world, base)
 
@@ -289,7 +272,7 @@ class SimNode(GuardedNode):
 
     def _publish_tick(self, sim: Simulator) -> None:
         n = sim.ticks
-        stamp = _stamp(sim.t)
+        stamp = time_to_msg(sim.t)
         if n % self.js_every == 0:
             q, v = sim._q, sim._v
             js = self._js
@@ -359,9 +342,8 @@ class SimNode(GuardedNode):
         dt = now[0] - w[0][0]
         return (now[1] - w[0][1]) / dt if dt >= 1.0 else None
 
-    def _publish_diagnostics(self, st: dict, rtf: float | None) -> None:
+    def _publish_diagnostics(self, st: dict, rtf: float | None, slow: bool) -> None:
         c = st["controller"]
-        slow = rtf is not None and self.realtime and rtf < 0.9 * self.rtf
         level = "error" if st["fell"] else "warn" if (slow or c["late"] or c["missing"]) else "ok"
         msg = ("robot fell" if st["fell"] else f"simulating at {rtf:.2f}x (target {self.rtf:g}x)" if slow
                else f"{c['late']} late samples" if c["late"] else "ok")
@@ -384,7 +366,8 @@ class SimNode(GuardedNode):
         self._status_count += 1
         if self._status_count % self._profile_every == 0:
             self._last_profile = self.loop_profile()
-        if rtf is not None and self.realtime and rtf < 0.9 * self.rtf and time.monotonic() - self._rtf_warned > 10.0:
+        slow = rtf is not None and self.realtime and rtf < 0.9 * self.rtf      # over the last window
+        if slow and time.monotonic() - self._rtf_warned > 10.0:
             self._rtf_warned = time.monotonic()
             self.get_logger().warning(f"slow: simulating at {rtf:.2f}x real time over the last {self.rtf_window:g} s "
                                       f"(target {self.rtf:g}x); motions run in simulated time, so they stay "
@@ -397,7 +380,7 @@ class SimNode(GuardedNode):
               "real_time_factor_target": self.rtf if self.realtime else None, "loop": self._last_profile}
         self.pub_status.publish(String(data=json.dumps(st)))
         if self._status_count % self._diag_every == 0:
-            self._publish_diagnostics(st, rtf)
+            self._publish_diagnostics(st, rtf, slow)
 
     def _on_sim_log(self, level: str, msg: str) -> None:
         with self._event_lock:
@@ -435,7 +418,7 @@ class SimNode(GuardedNode):
                 taken = sub.handle.take_message(JointReference, False)
             if taken is None:
                 return
-            sim.submit_reference(_sample_from_msg(taken[0]))
+            sim.submit_reference(joint_reference_from_msg(taken[0]))
 
     def destroy_node(self):
         self.ref_node.destroy_node()

@@ -34,11 +34,12 @@ def call_task(task: str, target=None, objective: str = "baseline", execute: bool
     os.environ.update({k: v for k, v in isolated_ros_env(0).items() if k == "ROS_AUTOMATIC_DISCOVERY_RANGE"})
     rclpy, ctx = _init(domain)
     from rclpy.executors import SingleThreadedExecutor
-    from rclpy.qos import DurabilityPolicy, QoSProfile
     from roloma_msgs.srv import TaskRequest as Srv
     from std_msgs.msg import String
 
     from roloma_msgs_py.convert import task_request_to_msg, task_result_from_msg
+
+    from .qos import LATCHED, LATCHED_OUTCOMES
     from roloma_planner.types import TaskRequest
 
     cfg = load_config("system")
@@ -55,7 +56,7 @@ def call_task(task: str, target=None, objective: str = "baseline", execute: bool
             pass
 
     node.create_subscription(String, cfg["topics"]["task_outcome"], on_outcome,
-                             QoSProfile(depth=10, durability=DurabilityPolicy.TRANSIENT_LOCAL))
+                             LATCHED_OUTCOMES)
     boots: list[str] = []             # the planner process ids seen on its latched status
 
     def on_status(m):
@@ -67,7 +68,7 @@ def call_task(task: str, target=None, objective: str = "baseline", execute: bool
             boots.append(b)
 
     node.create_subscription(String, cfg["topics"]["planner_status"], on_status,
-                             QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL))
+                             LATCHED)
     try:
         client = node.create_client(Srv, cfg["services"]["task"].format(task=task))
         if not client.wait_for_service(timeout_sec=30.0):
@@ -76,18 +77,25 @@ def call_task(task: str, target=None, objective: str = "baseline", execute: bool
         t_wait = time.monotonic() + 2.0             # the latched status tells which planner answers
         while not boots and time.monotonic() < t_wait:
             ex.spin_once(timeout_sec=0.05)
+        gone_since = [None]
+
+        def planner_gone() -> str:
+            """Why the planner will never answer ("" while it may): it restarted, or its service is gone."""
+            if len(boots) > 1:
+                return "the planner went away (it was restarted) before it answered"
+            gone_since[0] = None if client.service_is_ready() else (gone_since[0] or time.monotonic())
+            if gone_since[0] is not None and time.monotonic() - gone_since[0] > PLANNER_GONE_S:
+                return (f"the planner went away (no {client.service_name} service for {PLANNER_GONE_S:.0f} s) "
+                        "before it answered")
+            return ""
+
         fut = client.call_async(task_request_to_msg(req))
         deadline = time.monotonic() + timeout
-        gone_since = None
         while not fut.done() and time.monotonic() < deadline:
             ex.spin_once(timeout_sec=0.1)
-            if len(boots) > 1:
-                return {"success": False, "reason": "the planner went away (it was restarted) before it answered"}
-            # a planner that died mid-request never answers: give up after it has been gone for a while
-            gone_since = None if client.service_is_ready() else (gone_since or time.monotonic())
-            if gone_since is not None and time.monotonic() - gone_since > PLANNER_GONE_S:
-                return {"success": False, "reason": f"the planner went away (no {client.service_name} service for "
-                                                    f"{PLANNER_GONE_S:.0f} s) before it answered"}
+            why = planner_gone()
+            if why:
+                return {"success": False, "reason": why}
         if not fut.done():
             return {"success": False, "reason": f"no response within {timeout} s"}
         res = task_result_from_msg(fut.result()).__dict__
@@ -95,15 +103,13 @@ def call_task(task: str, target=None, objective: str = "baseline", execute: bool
             # the planner answers every execution with an outcome (it waits in simulated time); this wall
             # bound only covers a planner that died
             tid = res["trajectory_id"]
-            gone_since = None
-            while tid not in outcomes and time.monotonic() < deadline and len(boots) < 2:
+            why = ""
+            while tid not in outcomes and time.monotonic() < deadline and not why:
                 ex.spin_once(timeout_sec=0.05)
-                gone_since = None if client.service_is_ready() else (gone_since or time.monotonic())
-                if gone_since is not None and time.monotonic() - gone_since > PLANNER_GONE_S:
-                    break
+                why = planner_gone()
             o = outcomes.get(tid)
-            res["outcome"] = o if o is not None else {"done": False, "why_not": ["no outcome received (planner gone "
-                                                                                 "or timeout)"]}
+            res["outcome"] = o if o is not None else {
+                "done": False, "why_not": [f"no outcome received: {why or f'none within {timeout} s'}"]}
             res["executed"] = bool(res["outcome"].get("done"))
         return res
     finally:
@@ -155,9 +161,7 @@ def joy(script: str | None, rate_hz: float = 20.0, domain: int | None = None) ->
 
     def send(values: dict, seconds: float) -> None:
         axes = [0.0] * n_axes
-        for name, val in values.items():
-            if name not in axes_cfg:
-                raise ValueError(f"unknown joystick axis '{name}' (known: {', '.join(axes_cfg)})")
+        for name, val in values.items():          # (names checked by parse_joy_script / the key map)
             axes[int(axes_cfg[name]["axis"])] = max(-1.0, min(1.0, float(val)))
         end = time.monotonic() + seconds
         while time.monotonic() < end:

@@ -35,8 +35,8 @@ from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Odometry
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
 from rclpy.executors import MultiThreadedExecutor, SingleThreadedExecutor
+from .qos import LATCHED, LATCHED_OUTCOMES
 from .runtime import GuardedNode
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from roloma_msgs.msg import SolverProgress, SufProfile, WholeBodyTrajectory
 from roloma_msgs.srv import AnalyzeTrajectory, TaskRequest
 from sensor_msgs.msg import JointState
@@ -55,10 +55,6 @@ from roloma_planner.transcription import PlanningError
 from roloma_planner.types import Pose, TaskResult
 from roloma_planner.validation import ValidationError, check_solver_options, check_string, load_trajectory_checked
 
-LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL, reliability=ReliabilityPolicy.RELIABLE,
-                     history=HistoryPolicy.KEEP_LAST)
-LATCHED_OUTCOMES = QoSProfile(depth=10, durability=DurabilityPolicy.TRANSIENT_LOCAL,
-                              reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST)
 def rss_mb() -> float:
     """[MiB] resident memory of this process (Linux /proc; 0 where unavailable)."""
     try:
@@ -429,9 +425,6 @@ class PlannerNode(GuardedNode):
                     self.robot.frame_id(frame)
                 except ValueError as e:
                     raise ValidationError(f"frame: {e}") from None
-            if traj.q.shape[1] != self.robot.nq or traj.tau.shape[1] != self.robot.nv - 6:
-                raise ValidationError(f"trajectory_path: q has {traj.q.shape[1]} and tau {traj.tau.shape[1]} columns; "
-                                      f"this robot has nq {self.robot.nq} and {self.robot.nv - 6} joints")
             if req.legs:
                 s = leg_fault_profiles(self.robot, traj, frame).full
             else:
@@ -484,21 +477,18 @@ class PlannerNode(GuardedNode):
 
         t0 = self.sim_time if self.sim_time is not None else 0.0
         sim_deadline = t0 + traj.duration + float(self.pcfg["execution_timeout"])
-        measured = None
-        while measured is None:
-            measured = self.outcomes.get(tid)
-            if measured is not None:
-                break
+        while (measured := self.outcomes.get(tid)) is None:
             if self.sim_time is not None and self.sim_time > sim_deadline:
                 measured = {"trajectory_id": tid, "outcome": "failed", "reason": "no outcome from the simulator "
                             f"{self.pcfg['execution_timeout']} s (sim) after the trajectory's end"}
-            elif time.monotonic() - self.sim_time_wall > SIM_SILENT_S and self.stream_done.is_set():
+                break
+            if time.monotonic() - self.sim_time_wall > SIM_SILENT_S and self.stream_done.is_set():
                 measured = {"trajectory_id": tid, "outcome": "failed",
                             "reason": f"the simulator went silent for {SIM_SILENT_S:.0f} s"}
-            elif self.closing:
+                break
+            if self.closing:
                 return
-            else:
-                time.sleep(0.02)
+            time.sleep(0.02)
         outcome = judge(ExecutionSpec.from_meta(traj.meta), measured)
         outcome.update(task=task, stream={k: self.stream_result.get(k) for k in
                                           ("state", "samples", "late_samples", "lead_min_s", "reason")})

@@ -25,8 +25,9 @@ import time
 
 import rclpy
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from .qos import LATCHED
 from .runtime import GuardedNode
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from roloma_msgs.msg import JointReference, WholeBodyTrajectory
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import String
@@ -37,8 +38,6 @@ from roloma_planner.config import load_config
 from roloma_planner.execution import GraspSteps, ReferenceSchedule
 from roloma_planner.processes import realtime
 
-LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL, reliability=ReliabilityPolicy.RELIABLE,
-                     history=HistoryPolicy.KEEP_LAST)
 
 CLOCK_TIMEOUT_S = 10.0   # [s, wall] no /clock for this long while streaming: the simulator is gone, abort
 
