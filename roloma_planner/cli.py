@@ -62,7 +62,6 @@ def _cmd_model(args: argparse.Namespace) -> int:
 
 
 def _cmd_plan(args: argparse.Namespace) -> int:
-    import json
     import math
 
     from roloma_planner.planner import plan

@@ -116,9 +116,9 @@ def recorded_outcomes(bag: Path) -> dict:
         else:
             props.append((m.header.stamp.sec + m.header.stamp.nanosec * 1e-9, dict(zip(m.name, m.position))))
     for o in outcomes.values():
-        joint = o.get("prop_joint") or next(iter(o.get("prop_motion_rad") or {}), None)
+        joint = o.get("prop_joint")                   # "" for a task without a prop: nothing to cross-check
         a, b = o.get("sim_time_start_s"), o.get("sim_time_end_s")
-        sel = [p[joint] for t, p in props if a is not None and a <= t <= b and joint in p]
+        sel = [p[joint] for t, p in props if joint and a is not None and a <= t <= b and joint in p]
         if sel:
             o["recorded_prop_range_deg"] = {joint: math.degrees(max(sel) - min(sel))}
     return outcomes

@@ -79,6 +79,12 @@ class ReferenceSchedule:
         """[s] robot time at which sample k applies."""
         return self.t_start + float(self.ref["t"][k])
 
+    def index_at(self, t: float) -> int:
+        """Index of the sample in force at robot time t (-1: before the first)."""
+        if t < self.t_start - 1e-9:
+            return -1
+        return min(self.count - 1, int(math.floor((t - self.t_start) * self.rate + 1e-6)))
+
     @property
     def t_end(self) -> float:
         return self.t_start + self.duration

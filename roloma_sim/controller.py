@@ -153,6 +153,11 @@ class ReferenceRejected(ValueError):
     """A reference sample that the controller refuses (wrong names, lengths, NaN, out of bounds, late)."""
 
 
+def _check_late(stamp: float, now: float) -> None:
+    if stamp < now - STAMP_EPS:
+        raise ReferenceRejected(f"late: stamp {stamp:.4f} s is {now - stamp:.4f} s before now")
+
+
 def validate_sample(sample: JointReferenceSample, config: ControllerConfig, now: float | None = None) -> Reference:
     """The sample as a `Reference` in controller order, or ReferenceRejected with the reason.
 
@@ -196,8 +201,8 @@ def validate_sample(sample: JointReferenceSample, config: ControllerConfig, now:
     stamp = float(sample.t) if sample.t is not None else 0.0
     if not math.isfinite(stamp):
         raise ReferenceRejected("non-finite stamp")
-    if now is not None and stamp < now - STAMP_EPS:
-        raise ReferenceRejected(f"late: stamp {stamp:.4f} s is {now - stamp:.4f} s before now")
+    if now is not None:
+        _check_late(stamp, now)
     if now is not None and stamp > now + config.max_lead:
         raise ReferenceRejected(f"stamp {stamp:.4f} s is {stamp - now:.3f} s ahead of now "
                                 f"(at most {config.max_lead} s)")
@@ -293,8 +298,7 @@ class JointController:
         try:
             if isinstance(sample, Reference):
                 ref = sample
-                if ref.stamp < now - STAMP_EPS:
-                    raise ReferenceRejected(f"late: stamp {ref.stamp:.4f} s is {now - ref.stamp:.4f} s before now")
+                _check_late(ref.stamp, now)
             else:
                 ref = validate_sample(sample, self.config, now)
             q = self._queue

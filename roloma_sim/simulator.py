@@ -629,12 +629,6 @@ class TrajectoryStreamer:
     def last(self, k: int) -> None:
         self.schedule.next = k + 1
 
-    def index_at(self, t: float) -> int:
-        """Index of the sample in force at sim time t (-1: before the first)."""
-        if t < self.t_start - 1e-9:
-            return -1
-        return min(self.count - 1, int(math.floor((t - self.t_start) * self.schedule.rate + 1e-6)))
-
     @property
     def done(self) -> bool:
         return self.schedule.done
@@ -727,7 +721,7 @@ def execute_trajectory(traj, sim: Simulator | None = None, *, robot=None, props:
             grasp_state.update(ok=ok, message=msg, t=s.t - streamer.t_start, attempts=steps.attempts)
         elif action == "release":
             s.release()
-        k = streamer.index_at(s.t)
+        k = streamer.schedule.index_at(s.t)
         if k < 0:
             return
         if s.t <= t_end + 1e-9:

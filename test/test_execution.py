@@ -24,6 +24,7 @@ def test_schedule_stamps_and_lookahead():
     s.start(10.0)
     assert s.count == 401 and s.stamp(0) == 10.0 and s.stamp(400) == pytest.approx(11.0)
     assert list(s.due(9.0)) == []                           # before the start: nothing is due
+    assert (s.index_at(9.99), s.index_at(10.0), s.index_at(10.5), s.index_at(99.0)) == (-1, 0, 200, 400)
     first = s.due(10.0, lookahead=0.1)                      # 0.1 s ahead: 41 samples at once
     assert list(first) == list(range(41))
     assert list(s.due(10.0, lookahead=0.1)) == []           # each sample once

@@ -45,8 +45,6 @@ def test_params_typed_by_their_defaults():
 
 
 def test_every_task_refuses_null_nan_and_sizes():
-    import pinocchio  # noqa: F401  (the tasks build Pinocchio problems)
-
     from roloma_planner.robot import load_robot
 
     robot = load_robot()

@@ -164,10 +164,11 @@ def sim_clock(log: Path) -> tuple[np.ndarray, np.ndarray]:
     return np.array(wall), np.array(sim)
 
 
-def sim_pace(log: Path, window_s: float = 10.0) -> dict:
+def sim_pace(log: Path, window_s: float = 10.0, clock: tuple | None = None) -> dict:
     """How fast the simulator ran [simulated s per wall s], from the recorded /clock: over the whole log,
-    during the planner's solves (its status 'planning'), and per `window_s` window (min, max)."""
-    wall, sim = sim_clock(log)
+    during the planner's solves (its status 'planning'), and per `window_s` window (min, max). `clock`:
+    `sim_clock(log)` if already read."""
+    wall, sim = sim_clock(log) if clock is None else clock
     if wall.size < 2:
         return {"overall": None}
     rate = lambda a, b: float((np.interp(b, wall, sim) - np.interp(a, wall, sim)) / (b - a)) if b > a else None  # noqa: E731
@@ -190,12 +191,14 @@ def sim_pace(log: Path, window_s: float = 10.0) -> dict:
             "window_min": min(per) if per else None, "window_max": max(per) if per else None}
 
 
-def stream_timing(log: Path) -> tuple[dict, dict[str, "np.ndarray"], dict[str, "np.ndarray"]]:
+def stream_timing(log: Path, clock: tuple | None = None
+                  ) -> tuple[dict, dict[str, "np.ndarray"], dict[str, "np.ndarray"]]:
     """Per streamed trajectory: samples, their rate per simulated second (from the stamps: the sim time at
     which each applies), and their lead at the recorder: stamp minus the sim time at which the recorder
     received it (from the recorded /clock; > 0 = on time, it applies later). Also the wall-clock receive
-    rate. Returns (timing, stamps per trajectory, (receipt log time [s], lead [s]) per trajectory)."""
-    wall, sim = sim_clock(log)
+    rate. Returns (timing, stamps per trajectory, (receipt log time [s], lead [s]) per trajectory). `clock`:
+    `sim_clock(log)` if already read."""
+    wall, sim = sim_clock(log) if clock is None else clock
     stamps: dict[str, list[float]] = {}
     received: dict[str, list[float]] = {}
     for _, t, m in read_messages(log, ["/roloma/reference"]):
@@ -244,11 +247,11 @@ def analyze(log: Path, out: Path) -> dict:
             sufs.append(m)
         else:
             plans.append(m)
-    timing, stamps, leads = stream_timing(log)
-    pace = sim_pace(log)
+    clock_wall, clock_sim = clock = sim_clock(log)
+    timing, stamps, leads = stream_timing(log, clock)
+    pace = sim_pace(log, clock=clock)
     report = {"n_references": len(refs), "modes": [m for _, m in modes], "stream_timing": timing,
               "sim_real_time_factor": pace}
-    clock_wall, clock_sim = sim_clock(log)
     fig, axes = plt.subplots(4, 1, figsize=(9, 11.5))
     if refs and js:
         # the reference in force at each measured state, matched in sim time (the stamps of both)
