@@ -9,7 +9,7 @@ setup(
     name=package_name,
     version="0.1.0",
     packages=find_packages(include=["roloma_planner*", "roloma_sim*", "roloma_msgs_py*", "bench*"]),
-    package_data={"roloma_planner": ["native/*.c"]},
+    package_data={"roloma_planner": ["system/native/*.c"]},
     data_files=[
         ("share/ament_index/resource_index/packages", ["resource/roloma"]),
         ("share/roloma", ["package.xml"]),
@@ -25,7 +25,7 @@ setup(
     python_requires=">=3.11,<3.12",
     entry_points={
         "console_scripts": [
-            "roloma = roloma_planner.cli:main",
+            "roloma = roloma_planner.cli.main:main",
         ],
     },
 )

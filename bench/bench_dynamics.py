@@ -48,10 +48,10 @@ def main(argv=None) -> int:
     import casadi as ca
     import pinocchio as pin
 
-    from roloma_planner.codegen import compile_function, compile_stats
-    from roloma_planner.dynamics import SymbolicDynamics
-    from roloma_planner.mrp import pin_q_to_xq
-    from roloma_planner.robot import load_robot
+    from roloma_planner.nlp.codegen import compile_function, compile_stats
+    from roloma_planner.model.dynamics import SymbolicDynamics
+    from roloma_planner.model.mrp import pin_q_to_xq
+    from roloma_planner.model.robot import load_robot
 
     rows = []
 

@@ -2,7 +2,7 @@
 
 Usage: roloma bench latency [--json] [-- --seconds 60]
 
-Runs the host latency witness (`roloma_planner.host_latency`: a SCHED_FIFO 99 thread pinned to each
+Runs the host latency witness (`roloma_planner.system.host_latency`: a SCHED_FIFO 99 thread pinned to each
 CPU, waking every 250 µs) for --seconds and prints per CPU its silent spans (wake-ups later than 0.5 ms,
 adjacent ones joined) and the longest, and the *machine stalls* (every CPU silent at once: the
 hypervisor paused or throttled the VM): their count, the worst and how many exceeded 10 ms, i.e. the
@@ -17,7 +17,7 @@ import time
 
 
 def main(argv: list[str] | None = None) -> int:
-    from roloma_planner.host_latency import Witness, merge
+    from roloma_planner.system.host_latency import Witness, merge
 
     p = argparse.ArgumentParser(prog="roloma bench latency", description=__doc__.splitlines()[0])
     p.add_argument("--json", action="store_true", help="one JSON object")

@@ -27,9 +27,9 @@ def valve_setup(runs: int, seed: int):
     its nominal pose, the robot moved by ±5 cm in x and y and ±10° in yaw (shared with bench_nlp3)."""
     import pinocchio as pin
 
-    from roloma_planner.robot import load_robot
+    from roloma_planner.model.robot import load_robot
     from roloma_planner.tasks import get_task
-    from roloma_planner.types import Pose
+    from roloma_planner.requests import Pose
 
     robot = load_robot()
     task = get_task("turn_wheel")
@@ -42,7 +42,7 @@ def valve_setup(runs: int, seed: int):
 
 
 def run(rates, runs, seed, solver=None, options=None, quiet=False):
-    from roloma_planner.transcription import solve
+    from roloma_planner.nlp.transcription import solve
 
     robot, task, target, offsets = valve_setup(runs, seed)
     rows = []

@@ -99,8 +99,8 @@ def main(argv=None) -> int:
 
     import numpy as np
 
-    from roloma_planner.robot import load_robot
-    from roloma_planner.robustness import suf_profile, suf_profile_nlp
+    from roloma_planner.model.robot import load_robot
+    from roloma_planner.nlp.robustness import suf_profile, suf_profile_nlp
 
     robot = load_robot()
     rows = []

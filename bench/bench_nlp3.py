@@ -79,9 +79,9 @@ def run(rates, runs, seed, start="fixed", floor=True, ipopt=None, quiet=False):
     import time
 
     from roloma_planner.planner import solve_robust
-    from roloma_planner.transcription import solve
+    from roloma_planner.nlp.transcription import solve
 
-    from .bench_nlp1 import valve_setup
+    from bench.bench_nlp1 import valve_setup
 
     robot, task, target, offsets = valve_setup(runs, seed)
     rows = []
@@ -155,7 +155,7 @@ def run(rates, runs, seed, start="fixed", floor=True, ipopt=None, quiet=False):
 
 
 def main(argv=None) -> int:
-    from roloma_planner.experiments import NLP3_OPTIONS
+    from roloma_planner.cli.experiments import NLP3_OPTIONS
 
     ap = argparse.ArgumentParser(prog="roloma bench nlp3", description=__doc__.splitlines()[0])
     ap.add_argument("--json", action="store_true")

@@ -35,7 +35,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--sim-rtf", type=float, default=1.0, help="the simulator's target pace")
     p.add_argument("--rate-hz", type=float, default=0.0, help="planning rate (0: the task's default)")
     a = p.parse_args(argv)
-    from roloma_planner.processes import ProcessGroup, isolated_ros_env, free_domain_id
+    from roloma_planner.system.processes import ProcessGroup, isolated_ros_env, free_domain_id
     from roloma_planner.ros.bag import read_messages
     from roloma_planner.ros.client import call_task
     from roloma_planner.ros.replay import sim_pace
@@ -46,7 +46,7 @@ def main(argv: list[str] | None = None) -> int:
     group = ProcessGroup(isolated_ros_env(domain))
     results = {}
     try:
-        launcher = group.start("launch", [sys.executable, "-m", "roloma_planner.cli", "launch", "--headless",
+        launcher = group.start("launch", [sys.executable, "-m", "roloma_planner.cli.main", "launch", "--headless",
                                           "--record", str(bag), "--sim-rtf", str(a.sim_rtf)])
         if not group.wait_for_line(launcher, "system ready", 300):
             print("error: the system did not start", file=sys.stderr)

@@ -19,7 +19,7 @@ def _synthetic_trajectory(robot, duration: float):
     import numpy as np
 
     from roloma_planner.trajectory import Trajectory
-    from roloma_sim.controller import StandFeedforward
+    from roloma_sim.control.controller import StandFeedforward
 
     rate = 50.0
     n = int(duration * rate) + 1
@@ -36,7 +36,7 @@ def _synthetic_trajectory(robot, duration: float):
 
 
 def _run(case: str, duration: float, physics_hz: float, control_hz: float) -> dict:
-    from roloma_planner.robot import load_robot
+    from roloma_planner.model.robot import load_robot
     from roloma_sim.simulator import Simulator, TrajectoryStreamer
 
     robot = load_robot()

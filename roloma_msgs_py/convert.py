@@ -1,4 +1,4 @@
-"""Conversions between `roloma_msgs` messages and `roloma_planner.types` data classes."""
+"""Conversions between `roloma_msgs` messages and `roloma_planner.requests` data classes."""
 from __future__ import annotations
 
 import json
@@ -10,7 +10,7 @@ from geometry_msgs.msg import Pose as PoseMsg
 from roloma_msgs.msg import JointReference, SufProfile as SufProfileMsg
 from roloma_msgs.srv import TaskRequest as TaskRequestSrv
 
-from roloma_planner.types import JointReferenceSample, Pose, SufProfile, TaskRequest, TaskResult
+from roloma_planner.requests import JointReferenceSample, Pose, SufProfile, TaskRequest, TaskResult
 
 
 def time_to_msg(t: float) -> Time:

@@ -23,7 +23,7 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from .types import JointReferenceSample
+from roloma_planner.requests import JointReferenceSample
 
 MIN_PROP_MOTION_RATIO = 0.95      # a prop task is done when the prop moved >= this fraction of the plan
 MAX_TRACKING_ERROR_RAD = 0.5      # [rad] a joint farther than this from its reference: not done

@@ -8,10 +8,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from .robot import RobotDescription, load_robot
-from .tasks import get_task
-from .transcription import SolveResult, print_progress, solve
-from .types import Pose
+from roloma_planner.model.robot import RobotDescription, load_robot
+from roloma_planner.tasks import get_task
+from roloma_planner.nlp.transcription import SolveResult, print_progress, solve
+from roloma_planner.requests import Pose
 
 
 def plan(task: str, q_start: np.ndarray | None = None, target: Pose | None = None,
@@ -52,7 +52,7 @@ def solve_robust(problem, guess=None, solver=None, solver_options=None, progress
     import copy
     import time
 
-    from .robustness import suf_profile
+    from roloma_planner.nlp.robustness import suf_profile
 
     t0 = time.perf_counter()
     base_pb = copy.copy(problem)

@@ -202,7 +202,7 @@ def load_trajectory_checked(path: str | os.PathLike):
     """`Trajectory.load` with every way a file can be wrong turned into ValueError with the reason: not a
     file, too large, empty, not a zip (.npz), a missing key, wrong shapes, non-finite values, intervals of
     zero or negative length, meta not a JSON object."""
-    from .trajectory import Trajectory
+    from roloma_planner.trajectory import Trajectory
 
     p = Path(path)
     if not p.is_file():

@@ -394,11 +394,11 @@ def ensure_mesh_assets(urdf_path: Path | str | None = None, max_faces: int | Non
                        root: Path | str | None = None) -> dict[str, MeshAsset]:
     """Convert (once) every visual mesh of the URDF; URDF mesh filename -> MeshAsset.
 
-    Defaults: the robot's URDF (`roloma_planner.robot.load_robot()`), `meshes.max_faces` of
+    Defaults: the robot's URDF (`roloma_planner.model.robot.load_robot()`), `meshes.max_faces` of
     config/sim.yaml, cache `cache_dir()/meshes`. Meshes that fail are missing from the result (warning).
     """
     if urdf_path is None:
-        from roloma_planner.robot import load_robot
+        from roloma_planner.model.robot import load_robot
 
         urdf_path = load_robot().urdf_path
     mf = int(max_faces) if max_faces is not None else _default_max_faces()

@@ -7,7 +7,7 @@ Structure (so that MuJoCo and Pinocchio describe the *same* multibody system):
   rotational inertia at the CoM [kg m^2]); `compiler.inertiafromgeom` is off, so geoms carry no mass;
 - a free joint on the base (named like Pinocchio's root joint) and one hinge (or slide) joint per
   Pinocchio joint, created in Pinocchio's order: `qpos[7:] == q[7:]`, `qvel[6:] == v[6:]`
-  (free-flyer conventions differ, see `roloma_sim.convert`);
+  (free-flyer conventions differ, see `roloma_sim.pin_mujoco`);
 - joint armature = `robot.armature`, no damping / friction loss, ranges from the Pinocchio model
   (`compiler.degree = False`, radians everywhere);
 - one torque motor per joint, same order, gear 1, `ctrlrange = +-robot.tau_max` [N m];
@@ -276,14 +276,14 @@ def build_robot_spec(robot=None, spec: mujoco.MjSpec | None = None, *, config: d
                      visual: bool | None = None, collision: bool = True) -> mujoco.MjSpec:
     """Add the robot to `spec` (a new MjSpec if None) and return the spec.
 
-    robot: `roloma_planner.robot.RobotDescription` (default `load_robot()`).
+    robot: `roloma_planner.model.robot.RobotDescription` (default `load_robot()`).
     config: sim config (dict, name or None) for contact parameters and `meshes.visual`.
     visual: add the URDF visual meshes (default `meshes.visual` of the config, else True).
     collision: add the collision primitives (foot spheres are always added).
     The spec's compiler is set to radians and explicit inertias (`configure_compiler`).
     """
     if robot is None:
-        from roloma_planner.robot import load_robot
+        from roloma_planner.model.robot import load_robot
 
         robot = load_robot()
     cfg = sim_config(config)
@@ -398,7 +398,7 @@ def add_visuals(spec: mujoco.MjSpec, robot, bodies: dict[int, mujoco.MjsBody], m
     max_faces: decimation budget per mesh (default config/sim.yaml). Returns the number of visual geoms
     added. Missing meshes are skipped (warned by roloma_sim.meshes).
     """
-    from . import meshes
+    from roloma_sim import meshes
 
     assets = meshes.ensure_mesh_assets(robot.urdf_path, max_faces=max_faces)
     mesh_names: dict[tuple[str, tuple], list[tuple[str, tuple]]] = {}

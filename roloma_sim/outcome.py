@@ -17,7 +17,7 @@ from typing import Callable
 
 import numpy as np
 
-from .controller import TRACKING, TRANSITION
+from roloma_sim.control.controller import TRACKING, TRANSITION
 
 
 class TaskMonitor:

@@ -21,8 +21,8 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from .modes import AUTONOMOUS
-from .simulator import Simulator, TrajectoryStreamer, tilt_of
+from roloma_sim.control.modes import AUTONOMOUS
+from roloma_sim.simulator import Simulator, TrajectoryStreamer, tilt_of
 
 
 @dataclass
@@ -54,7 +54,7 @@ def _resolve_frame(sim: Simulator, frame: str | None) -> str:
         return name
     pm = sim.robot.model
     if pm.existFrame(name):          # a Pinocchio frame without a site: push at its joint's body
-        from .model import body_name
+        from roloma_sim.model import body_name
 
         return body_name(pm, pm.frames[pm.getFrameId(name)].parentJoint)
     raise ValueError(f"push-test: no site, body or frame called '{name}'")
@@ -79,7 +79,7 @@ def run_push_test(trajectory=None, *, frame: str | None = None, directions: int 
     `Trajectory` (the ramp starts at `push_start` [s], default the task phase start). Returns a dict with
     `results` (one PushResult dict per direction), `worst` and the settings."""
     if robot is None:
-        from roloma_planner.robot import load_robot
+        from roloma_planner.model.robot import load_robot
 
         robot = load_robot()
     if trajectory is not None:

@@ -26,7 +26,7 @@ from typing import Iterable, Sequence
 import mujoco
 import numpy as np
 
-from .scene import Scene
+from roloma_sim.scene import Scene
 
 def _gl_backend() -> str:
     """The GL context class MuJoCo's Renderer will use, e.g. 'mujoco.egl'.

@@ -30,8 +30,8 @@ from typing import Callable, Sequence
 import mujoco
 import numpy as np
 
-from . import convert
-from .model import (ENV_CONAFFINITY, ENV_CONTYPE, RobotMap, apply_contact_params, build_robot_spec,
+from roloma_sim import pin_mujoco as convert
+from roloma_sim.model import (ENV_CONAFFINITY, ENV_CONTYPE, RobotMap, apply_contact_params, build_robot_spec,
                     robot_map, sim_config)
 
 _ENUMS = {
@@ -102,7 +102,7 @@ class Scene:
     def __init__(self, robot=None, config: dict | str | None = "sim", *, floor: bool = True,
                  visual: bool | None = None, collision: bool = True):
         if robot is None:
-            from roloma_planner.robot import load_robot
+            from roloma_planner.model.robot import load_robot
 
             robot = load_robot()
         self.robot = robot

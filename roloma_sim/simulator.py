@@ -3,18 +3,18 @@
 Pieces (like ros2_control):
 - hardware: MuJoCo (`Scene` + props) stepped at `physics_rate_hz` (1 kHz default); state out in
   Pinocchio convention (q 25, v 24), prop joint angles, motion-capture poses; torques in (`data.ctrl`).
-- controller: `roloma_sim.controller.JointController` (PD + feed-forward) at `control_rate_hz` (400 Hz);
+- controller: `roloma_sim.control.controller.JointController` (PD + feed-forward) at `control_rate_hz` (400 Hz);
   torques are held (zero-order) between its ticks. With a non-integer ratio (1 kHz / 400 Hz) a tick runs
   at the first physics step at or after its nominal time (jitter < one physics step).
 - reference sources: external samples (`submit_reference`, e.g. from ROS or `TrajectoryStreamer`)
-  in autonomous mode, the teleop trot (`roloma_sim.gait.TeleopGait`) from joystick commands in teleop.
-- mode manager: `roloma_sim.modes.ModeManager` (teleop / autonomous, task start / completion /
+  in autonomous mode, the teleop trot (`roloma_sim.control.gait.TeleopGait`) from joystick commands in teleop.
+- mode manager: `roloma_sim.control.modes.ModeManager` (teleop / autonomous, task start / completion /
   failure / abort).
 - grasping: `roloma_sim.props.GraspManager` (equality constraints).
 
 Thread safety: `submit_reference`, `submit_joy`, `set_command` only enqueue (any thread); every other
 public method must be called from the thread that steps, or while holding `sim.lock` (the stepping
-loop holds it for each control period). The ROS node (`roloma_sim.node`) does exactly that.
+loop holds it for each control period). The ROS node (`roloma_planner.ros.nodes.simulator`) does exactly that.
 
     sim = Simulator(task="turn_wheel")
     sim.run(2.0)                     # stands in teleop
@@ -33,14 +33,14 @@ from typing import Callable, Sequence
 import mujoco
 import numpy as np
 
-from roloma_planner.types import JointReferenceSample
+from roloma_planner.requests import JointReferenceSample
 
-from . import props as props_mod
-from .controller import BLEND_TO_STAND, ControllerConfig, JointController, Reference, ReferenceRejected, \
+from roloma_sim import props as props_mod
+from roloma_sim.control.controller import BLEND_TO_STAND, ControllerConfig, JointController, Reference, ReferenceRejected, \
     StandFeedforward, validate_sample
-from .gait import Command, TeleopGait, joy_to_command
-from .modes import AUTONOMOUS, TELEOP, ModeManager, Transition
-from .scene import Scene
+from roloma_sim.control.gait import Command, TeleopGait, joy_to_command
+from roloma_sim.control.modes import AUTONOMOUS, TELEOP, ModeManager, Transition
+from roloma_sim.scene import Scene
 
 
 @dataclass
@@ -111,7 +111,7 @@ class Simulator:
                  seed: int = 0, visual: bool = False, grasp_tolerance: float = props_mod.GRASP_TOLERANCE,
                  preload: float = 2e-4, sleep: bool = True):
         if robot is None:
-            from roloma_planner.robot import load_robot
+            from roloma_planner.model.robot import load_robot
 
             robot = load_robot()
         self.robot = robot
@@ -126,7 +126,7 @@ class Simulator:
         self.prop_infos = props_mod.build_props(self.scene, self.placements)
         pm = robot.model
         ee_joint = pm.frames[robot.frame_id(robot.ee_frame)].parentJoint
-        from .model import body_name
+        from roloma_sim.model import body_name
 
         ee_body = body_name(pm, ee_joint)
         arm_bodies = [body_name(pm, pm.getJointId(j)) for j in robot.arm_joints[-2:]]
@@ -336,7 +336,7 @@ class Simulator:
     def mocap(self, noise: bool = True) -> dict[str, MocapPose]:
         """Target-frame poses of every prop, world and base-relative (optional Gaussian noise)."""
         q, _ = self.robot_state()
-        from .convert import base_rotation
+        from roloma_sim.pin_mujoco import base_rotation
 
         Rb, pb = base_rotation(q), q[:3]
         out = {}
@@ -678,11 +678,11 @@ def execute_trajectory(traj, sim: Simulator | None = None, *, robot=None, props:
 
     from roloma_planner.execution import GraspSteps, judge
 
-    from .outcome import TaskMonitor
+    from roloma_sim.outcome import TaskMonitor
 
     if sim is None:
         if robot is None:
-            from roloma_planner.robot import load_robot
+            from roloma_planner.model.robot import load_robot
 
             robot = load_robot()
         pl = task_prop_for(robot, traj) if props else None
@@ -733,7 +733,7 @@ def execute_trajectory(traj, sim: Simulator | None = None, *, robot=None, props:
     frames: list[np.ndarray] = []
     renderer = None
     if video is not None:
-        from .render import SceneRenderer
+        from roloma_sim.render import SceneRenderer
 
         renderer = SceneRenderer(sim.scene, video_size[0], video_size[1])
         next_frame = [sim.t]
@@ -766,7 +766,7 @@ def execute_trajectory(traj, sim: Simulator | None = None, *, robot=None, props:
         if renderer is not None:
             renderer.close()
     if video is not None and frames:
-        from .render import write_mp4
+        from roloma_sim.render import write_mp4
 
         write_mp4(frames, video, fps=video_fps)
     measured = monitor.results[-1] if monitor.results else {

@@ -3,7 +3,7 @@ import os
 
 import pytest
 
-from roloma_planner.processes import ProcessGroup, free_domain_id, isolated_ros_env
+from roloma_planner.system.processes import ProcessGroup, free_domain_id, isolated_ros_env
 
 # Every ROS participant of the test session (this process and its children) stays on the machine
 # and on a private domain, whatever the environment CI or a developer runs us in.

@@ -38,7 +38,7 @@ BAD = [
 
 @pytest.mark.parametrize("argv", BAD, ids=lambda a: " ".join(a)[:40])
 def test_bad_input_is_one_line_and_exit_2(argv, tmp_path):
-    p = subprocess.run([sys.executable, "-m", "roloma_planner.cli", *argv], capture_output=True, text=True,
+    p = subprocess.run([sys.executable, "-m", "roloma_planner.cli.main", *argv], capture_output=True, text=True,
                        timeout=120, cwd=tmp_path)
     assert p.returncode == 2, (p.returncode, p.stdout[-500:], p.stderr[-1500:])
     assert "Traceback" not in p.stderr + p.stdout, p.stderr[-1500:]
@@ -47,7 +47,7 @@ def test_bad_input_is_one_line_and_exit_2(argv, tmp_path):
 
 
 def test_ctrl_c_exits_130():
-    p = subprocess.Popen([sys.executable, "-m", "roloma_planner.cli", "bench", "latency", "--", "--seconds", "60"],
+    p = subprocess.Popen([sys.executable, "-m", "roloma_planner.cli.main", "bench", "latency", "--", "--seconds", "60"],
                          stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
     time.sleep(4.0)
     os.killpg(p.pid, signal.SIGINT)

@@ -6,13 +6,13 @@ import math
 import numpy as np
 import pytest
 
-from roloma_planner.robot import load_robot
-from roloma_planner.types import JointReferenceSample
-from roloma_sim.controller import (BLEND_TO_STAND, HOLDING, STAND, TRACKING, TRANSITION, ControllerConfig,
+from roloma_planner.model.robot import load_robot
+from roloma_planner.requests import JointReferenceSample
+from roloma_sim.control.controller import (BLEND_TO_STAND, HOLDING, STAND, TRACKING, TRANSITION, ControllerConfig,
                                    JointController, ReferenceRejected, StandFeedforward, make_controller,
                                    validate_sample)
-from roloma_sim.gait import Command, TeleopGait, joy_to_command
-from roloma_sim.modes import AUTONOMOUS, TELEOP, ModeManager
+from roloma_sim.control.gait import Command, TeleopGait, joy_to_command
+from roloma_sim.control.modes import AUTONOMOUS, TELEOP, ModeManager
 
 pytestmark = pytest.mark.timeout(90)
 

@@ -10,10 +10,10 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from roloma_planner import codegen
-from roloma_planner.dynamics import SymbolicDynamics
-from roloma_planner.mrp import integrate_xq, pin_q_to_xq
-from roloma_planner.robot import load_robot
+from roloma_planner.nlp import codegen
+from roloma_planner.model.dynamics import SymbolicDynamics
+from roloma_planner.model.mrp import integrate_xq, pin_q_to_xq
+from roloma_planner.model.robot import load_robot
 
 N_STATES = 25
 TOL = 1e-9
@@ -283,9 +283,9 @@ def test_codegen_concurrent_processes(tmp_path):
     """Two processes compiling the same kernel at once: one compile, one library, both load it."""
     script = textwrap.dedent("""
         import json
-        from roloma_planner.robot import load_robot
-        from roloma_planner.dynamics import SymbolicDynamics
-        from roloma_planner import codegen
+        from roloma_planner.model.robot import load_robot
+        from roloma_planner.model.dynamics import SymbolicDynamics
+        from roloma_planner.nlp import codegen
         f = codegen.compile_function(SymbolicDynamics(load_robot()).frame_position("RH_FOOT"))
         print(json.dumps({"stats": codegen.compile_stats, "p": [float(x) for x in f([0.0] * 24).full().ravel()]}))
     """)

@@ -38,7 +38,7 @@ def _pid_of(module: str, domain: int) -> int | None:
 
 @pytest.fixture(scope="module")
 def hardened(tmp_path_factory):
-    from roloma_planner.processes import ProcessGroup, isolated_ros_env
+    from roloma_planner.system.processes import ProcessGroup, isolated_ros_env
     from roloma_planner.ros.client import call_task
     from test.conftest import DOMAIN_ID
     from test.ros_nodes.adversary import run as adversary
@@ -48,14 +48,14 @@ def hardened(tmp_path_factory):
     group = ProcessGroup(isolated_ros_env(DOMAIN_ID))
     out = {}
     try:
-        launcher = group.start("launch", [sys.executable, "-m", "roloma_planner.cli", "launch", "--headless",
+        launcher = group.start("launch", [sys.executable, "-m", "roloma_planner.cli.main", "launch", "--headless",
                                           "--record", str(bag)])
         assert group.wait_for_line(launcher, "system ready", 180), "\n".join(launcher.lines[-40:])
         out["adversary"] = adversary(DOMAIN_ID)
         out["time_limited"] = call_task("turn_wheel", rate_hz=RATE, execute=False, domain=DOMAIN_ID,
                                         params={"solver_options": {"max_wall_time": 0.3}})
         # the planner dies (SIGKILL) while it solves a request
-        pid = _pid_of("roloma_planner.ros.planner_node", DOMAIN_ID)
+        pid = _pid_of("roloma_planner.ros.nodes.planner", DOMAIN_ID)
         assert pid is not None
         th = threading.Thread(target=lambda: out.__setitem__("killed_request", call_task(
             "turn_wheel", objective="robust", rate_hz=RATE, wait=True, timeout=300, domain=DOMAIN_ID)))
@@ -73,7 +73,7 @@ def hardened(tmp_path_factory):
             time.sleep(0.1)
         out["restarted"] = n_ready() >= 2
         out["after"] = call_task("pull_lever", rate_hz=RATE, wait=True, timeout=300, domain=DOMAIN_ID)
-        out["new_pid"] = _pid_of("roloma_planner.ros.planner_node", DOMAIN_ID)
+        out["new_pid"] = _pid_of("roloma_planner.ros.nodes.planner", DOMAIN_ID)
         os.killpg(launcher.popen.pid, signal.SIGINT)
         assert launcher.popen.wait(60) == 0
         yield bag, out, launcher.lines

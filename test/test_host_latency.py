@@ -6,7 +6,7 @@ import time
 
 import pytest
 
-from roloma_planner.host_latency import Witness, WitnessLog, log_from_messages, machine_stalls, overlap
+from roloma_planner.system.host_latency import Witness, WitnessLog, log_from_messages, machine_stalls, overlap
 
 
 def _flat(intervals):

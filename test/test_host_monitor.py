@@ -29,9 +29,9 @@ def _messages(ctx, seconds: float) -> list[dict]:
 
 
 def test_host_monitor_publishes_windows_and_survives_its_witness(processes, rclpy_context):
-    from roloma_planner.host_latency import log_from_messages
+    from roloma_planner.system.host_latency import log_from_messages
 
-    mon = processes.start_python("host", "roloma_planner.ros.host_monitor")
+    mon = processes.start_python("host", "roloma_planner.ros.nodes.host_monitor")
     assert processes.wait_for_line(mon, "host monitor ready", 30), mon.lines
     msgs = _messages(rclpy_context, 3.0)
     assert len(msgs) >= 4, msgs                                # 2 Hz

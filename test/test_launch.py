@@ -7,7 +7,7 @@ from contextlib import redirect_stdout
 
 import pytest
 
-from roloma_planner.processes import ProcessGroup, isolated_ros_env
+from roloma_planner.system.processes import ProcessGroup, isolated_ros_env
 from roloma_planner.ros.launch import MAX_RESTARTS, RESTARTED_ENV, Member, Supervisor
 
 pytestmark = pytest.mark.timeout(120)

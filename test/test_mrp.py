@@ -4,7 +4,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from roloma_planner import mrp
+from roloma_planner.model import mrp
 
 
 def _random_quat(rng):

@@ -52,7 +52,7 @@ def _roundtrip_topic(node, ex, msg_type, name, msg, timeout=20.0):
 def test_task_request_roundtrip(echo_node):
     from roloma_msgs.srv import TaskRequest as Srv
     from roloma_msgs_py.convert import task_request_from_msg, task_request_to_msg, task_result_from_msg
-    from roloma_planner.types import Pose, TaskRequest
+    from roloma_planner.requests import Pose, TaskRequest
 
     node, ex = echo_node
     req = TaskRequest("turn_wheel", Pose([1.5, -0.25, 0.75], [0.0, 0.0, 0.70710678, 0.70710678]),
@@ -100,8 +100,8 @@ def test_suf_profile_and_reference_roundtrip(echo_node):
     from roloma_msgs.msg import JointReference, SolverProgress, SufProfile as SufMsg
     from roloma_msgs_py.convert import (joint_reference_from_msg, joint_reference_to_msg,
                                         suf_profile_from_msg, suf_profile_to_msg)
-    from roloma_planner.robot import load_robot
-    from roloma_planner.types import JointReferenceSample, SufProfile
+    from roloma_planner.model.robot import load_robot
+    from roloma_planner.requests import JointReferenceSample, SufProfile
 
     node, ex = echo_node
     rng = np.random.default_rng(3)

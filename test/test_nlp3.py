@@ -13,11 +13,11 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 import numpy as np  # noqa: E402
 import pytest  # noqa: E402
 
-from roloma_planner import experiments as ex  # noqa: E402
-from roloma_planner.robot import load_robot  # noqa: E402
-from roloma_planner.robustness import suf_profile  # noqa: E402
+from roloma_planner.cli.main import experiments as ex# noqa: E402
+from roloma_planner.model.robot import load_robot  # noqa: E402
+from roloma_planner.nlp.robustness import suf_profile  # noqa: E402
 from roloma_planner.trajectory import Trajectory  # noqa: E402
-from roloma_planner.verify import check_trajectory, frame_positions  # noqa: E402
+from roloma_planner.nlp.verify import check_trajectory, frame_positions  # noqa: E402
 
 pytestmark = pytest.mark.timeout(300)
 RATE_MANIP = 25.0     # Hz, wheel and lever (100 intervals over 4 s)
@@ -207,7 +207,7 @@ def test_raise_foot_and_pull_rope_schedules(robot):
 
 
 def test_cli_plan_robust_writes_npz(tmp_path, robot):
-    from roloma_planner.cli import main
+    from roloma_planner.cli.main import main
 
     out = tmp_path / "robust.npz"
     assert main(["plan", "reach_point", "--objective", "robust", "--rate", "10", "--quiet", "--out", str(out)]) == 0

@@ -29,7 +29,7 @@ def _alive(pid: int) -> bool:
 def test_children_get_sigterm_when_the_parent_is_killed():
     parent = subprocess.Popen([sys.executable, "-c", textwrap.dedent("""
         import sys, time
-        from roloma_planner.processes import ProcessGroup
+        from roloma_planner.system.processes import ProcessGroup
         g = ProcessGroup({"PATH": "/usr/bin:/bin"})
         p = g.start("sleeper", ["sleep", "120"])
         print(p.popen.pid, flush=True)
@@ -51,7 +51,7 @@ def test_children_get_sigterm_when_the_parent_is_killed():
 def test_realtime_children_gives_new_threads_fifo_and_restores_the_caller():
     out = _python("""
         import os, threading
-        from roloma_planner.processes import realtime_children
+        from roloma_planner.system.processes import realtime_children
         before = os.sched_getscheduler(0)
         seen = {}
         with realtime_children(1) as switched:
@@ -73,7 +73,7 @@ def test_realtime_off_switch_and_background_batch():
     out = _python("""
         import os
         os.environ["ROLOMA_REALTIME"] = "0"
-        from roloma_planner.processes import background, realtime
+        from roloma_planner.system.processes import background, realtime
         how = realtime(5)
         fifo = os.sched_getscheduler(0) == os.SCHED_FIFO
         batch = background("batch")

@@ -14,7 +14,7 @@ NODES = Path(__file__).parent / "ros_nodes"
 def _record(processes, out, seconds):
     talker = processes.start_python("talker", str(NODES / "talker.py"))
     assert processes.wait_for_line(talker, "talker ready", 30), talker.lines
-    rec = processes.start_python("recorder", "roloma_planner.ros.recorder", str(out))
+    rec = processes.start_python("recorder", "roloma_planner.ros.nodes.recorder", str(out))
     assert processes.wait_for_line(rec, "recording /talker/reference", 30), rec.lines
     time.sleep(seconds)
     return talker, rec

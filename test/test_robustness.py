@@ -6,11 +6,11 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from roloma_planner import robustness as R
-from roloma_planner.contacts import friction_pyramid
-from roloma_planner.robot import load_robot
+from roloma_planner.nlp import robustness as R
+from roloma_planner.model.contacts import friction_pyramid
+from roloma_planner.model.robot import load_robot
 from roloma_planner.trajectory import Trajectory
-from roloma_planner.transcription import static_torques_forces
+from roloma_planner.nlp.transcription import static_torques_forces
 
 N_DIRS = 500
 
@@ -244,7 +244,7 @@ def test_any_frame(robot, wheel, wheel_suf):
 
 # ---- command line -------------------------------------------------------------------------------------------
 def test_analyze_command(robot, wheel, wheel_suf, tmp_path, capsys):
-    from roloma_planner.cli import main
+    from roloma_planner.cli.main import main
 
     path = wheel.save(tmp_path / "wheel.npz")
     out_dir = tmp_path / "suf"

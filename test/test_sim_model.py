@@ -8,8 +8,8 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from roloma_planner.robot import load_robot
-from roloma_sim import convert as cv
+from roloma_planner.model.robot import load_robot
+from roloma_sim import pin_mujoco as cv
 from roloma_sim import meshes
 from roloma_sim.model import COLLISION_GROUP, VISUAL_GROUP, build_robot_spec, robot_map
 from roloma_sim.scene import Scene

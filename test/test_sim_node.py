@@ -17,7 +17,7 @@ def sim_node(processes, rclpy_context):
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
 
-    proc = processes.start_python("sim", "roloma_sim.node", "--ros-args", "-p", "task:=turn_wheel",
+    proc = processes.start_python("sim", "roloma_planner.ros.nodes.simulator", "--ros-args", "-p", "task:=turn_wheel",
                                   "-p", "realtime:=true", "-p", "mocap_rate_hz:=50.0")
     assert processes.wait_for_line(proc, "roloma_sim ready", 60), "\n".join(proc.lines)
     node = rclpy.create_node("roloma_sim_test", context=rclpy_context)
@@ -60,7 +60,7 @@ def test_sim_node_topics_references_and_mode(sim_node):
     from std_msgs.msg import String
     from std_srvs.srv import SetBool, Trigger
 
-    from roloma_planner.robot import load_robot
+    from roloma_planner.model.robot import load_robot
 
     node, ex, proc = sim_node
     robot = load_robot()

@@ -60,7 +60,7 @@ class Probe:
         return cond()
 
     def state(self):
-        from roloma_planner.types import Pose
+        from roloma_planner.requests import Pose
 
         p, o = self.odom.pose.pose.position, self.odom.pose.pose.orientation
         q = np.concatenate([[p.x, p.y, p.z, o.x, o.y, o.z, o.w], self.js[-1][1]])
@@ -75,9 +75,9 @@ class Probe:
 def _run(processes, ctx, rtf: float, traj_holder: dict) -> dict:
     from roloma_msgs_py.convert import trajectory_to_msg
 
-    sim = processes.start_python(f"sim{rtf}", "roloma_sim.node", "--ros-args", "-p", "realtime:=true",
+    sim = processes.start_python(f"sim{rtf}", "roloma_planner.ros.nodes.simulator", "--ros-args", "-p", "realtime:=true",
                                  "-p", f"real_time_factor:={rtf}")
-    streamer = processes.start_python(f"streamer{rtf}", "roloma_planner.ros.streamer", "--ros-args",
+    streamer = processes.start_python(f"streamer{rtf}", "roloma_planner.ros.nodes.streamer", "--ros-args",
                                       "-p", "use_sim_time:=true")
     assert processes.wait_for_line(sim, "roloma_sim ready", 60), sim.lines
     assert processes.wait_for_line(streamer, "streamer ready", 60), streamer.lines

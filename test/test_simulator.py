@@ -6,8 +6,8 @@ import math
 import numpy as np
 import pytest
 
-from roloma_planner.robot import load_robot
-from roloma_planner.types import JointReferenceSample
+from roloma_planner.model.robot import load_robot
+from roloma_planner.requests import JointReferenceSample
 from roloma_sim.simulator import Simulator, execute_trajectory
 
 pytestmark = pytest.mark.timeout(180)

@@ -18,7 +18,7 @@ DURATION = 2.0
 
 
 def _traj():
-    from roloma_planner.robot import load_robot
+    from roloma_planner.model.robot import load_robot
 
     robot = load_robot()
     n = int(DURATION * 20)
@@ -102,7 +102,7 @@ def test_stream_follows_the_sim_clock(processes, rclpy_context, rtf):
     from roloma_planner.config import load_config
 
     cfg = load_config("system")["planner"]
-    proc = processes.start_python("streamer", "roloma_planner.ros.streamer", "--ros-args", "-p", "use_sim_time:=true")
+    proc = processes.start_python("streamer", "roloma_planner.ros.nodes.streamer", "--ros-args", "-p", "use_sim_time:=true")
     assert processes.wait_for_line(proc, "streamer ready", 60), proc.lines
     sim = FakeSim(rclpy_context, rtf)
     try:

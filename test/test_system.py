@@ -24,7 +24,7 @@ SIM_RTFS = [1.0, 0.3]
 def system(tmp_path_factory, request):
     """The launched stack at the simulator pace `request.param`; yields (bag path, call results, launcher
     output); stops everything at the end."""
-    from roloma_planner.processes import ProcessGroup, isolated_ros_env
+    from roloma_planner.system.processes import ProcessGroup, isolated_ros_env
     from roloma_planner.ros.client import call_task
     from test.conftest import DOMAIN_ID
 
@@ -33,7 +33,7 @@ def system(tmp_path_factory, request):
     try:
         import sys
 
-        launcher = group.start("launch", [sys.executable, "-m", "roloma_planner.cli", "launch", "--headless",
+        launcher = group.start("launch", [sys.executable, "-m", "roloma_planner.cli.main", "launch", "--headless",
                                            "--record", str(bag), "--sim-rtf", str(request.param)])
         assert group.wait_for_line(launcher, "system ready", 180), "\n".join(launcher.lines[-40:])
         import threading
@@ -65,7 +65,7 @@ def _cli_call(task: str) -> dict:
     import subprocess
     import sys
 
-    p = subprocess.run([sys.executable, "-m", "roloma_planner.cli", "call", task, "--rate", str(RATE), "--wait",
+    p = subprocess.run([sys.executable, "-m", "roloma_planner.cli.main", "call", task, "--rate", str(RATE), "--wait",
                         "--timeout", "600"], capture_output=True, text=True, timeout=700)
     res = json.loads(p.stdout.strip().splitlines()[-1])
     res.update(exit_code=p.returncode, said=(p.stderr.strip().splitlines() or [""])[-1])
@@ -112,7 +112,7 @@ class PlannerStateWatch:
 
 
 def _bad_inputs(call_task, domain):
-    from roloma_planner.types import Pose
+    from roloma_planner.requests import Pose
 
     out = {}
     out["nan"] = call_task("turn_wheel", Pose([math.nan, 0.0, 0.7]), rate_hz=RATE, domain=domain)
@@ -227,11 +227,11 @@ def test_replay_reproduces_the_recorded_references(system, processes, tmp_path):
     """`roloma replay --topics /roloma/reference` republishes exactly what was recorded."""
     bag, _, _ = system
     out = tmp_path / "replayed"
-    rec = processes.start_python("recorder2", "roloma_planner.ros.recorder", str(out))
+    rec = processes.start_python("recorder2", "roloma_planner.ros.nodes.recorder", str(out))
     assert processes.wait_for_line(rec, "recording to", 30)
     import sys
 
-    rep = processes.start("replay", [sys.executable, "-m", "roloma_planner.cli", "replay", str(bag),
+    rep = processes.start("replay", [sys.executable, "-m", "roloma_planner.cli.main", "replay", str(bag),
                                       "--topics", "/roloma/reference", "--rate", "4"])
     assert rep.popen.wait(120) == 0, rep.lines
     time.sleep(1.0)

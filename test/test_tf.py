@@ -16,13 +16,13 @@ pytestmark = [pytest.mark.ros, pytest.mark.timeout(120)]
 
 
 def test_tf_tree_resolves_from_a_recording(processes, tmp_path):
-    from roloma_planner.robot import load_robot
+    from roloma_planner.model.robot import load_robot
     from roloma_planner.ros.bag import read_messages
 
     bag = tmp_path / "bag"
-    rec = processes.start_python("recorder", "roloma_planner.ros.recorder", str(bag))
+    rec = processes.start_python("recorder", "roloma_planner.ros.nodes.recorder", str(bag))
     assert processes.wait_for_line(rec, "recording to", 30)
-    sim = processes.start_python("sim", "roloma_sim.node", "--ros-args", "-p", "realtime:=true")
+    sim = processes.start_python("sim", "roloma_planner.ros.nodes.simulator", "--ros-args", "-p", "realtime:=true")
     assert processes.wait_for_line(sim, "roloma_sim ready", 60), sim.lines
     deadline = time.monotonic() + 30
     while time.monotonic() < deadline and not all(any(f"recording {t} " in ln for ln in rec.lines)

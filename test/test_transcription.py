@@ -5,14 +5,14 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from roloma_planner.contacts import ContactSchedule
+from roloma_planner.model.contacts import ContactSchedule
 from roloma_planner.planner import plan
-from roloma_planner.robot import load_robot
+from roloma_planner.model.robot import load_robot
 from roloma_planner.tasks import UnreachableTarget, get_task
 from roloma_planner.trajectory import Trajectory
-from roloma_planner.transcription import EndEffectorTarget, PlanningError, Problem, solve
-from roloma_planner.types import Pose
-from roloma_planner.verify import check_trajectory, frame_positions
+from roloma_planner.nlp.transcription import EndEffectorTarget, PlanningError, Problem, solve
+from roloma_planner.requests import Pose
+from roloma_planner.nlp.verify import check_trajectory, frame_positions
 
 pytestmark = pytest.mark.timeout(300)
 RATE = 25.0     # Hz: 100 intervals over the 4 s tasks keeps the suite fast

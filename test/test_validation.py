@@ -45,7 +45,7 @@ def test_params_typed_by_their_defaults():
 
 
 def test_every_task_refuses_null_nan_and_sizes():
-    from roloma_planner.robot import load_robot
+    from roloma_planner.model.robot import load_robot
 
     robot = load_robot()
     for task in ("turn_wheel", "pull_lever"):

@@ -5,14 +5,14 @@ import json
 import sys
 import time
 
-from ..config import load_config
-from ..processes import isolated_ros_env
+from roloma_planner.config import load_config
+from roloma_planner.system.processes import isolated_ros_env
 
 
 def _init(domain: int | None):
     import rclpy
 
-    from .launch import system_domain
+    from roloma_planner.ros.launch import system_domain
 
     ctx = rclpy.Context()
     rclpy.init(context=ctx, domain_id=system_domain() if domain is None else domain)
@@ -39,8 +39,8 @@ def call_task(task: str, target=None, objective: str = "baseline", execute: bool
 
     from roloma_msgs_py.convert import task_request_to_msg, task_result_from_msg
 
-    from .qos import LATCHED, LATCHED_OUTCOMES
-    from roloma_planner.types import TaskRequest
+    from roloma_planner.ros.qos import LATCHED, LATCHED_OUTCOMES
+    from roloma_planner.requests import TaskRequest
 
     cfg = load_config("system")
     node = rclpy.create_node("roloma_call", context=ctx)
@@ -120,7 +120,7 @@ def call_task(task: str, target=None, objective: str = "baseline", execute: bool
 
 def parse_joy_script(script: str, axes_cfg: dict | None = None) -> list[tuple[dict, float]]:
     """'vx=0.5,yaw_rate=0:2.0;vx=0:1' -> [({axis: value}, seconds), ...]; UsageError if malformed."""
-    from ..cli_args import UsageError
+    from roloma_planner.cli.args import UsageError
 
     axes_cfg = axes_cfg if axes_cfg is not None else load_config("controller")["joystick"]["axes"]
     steps = []

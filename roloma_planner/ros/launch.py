@@ -21,8 +21,8 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from ..config import load_config
-from ..processes import ManagedProcess, ProcessGroup, isolated_ros_env
+from roloma_planner.config import load_config
+from roloma_planner.system.processes import ManagedProcess, ProcessGroup, isolated_ros_env
 
 RECORDER_READY_S = 30.0   # [s] wait at most this long for the recorder to subscribe to the state topics
 STREAMER_DDS_ENV = {"RMW_FASTRTPS_PUBLICATION_MODE": "ASYNCHRONOUS"}
@@ -107,18 +107,18 @@ class Supervisor:
 def _members(cfg: dict, config: str, record: str | None, rtf: float, sim_args) -> list[Member]:
     ms = []
     if record:
-        ms.append(Member("recorder", "roloma_planner.ros.recorder", (str(record),), "recording to", False))
+        ms.append(Member("recorder", "roloma_planner.ros.nodes.recorder", (str(record),), "recording to", False))
     if cfg.get("host_monitor", {}).get("enabled", True):
-        ms.append(Member("host", "roloma_planner.ros.host_monitor", ("--ros-args", "-p", f"config:={config}"),
+        ms.append(Member("host", "roloma_planner.ros.nodes.host_monitor", ("--ros-args", "-p", f"config:={config}"),
                          "host monitor ready", True))
-    ms.append(Member("sim", "roloma_sim.node", ("--ros-args", "-p", "realtime:=true", "-p",
+    ms.append(Member("sim", "roloma_planner.ros.nodes.simulator", ("--ros-args", "-p", "realtime:=true", "-p",
                                                 f"real_time_factor:={rtf}", *sim_args), "ready", False))
     # every node on the simulator's clock (/clock): stamps and waits are in simulated time. The streamer's
     # DDS writes are asynchronous: publish() hands the sample to FastDDS's sender thread and returns.
-    ms.append(Member("streamer", "roloma_planner.ros.streamer", ("--ros-args", "-p", f"config:={config}",
+    ms.append(Member("streamer", "roloma_planner.ros.nodes.streamer", ("--ros-args", "-p", f"config:={config}",
                                                                  "-p", "use_sim_time:=true"),
                      "streamer ready", True, dict(STREAMER_DDS_ENV)))
-    ms.append(Member("planner", "roloma_planner.ros.planner_node", ("--ros-args", "-p", f"config:={config}",
+    ms.append(Member("planner", "roloma_planner.ros.nodes.planner", ("--ros-args", "-p", f"config:={config}",
                                                                     "-p", "use_sim_time:=true"),
                      "planner ready", True))
     return ms

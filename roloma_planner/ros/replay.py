@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .bag import read_messages, recover
+from roloma_planner.ros.bag import read_messages, recover
 
 
 def _usable(log: Path) -> Path:
@@ -33,9 +33,9 @@ def republish(log: Path, rate: float = 1.0, topics: list[str] | None = None, dom
     """Publish every recorded message again with the recorded inter-message timing / rate."""
     from rosbags.highlevel import AnyReader
 
-    from .bag import typestore
-    from .client import _init
-    from .recorder import _msg_class
+    from roloma_planner.ros.bag import typestore
+    from roloma_planner.ros.client import _init
+    from roloma_planner.ros.nodes.recorder import _msg_class
 
     rclpy, ctx = _init(domain)
     node = rclpy.create_node("roloma_replay", context=ctx)
@@ -91,7 +91,7 @@ def motion_windows(log: Path, margin: float = 1.0) -> list[tuple[int, int]]:
 def _robot_states(log: Path, fps: float, windows: list[tuple[int, int]] | None = None):
     """(times [s], q (S, 25), prop angles per sample) sampled at fps from joint states + odometry,
     only inside `windows` (log times, ns) when given."""
-    from roloma_planner.robot import load_robot
+    from roloma_planner.model.robot import load_robot
 
     robot = load_robot()
     js, od, props = [], [], []
@@ -228,8 +228,8 @@ def analyze(log: Path, out: Path) -> dict:
     import matplotlib.pyplot as plt
 
     from roloma_msgs_py.convert import trajectory_from_msg
-    from roloma_planner.robot import load_robot
-    from roloma_planner.robustness import suf_profile
+    from roloma_planner.model.robot import load_robot
+    from roloma_planner.nlp.robustness import suf_profile
 
     robot = load_robot()
     refs, js, modes, sufs, plans = [], [], [], [], []

@@ -72,7 +72,7 @@ def run_node(factory: Callable[[], "rclpy.node.Node"], argv: list[str] | None = 
     """Create the node with `factory()` after rclpy.init (ROS args from argv / sys.argv), spin it with
     `executor()`, and always call `on_stop(node)` then destroy it. Returns `on_stop`'s int result or 0.
     `realtime_dds`: DDS's threads run SCHED_FIFO 1 (`processes.realtime_children`), the node's own do not."""
-    from roloma_planner.processes import realtime_children
+    from roloma_planner.system.processes import realtime_children
 
     node = None
     code = 0

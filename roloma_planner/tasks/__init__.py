@@ -5,13 +5,13 @@ A task turns a target pose (or its default relative to the robot) and parameters
 """
 from __future__ import annotations
 
-from ..transcription import PlanningError
-from .base import Task, UnreachableTarget
-from .pull_lever import PullLever
-from .pull_rope import PullRope
-from .raise_foot import RaiseFoot
-from .reach_point import ReachPoint
-from .turn_wheel import TurnWheel
+from roloma_planner.nlp.transcription import PlanningError
+from roloma_planner.tasks.base import Task, UnreachableTarget
+from roloma_planner.tasks.pull_lever import PullLever
+from roloma_planner.tasks.pull_rope import PullRope
+from roloma_planner.tasks.raise_foot import RaiseFoot
+from roloma_planner.tasks.reach_point import ReachPoint
+from roloma_planner.tasks.turn_wheel import TurnWheel
 
 TASKS: dict[str, type[Task]] = {"turn_wheel": TurnWheel, "pull_lever": PullLever, "reach_point": ReachPoint,
                                 "raise_foot": RaiseFoot, "pull_rope": PullRope}

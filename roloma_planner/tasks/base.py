@@ -7,11 +7,11 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
-from ..config import load_config
-from ..contacts import ContactSchedule
-from ..robot import RobotDescription
-from ..transcription import EndEffectorTarget, PlanningError, Problem
-from ..types import Pose
+from roloma_planner.config import load_config
+from roloma_planner.model.contacts import ContactSchedule
+from roloma_planner.model.robot import RobotDescription
+from roloma_planner.nlp.transcription import EndEffectorTarget, PlanningError, Problem
+from roloma_planner.requests import Pose
 
 
 class UnreachableTarget(PlanningError):
@@ -50,7 +50,7 @@ class Task:
     def resolve_params(self, overrides: dict | None) -> dict:
         """The YAML defaults overridden by `overrides`, each value checked against its default's type
         (`roloma_planner.validation.check_params`: names the field, refuses null, NaN, wrong types)."""
-        from ..validation import check_params
+        from roloma_planner.validation import check_params
 
         return check_params(self.defaults(), overrides, self.nullable_params)
 
@@ -75,12 +75,12 @@ class Task:
     def execution(self, params: dict):
         """What execution needs (`roloma_planner.execution.ExecutionSpec`): the prop, the grasp, the
         prop motion the plan expects. Default: no prop."""
-        from ..execution import ExecutionSpec
+        from roloma_planner.execution import ExecutionSpec
 
         return ExecutionSpec()
 
     def validate_params(self, params: dict) -> None:
-        from ..validation import ValidationError, check_problem_size
+        from roloma_planner.validation import ValidationError, check_problem_size
 
         for key in ("duration", "rate_hz", "reach_time", "hold_time"):
             if not (isinstance(params[key], (int, float)) and math.isfinite(params[key])):

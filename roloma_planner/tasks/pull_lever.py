@@ -5,7 +5,7 @@ import math
 
 import numpy as np
 
-from .base import Task, TaskContext
+from roloma_planner.tasks.base import Task, TaskContext
 
 
 class PullLever(Task):
@@ -14,7 +14,7 @@ class PullLever(Task):
 
     def execution(self, params: dict):
         """Grasp the lever at the end of the reach phase; the plan turns its hinge by this much [rad]."""
-        from ..execution import ExecutionSpec
+        from roloma_planner.execution import ExecutionSpec
 
         return ExecutionSpec(prop="lever", prop_joint="lever_hinge", grasp=True,
                              grasp_at_s=float(params["reach_time"]),
@@ -22,7 +22,7 @@ class PullLever(Task):
 
     def validate_params(self, params: dict) -> None:
         super().validate_params(params)
-        from ..transcription import PlanningError
+        from roloma_planner.nlp.transcription import PlanningError
         if not 0.05 <= float(params["length"]) <= 1.5:
             raise PlanningError(f"lever length {params['length']} m outside 0.05..1.5 m")
 

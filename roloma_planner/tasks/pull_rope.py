@@ -12,11 +12,11 @@ import math
 import numpy as np
 import pinocchio as pin
 
-from ..contacts import ContactSchedule
-from ..robot import RobotDescription
-from ..transcription import PlanningError, Problem
-from ..types import Pose
-from .base import Task, TaskContext
+from roloma_planner.model.contacts import ContactSchedule
+from roloma_planner.model.robot import RobotDescription
+from roloma_planner.nlp.transcription import PlanningError, Problem
+from roloma_planner.requests import Pose
+from roloma_planner.tasks.base import Task, TaskContext
 
 LEGS = ("LF", "LH", "RF", "RH")
 

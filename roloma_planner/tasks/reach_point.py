@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .base import Task, TaskContext
+from roloma_planner.tasks.base import Task, TaskContext
 
 
 class ReachPoint(Task):

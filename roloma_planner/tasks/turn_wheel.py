@@ -5,7 +5,7 @@ import math
 
 import numpy as np
 
-from .base import Task, TaskContext
+from roloma_planner.tasks.base import Task, TaskContext
 
 
 class TurnWheel(Task):
@@ -13,7 +13,7 @@ class TurnWheel(Task):
 
     def execution(self, params: dict):
         """Grasp the wheel at the end of the reach phase; the plan turns its hinge by this much [rad]."""
-        from ..execution import ExecutionSpec
+        from roloma_planner.execution import ExecutionSpec
 
         return ExecutionSpec(prop="wheel", prop_joint="wheel_hinge", grasp=True,
                              grasp_at_s=float(params["reach_time"]),
@@ -22,7 +22,7 @@ class TurnWheel(Task):
 
     def validate_params(self, params: dict) -> None:
         super().validate_params(params)
-        from ..transcription import PlanningError
+        from roloma_planner.nlp.transcription import PlanningError
         if not 0.02 <= float(params["radius"]) <= 1.0:
             raise PlanningError(f"wheel radius {params['radius']} m outside 0.02..1 m")
 

@@ -9,12 +9,12 @@ import argparse
 import importlib
 import sys
 
-from roloma_planner.cli_args import UsageError, parse_floats, parse_json_object, parse_pose  # noqa: F401
+from roloma_planner.cli.args import UsageError, parse_floats, parse_json_object, parse_pose  # noqa: F401
 
 # Modules that add their own subcommands: each has `register(subparsers)` and imports its heavy
 # dependencies inside the handlers (so `roloma --help` stays fast).
-COMMAND_MODULES = ("roloma_planner.analysis_commands", "roloma_sim.commands", "roloma_planner.ros.commands",
-                   "roloma_planner.reproduce")
+COMMAND_MODULES = ("roloma_planner.cli.analysis", "roloma_planner.cli.sim_commands", "roloma_planner.cli.ros_commands",
+                   "roloma_planner.cli.reproduce")
 
 
 def _cmd_prepare(args: argparse.Namespace) -> int:
@@ -22,8 +22,8 @@ def _cmd_prepare(args: argparse.Namespace) -> int:
     import time
 
     from roloma_planner.config import cache_dir
-    from roloma_planner.robot import load_robot
-    from roloma_planner.transcription import kernels_for
+    from roloma_planner.model.robot import load_robot
+    from roloma_planner.nlp.transcription import kernels_for
     from roloma_sim.meshes import ensure_meshes
 
     meshes = ensure_meshes()
@@ -32,7 +32,7 @@ def _cmd_prepare(args: argparse.Namespace) -> int:
     robot = load_robot()
     kernels_for(robot, robot.ee_frame)
     print(f"[prepare] NLP kernels ready in {cache_dir() / 'codegen'} ({time.perf_counter() - t0:.1f} s)")
-    from roloma_planner.host_latency import witness_binary
+    from roloma_planner.system.host_latency import witness_binary
 
     print(f"[prepare] host latency witness ready: {witness_binary()}")
     return 0
@@ -41,7 +41,7 @@ def _cmd_prepare(args: argparse.Namespace) -> int:
 def _cmd_render(args: argparse.Namespace) -> int:
     import numpy as np
 
-    from roloma_planner.robot import load_robot
+    from roloma_planner.model.robot import load_robot
     from roloma_sim.render import render_png
 
     robot = load_robot()
@@ -52,7 +52,7 @@ def _cmd_render(args: argparse.Namespace) -> int:
 
 
 def _cmd_model(args: argparse.Namespace) -> int:
-    from roloma_planner.robot import load_robot
+    from roloma_planner.model.robot import load_robot
     from roloma_sim.scene import Scene
 
     scene = Scene(load_robot())
@@ -65,9 +65,9 @@ def _cmd_plan(args: argparse.Namespace) -> int:
     import math
 
     from roloma_planner.planner import plan
-    from roloma_planner.robot import load_robot
-    from roloma_planner.transcription import PlanningError, print_progress
-    from roloma_planner.verify import check_trajectory
+    from roloma_planner.model.robot import load_robot
+    from roloma_planner.nlp.transcription import PlanningError, print_progress
+    from roloma_planner.nlp.verify import check_trajectory
 
     robot = load_robot()
     params = parse_json_object(args.params)
@@ -101,7 +101,7 @@ def _cmd_plan(args: argparse.Namespace) -> int:
 
 
 def _cmd_demo(args: argparse.Namespace) -> int:
-    from roloma_planner.demo import run_demo
+    from roloma_planner.cli.demo import run_demo
 
     return run_demo(args.out, sim_rtf=args.sim_rtf)
 

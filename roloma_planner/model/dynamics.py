@@ -4,7 +4,7 @@ The tree (parents, joint placements, joint axes, link inertias, armature, frames
 the `pinocchio.Model`; the algorithms are re-implemented with CasADi SX so that the planner gets exact
 symbolic expressions and derivatives (the pip `pin` wheel has no `pinocchio.casadi`).
 
-Conventions (see `roloma_planner.mrp`):
+Conventions (see `roloma_planner.model.mrp`):
 - x_q (nx = nq − 1 = 24): [r (3, world, m), MRP σ (3, body -> world), joint angles (rad), Pinocchio order].
 - v (nv = 24): base linear and angular velocity in the BODY frame (m/s, rad/s), then joint rates (rad/s).
   v̇ (24) likewise (m/s², rad/s²).
@@ -27,7 +27,7 @@ import casadi as ca
 import numpy as np
 import pinocchio as pin
 
-from . import mrp
+from roloma_planner.model import mrp
 
 __all__ = ["SymbolicDynamics"]
 

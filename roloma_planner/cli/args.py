@@ -1,6 +1,6 @@
 """Command-line argument parsing shared by every `roloma` subcommand (no heavy imports).
 
-Bad input raises `UsageError`; `roloma_planner.cli.main` prints it as one line and exits with code 2.
+Bad input raises `UsageError`; `roloma_planner.cli.main.main` prints it as one line and exits with code 2.
 """
 from __future__ import annotations
 
@@ -53,7 +53,7 @@ def parse_pose(text: str | None):
     """'x,y,z[,qx,qy,qz,qw]' -> Pose (world frame), or None."""
     if text is None:
         return None
-    from roloma_planner.types import Pose
+    from roloma_planner.requests import Pose
 
     vals = parse_floats(text, "--target", (3, 7))
     return Pose(vals[:3], vals[3:] if len(vals) == 7 else [0.0, 0.0, 0.0, 1.0])

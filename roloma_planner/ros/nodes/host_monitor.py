@@ -1,8 +1,8 @@
 """The host monitor: records when the machine itself could not run anything.
 
-    python -m roloma_planner.ros.host_monitor
+    python -m roloma_planner.ros.nodes.host_monitor
 
-A process of its own (started by `roloma launch`) around `roloma_planner.host_latency.Witness`. Every
+A process of its own (started by `roloma launch`) around `roloma_planner.system.host_latency.Witness`. Every
 0.5 s it publishes std_msgs/String JSON on /roloma/host/latency:
 
     {"scheduling": "SCHED_FIFO 99", "cpus": 2, "period_us": 250, "threshold_us": 500,
@@ -20,11 +20,11 @@ import json
 import threading
 
 import rclpy
-from .runtime import GuardedNode
+from roloma_planner.ros.runtime import GuardedNode
 from std_msgs.msg import String
 
 from roloma_planner.config import load_config
-from roloma_planner.host_latency import PERIOD_US, THRESHOLD_US, Witness, machine_stalls
+from roloma_planner.system.host_latency import PERIOD_US, THRESHOLD_US, Witness, machine_stalls
 
 PUBLISH_PERIOD_S = 0.5
 WARN_STALL_S = 0.005
@@ -78,7 +78,7 @@ class HostMonitor(GuardedNode):
 
 
 def main(argv: list[str] | None = None) -> int:
-    from .runtime import run_node
+    from roloma_planner.ros.runtime import run_node
 
     return run_node(HostMonitor, argv, on_stop=lambda n: n.witness.stop())
 

@@ -1,7 +1,7 @@
 """The planner node: task services that plan (and execute) whole-body motions. A thin rclpy adapter
 over `roloma_planner.planner` — all planning logic lives in the ROS-free core.
 
-    python -m roloma_planner.ros.planner_node [--ros-args -p config:=system]
+    python -m roloma_planner.ros.nodes.planner [--ros-args -p config:=system]
 
 Services (names from config/system.yaml):
   /roloma/<task>     roloma_msgs/TaskRequest   one per task (turn_wheel, pull_lever, reach_point, ...)
@@ -35,8 +35,8 @@ from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Odometry
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
 from rclpy.executors import MultiThreadedExecutor, SingleThreadedExecutor
-from .qos import LATCHED, LATCHED_OUTCOMES
-from .runtime import GuardedNode
+from roloma_planner.ros.qos import LATCHED, LATCHED_OUTCOMES
+from roloma_planner.ros.runtime import GuardedNode
 from roloma_msgs.msg import SolverProgress, SufProfile, WholeBodyTrajectory
 from roloma_msgs.srv import AnalyzeTrajectory, TaskRequest
 from sensor_msgs.msg import JointState
@@ -48,11 +48,11 @@ from roloma_msgs_py.convert import (suf_profile_to_msg, task_request_from_msg, t
                                     time_to_msg, trajectory_to_msg)
 from roloma_planner.config import load_config
 from roloma_planner.planner import plan
-from roloma_planner.robot import load_robot
+from roloma_planner.model.robot import load_robot
 from roloma_planner.tasks import TASKS
 from roloma_planner.trajectory import Trajectory
-from roloma_planner.transcription import PlanningError
-from roloma_planner.types import Pose, TaskResult
+from roloma_planner.nlp.transcription import PlanningError
+from roloma_planner.requests import Pose, TaskResult
 from roloma_planner.validation import ValidationError, check_solver_options, check_string, load_trajectory_checked
 
 def rss_mb() -> float:
@@ -374,8 +374,8 @@ class PlannerNode(GuardedNode):
 
     def _publish_plan(self, traj: Trajectory, tid: str) -> tuple[float, float]:
         """Latched JointTrajectory, SUF profile and SUF spheres; returns (SUF min, mean) [N]."""
-        from roloma_planner.robustness import suf_profile
-        from roloma_planner.verify import frame_positions
+        from roloma_planner.nlp.robustness import suf_profile
+        from roloma_planner.nlp.verify import frame_positions
 
         jt = JointTrajectory(joint_names=list(self.robot.joint_names))
         jt.header.stamp = self.get_clock().now().to_msg()
@@ -411,7 +411,7 @@ class PlannerNode(GuardedNode):
         return prof.suf_min, prof.suf_mean
 
     def _on_analyze(self, req, res):
-        from roloma_planner.robustness import leg_fault_profiles, suf_profile
+        from roloma_planner.nlp.robustness import leg_fault_profiles, suf_profile
 
         try:
             check_string("trajectory_path", req.trajectory_path, "max_path_chars")
@@ -511,9 +511,9 @@ class PlannerNode(GuardedNode):
 
 
 def main(argv: list[str] | None = None) -> int:
-    from roloma_planner.processes import background
+    from roloma_planner.system.processes import background
 
-    from .runtime import run_node
+    from roloma_planner.ros.runtime import run_node
 
     # solves yield to the simulator, streamer and recorder: SCHED_BATCH at nice 19 (measured: the simulator held
     # 0.93x real time during NLP 3 solves at nice 0, see `roloma bench pace`)

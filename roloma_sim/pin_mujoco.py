@@ -1,6 +1,6 @@
 """State conversions between Pinocchio (roloma's convention) and MuJoCo for a free-floating robot.
 
-Pinocchio (see roloma_planner.robot):
+Pinocchio (see roloma_planner.model.robot):
   q = [p (3, world, m), quat (x, y, z, w) body->world, joints (n, rad)]
   v = [v_lin (3, base frame, m/s), omega (3, base frame, rad/s), joint rates (n)]
   a = dv/dt of the same components (spatial acceleration of the base, base frame)

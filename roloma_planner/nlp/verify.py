@@ -6,9 +6,9 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
-from .contacts import friction_pyramid
-from .robot import RobotDescription
-from .trajectory import Trajectory
+from roloma_planner.model.contacts import friction_pyramid
+from roloma_planner.model.robot import RobotDescription
+from roloma_planner.trajectory import Trajectory
 
 
 def eom_residuals(robot: RobotDescription, traj: Trajectory) -> np.ndarray:

@@ -51,7 +51,7 @@ def _cmd_analyze(args: argparse.Namespace) -> int:
     if not path.is_file():
         return _err(f"{path}: not a file")
 
-    from roloma_planner.robot import load_robot
+    from roloma_planner.model.robot import load_robot
     from roloma_planner.trajectory import Trajectory
 
     import zipfile
@@ -72,7 +72,7 @@ def _cmd_analyze(args: argparse.Namespace) -> int:
     except ValueError as e:
         return _err(str(e))
 
-    from roloma_planner.robustness import leg_fault_profiles, suf_profile
+    from roloma_planner.nlp.robustness import leg_fault_profiles, suf_profile
 
     M = traj.t.shape[0]
     progress(f"{path}: {M} mesh points over {traj.duration:.2f} s, disturbance at '{frame}', "

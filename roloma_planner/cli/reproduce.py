@@ -62,8 +62,8 @@ def _print(msg: str) -> None:
 # ---- running --------------------------------------------------------------------------------------------
 def run_experiments(rate: float, which=EXPERIMENTS, progress=None) -> dict:
     """{name: Experiment or list of them (wheel_lever: [wheel, lever]) or the error text}."""
-    from . import experiments as ex
-    from .robot import load_robot
+    from roloma_planner.cli.main import experiments as ex
+    from roloma_planner.model.robot import load_robot
 
     robot = load_robot()
     calls = {

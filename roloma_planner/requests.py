@@ -54,7 +54,7 @@ class TaskRequest:
             reason = self.target.validate()
             if reason:
                 return reason
-        from .validation import LIMITS
+        from roloma_planner.validation import LIMITS
 
         for name in ("duration", "rate_hz"):
             if not math.isfinite(getattr(self, name)):

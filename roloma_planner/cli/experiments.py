@@ -1,7 +1,7 @@
 """The paper's experiments as functions that return data (no files, no plots: see `reproduce`).
 
-    from roloma_planner import experiments as ex
-    e = ex.wheel_lever("turn_wheel", rate_hz=25.0)
+    from roloma_planner.cli.main import experiments as ex
+    e= ex.wheel_lever("turn_wheel", rate_hz=25.0)
     e.metrics["increase_pct"], e.runs["baseline"].suf.suf, e.runs["proposed"].checks
 
 Every experiment solves its problems, analyses every resulting trajectory independently (the SUF with
@@ -26,12 +26,12 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .planner import solve_robust
-from .robot import RobotDescription, load_robot
-from .robustness import SufResult, suf_profile
-from .trajectory import Trajectory
-from .transcription import Problem, SolveResult, solve
-from .verify import check_trajectory
+from roloma_planner.planner import solve_robust
+from roloma_planner.model.robot import RobotDescription, load_robot
+from roloma_planner.nlp.robustness import SufResult, suf_profile
+from roloma_planner.trajectory import Trajectory
+from roloma_planner.nlp.transcription import Problem, SolveResult, solve
+from roloma_planner.nlp.verify import check_trajectory
 
 # Ferrolho et al. 2023: what the paper reports for each experiment (N unless stated).
 PAPER = {
@@ -180,17 +180,17 @@ def comparison_metrics(base: np.ndarray, prop: np.ndarray, tol: float = 1e-6) ->
 
 def _task(name: str):
     """Task instance by name; the new tasks need not be registered in `tasks.TASKS`."""
-    from .tasks import TASKS
+    from roloma_planner.tasks import TASKS
 
     if name in TASKS:
         return TASKS[name]()
     if name == "raise_foot":
-        from .tasks.raise_foot import RaiseFoot
+        from roloma_planner.tasks.raise_foot import RaiseFoot
         return RaiseFoot()
     if name == "pull_rope":
-        from .tasks.pull_rope import PullRope
+        from roloma_planner.tasks.pull_rope import PullRope
         return PullRope()
-    from .tasks import get_task
+    from roloma_planner.tasks import get_task
     return get_task(name)
 
 

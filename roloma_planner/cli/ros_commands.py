@@ -4,12 +4,12 @@ from __future__ import annotations
 import json
 import sys
 
-from ..cli_args import UsageError, parse_json_object, parse_pose, positive_float
+from roloma_planner.cli.args import UsageError, parse_json_object, parse_pose, positive_float
 
 
 def _launch(args) -> int:
-    from ..config import load_config
-    from .launch import launch
+    from roloma_planner.config import load_config
+    from roloma_planner.ros.launch import launch
 
     try:
         load_config(args.config)
@@ -19,8 +19,8 @@ def _launch(args) -> int:
 
 
 def _call(args) -> int:
-    from ..tasks import TASKS
-    from .client import call_task
+    from roloma_planner.tasks import TASKS
+    from roloma_planner.ros.client import call_task
 
     if args.task not in TASKS:
         raise UsageError(f"unknown task '{args.task}' (available: {', '.join(sorted(TASKS))})")
@@ -40,7 +40,7 @@ def _call(args) -> int:
 
 
 def _joy(args) -> int:
-    from .client import joy, parse_joy_script
+    from roloma_planner.ros.client import joy, parse_joy_script
 
     if args.script:
         parse_joy_script(args.script)          # bad scripts are refused before anything is published
@@ -48,7 +48,7 @@ def _joy(args) -> int:
 
 
 def _replay(args) -> int:
-    from .replay import main as replay_main
+    from roloma_planner.ros.replay import main as replay_main
 
     return replay_main(args)
 

@@ -25,9 +25,9 @@ from pathlib import Path
 
 def run_demo(out: str | Path = "out", objective_wheel: str = "robust", objective_lever: str = "baseline",
              sim_rtf: float | None = None) -> int:
-    from .processes import ProcessGroup, isolated_ros_env
-    from .ros.client import call_task
-    from .ros.launch import system_domain
+    from roloma_planner.system.processes import ProcessGroup, isolated_ros_env
+    from roloma_planner.ros.client import call_task
+    from roloma_planner.ros.launch import system_domain
 
     out = Path(out)
     bag = out / "bag"
@@ -42,7 +42,7 @@ def run_demo(out: str | Path = "out", objective_wheel: str = "robust", objective
     summary: dict = {"domain": domain}
     t0 = time.perf_counter()
     try:
-        argv = [sys.executable, "-m", "roloma_planner.cli", "launch", "--headless", "--record", str(bag)]
+        argv = [sys.executable, "-m", "roloma_planner.cli.main", "launch", "--headless", "--record", str(bag)]
         launcher = group.start("launch", argv + (["--sim-rtf", str(sim_rtf)] if sim_rtf else []))
         if not group.wait_for_line(launcher, "system ready", 300):
             print("[demo] the system did not start", file=sys.stderr)
@@ -59,7 +59,7 @@ def run_demo(out: str | Path = "out", objective_wheel: str = "robust", objective
     if not (bag / "metadata.yaml").is_file():
         print("[demo] no recording was written", file=sys.stderr)
         return 1
-    from .ros.replay import analyze, render
+    from roloma_planner.ros.replay import analyze, render
 
     summary["outcomes"] = recorded_outcomes(bag)
     summary["report"] = analyze(bag, out / "report.png")
@@ -105,7 +105,7 @@ def _describe(o: dict) -> str:
 def recorded_outcomes(bag: Path) -> dict:
     """trajectory id -> the judged task outcome recorded on /roloma/task_outcome, with the prop angles'
     range over the task from the recorded /roloma/prop_joints as an independent cross-check."""
-    from .ros.bag import read_messages
+    from roloma_planner.ros.bag import read_messages
 
     outcomes = {}
     props = []
@@ -126,8 +126,8 @@ def recorded_outcomes(bag: Path) -> dict:
 
 def _plot_recorded_suf(bag: Path, path: Path) -> None:
     """SUF over time of every planned trajectory, from the recorded SufProfile messages."""
-    from .plots import plot_suf
-    from .ros.bag import read_messages
+    from roloma_planner.plots import plot_suf
+    from roloma_planner.ros.bag import read_messages
 
     profiles = {}
     plans = {m.trajectory_id: m.task for _, _, m in read_messages(bag, ["/roloma/planned_whole_body"])}

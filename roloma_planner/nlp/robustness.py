@@ -40,10 +40,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .contacts import friction_pyramid
-from .robot import RobotDescription
-from .trajectory import Trajectory
-from .types import SufProfile
+from roloma_planner.model.contacts import friction_pyramid
+from roloma_planner.model.robot import RobotDescription
+from roloma_planner.trajectory import Trajectory
+from roloma_planner.requests import SufProfile
 
 NFACE = 5                    # pyramid rows per foot: 4 faces + the normal row
 NEQ = 18                     # eq. 18: 6 base rows x 3 force directions

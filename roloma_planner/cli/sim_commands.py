@@ -1,4 +1,4 @@
-"""`roloma` subcommands of the simulator: sim-run, push-test, sim-node (registered by roloma_planner.cli).
+"""`roloma` subcommands of the simulator: sim-run, push-test, sim-node (registered by roloma_planner.cli.main).
 
 Heavy imports (MuJoCo, Pinocchio, rclpy) happen inside the handlers so `roloma --help` stays fast.
 """
@@ -9,7 +9,7 @@ import json
 import math
 import sys
 
-from roloma_planner.cli_args import positive_float, positive_int
+from roloma_planner.cli.args import positive_float, positive_int
 
 
 def _load_traj(path: str):
@@ -77,7 +77,7 @@ def _cmd_push_test(args: argparse.Namespace) -> int:
 
 
 def _cmd_sim_node(args: argparse.Namespace) -> int:
-    from roloma_sim.node import main
+    from roloma_planner.ros.nodes.simulator import main
 
     return int(main(args.ros_args) or 0)
 
@@ -110,6 +110,6 @@ def register(subparsers) -> None:
     s.add_argument("--json", action="store_true", help="print one JSON object")
     s.set_defaults(func=_cmd_push_test)
 
-    s = subparsers.add_parser("sim-node", help="run the ROS 2 simulator node (python -m roloma_sim.node)")
+    s = subparsers.add_parser("sim-node", help="run the ROS 2 simulator node (python -m roloma_planner.ros.nodes.simulator)")
     s.add_argument("ros_args", nargs=argparse.REMAINDER, help="e.g. --ros-args -p task:=pull_lever")
     s.set_defaults(func=_cmd_sim_node)

@@ -1,6 +1,6 @@
 """ROS 2 simulator node: a thin adapter between ROS topics/services and `roloma_sim.simulator.Simulator`.
 
-    python -m roloma_sim.node --ros-args -p task:=turn_wheel -p realtime:=true
+    python -m roloma_planner.ros.nodes.simulator --ros-args -p task:=turn_wheel -p realtime:=true
     roloma sim-node --ros-args --params-file sim.yaml
 
 The physics + controller loop runs in its own thread (paced at real time unless `realtime:=false`);
@@ -24,7 +24,7 @@ Published (names relative to the node's namespace unless absolute):
                                                     wall second over the last `rtf_window_s` (`status_rate_hz`)
   /robot_description       std_msgs/String          the URDF, latched
   /tf, /tf_static          tf2_msgs/TFMessage       world -> base and every URDF link from the joint states
-                                                    (Pinocchio, `roloma_sim.tf_tree`) at `tf_rate_hz`; links behind
+                                                    (Pinocchio, `roloma_planner.ros.tf_tree`) at `tf_rate_hz`; links behind
                                                     fixed joints once on /tf_static (latched)
   /roloma/sim/events       std_msgs/String          one line per event (rejections, mode changes, grasps)
   /roloma/sim/outcome      std_msgs/String          JSON, latched (last 10): what the robot did in each task,
@@ -72,9 +72,9 @@ from roloma_msgs_py.convert import joint_reference_from_msg, time_to_msg
 from roloma_planner.ros.qos import LATCHED, LATCHED_OUTCOMES
 from roloma_planner.ros.runtime import GuardedNode
 
-from .outcome import TaskMonitor
-from .tf_tree import TfTree
-from .simulator import Simulator
+from roloma_sim.outcome import TaskMonitor
+from roloma_planner.ros.tf_tree import TfTree
+from roloma_sim.simulator import Simulator
 
 class SimNode(GuardedNode):
     """The simulator as a ROS node (see the module docstring for the interface)."""

@@ -24,7 +24,7 @@ from pathlib import Path
 
 import casadi as ca
 
-from .config import cache_dir
+from roloma_planner.config import cache_dir
 
 __all__ = ["compile_function", "codegen_dir", "compile_stats"]
 

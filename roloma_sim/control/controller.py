@@ -7,7 +7,7 @@ measured joint state at each tick and gets the torques, like a ros2_control cont
 hardware interface (roloma_sim.simulator) and the reference sources (a planned trajectory streamed as
 samples, or the teleop gait).
 
-References are `roloma_planner.types.JointReferenceSample`s (joint names, position, velocity, effort
+References are `roloma_planner.requests.JointReferenceSample`s (joint names, position, velocity, effort
 = feed-forward torque, stamp, index/count/trajectory id). `set_reference` validates a sample: its names
 must be exactly the controller's joints (any order; it is permuted), arrays must have matching lengths
 (velocity/effort may be empty = zero), all finite and within sanity bounds; otherwise it is rejected,
@@ -37,7 +37,7 @@ from typing import Callable, Sequence
 
 import numpy as np
 
-from roloma_planner.types import JointReferenceSample
+from roloma_planner.requests import JointReferenceSample
 
 # statuses of the reference generator inside the controller
 STAND = "stand"                  # holding a stand pose (start-up, after a blend); no stream expected
@@ -485,7 +485,7 @@ class JointController:
 # ---- stand feed-forward (Pinocchio) ------------------------------------------------------------------------
 class StandFeedforward:
     """tau_ff(q18): joint torques holding the robot still on its four feet at joint configuration q18
-    with a level base (`roloma_planner.transcription.static_torques_forces`). Cached per configuration."""
+    with a level base (`roloma_planner.nlp.transcription.static_torques_forces`). Cached per configuration."""
 
     def __init__(self, robot, base_q: np.ndarray | None = None):
         self.robot = robot
@@ -496,7 +496,7 @@ class StandFeedforward:
         return self
 
     def __call__(self, q18: np.ndarray) -> np.ndarray:
-        from roloma_planner.transcription import static_torques_forces
+        from roloma_planner.nlp.transcription import static_torques_forces
 
         q18 = np.asarray(q18, dtype=float)
         key = np.round(q18, 6).tobytes()

@@ -11,7 +11,7 @@ Execution runs in simulated time, so such stalls no longer change what the robot
 diagnostic (`roloma bench latency`, or `host_monitor.enabled` in config/system.yaml).
 
 Times are CLOCK_REALTIME seconds, the clock of ROS header stamps. No ROS here; the ROS adapter is
-`roloma_planner.ros.host_monitor`.
+`roloma_planner.ros.nodes.host_monitor`.
 """
 from __future__ import annotations
 
@@ -24,7 +24,7 @@ import threading
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from .config import cache_dir
+from roloma_planner.config import cache_dir
 
 SOURCE = Path(__file__).parent / "native" / "host_latency_witness.c"
 PERIOD_US = 250       # [µs] wake-up period of each CPU's witness thread
@@ -138,7 +138,7 @@ def overlap(t0: float, t1: float, intervals: list[Interval]) -> float:
 
 def log_from_messages(messages: list[dict]) -> tuple[WitnessLog, list[Interval]]:
     """A WitnessLog rebuilt from recorded host monitor messages (JSON-decoded; format in
-    `roloma_planner.ros.host_monitor`), and the union of their windows (where the witness ran)."""
+    `roloma_planner.ros.nodes.host_monitor`), and the union of their windows (where the witness ran)."""
     log = WitnessLog()
     windows: list[Interval] = []
     for m in messages:
@@ -168,7 +168,7 @@ class Witness:
         self.started = threading.Event()
 
     def start(self) -> "Witness":
-        from .processes import terminate_with_parent
+        from roloma_planner.system.processes import terminate_with_parent
 
         self.proc = subprocess.Popen(self.args, stdout=subprocess.PIPE, text=True, bufsize=1,
                                      preexec_fn=terminate_with_parent())

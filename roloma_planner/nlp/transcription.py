@@ -38,13 +38,13 @@ from functools import lru_cache
 import casadi as ca
 import numpy as np
 
-from . import mrp
-from .codegen import compile_function
-from .config import load_config
-from .contacts import ContactSchedule, friction_pyramid
-from .dynamics import SymbolicDynamics
-from .robot import RobotDescription
-from .trajectory import Trajectory
+from roloma_planner.model import mrp
+from roloma_planner.nlp.codegen import compile_function
+from roloma_planner.config import load_config
+from roloma_planner.model.contacts import ContactSchedule, friction_pyramid
+from roloma_planner.model.dynamics import SymbolicDynamics
+from roloma_planner.model.robot import RobotDescription
+from roloma_planner.trajectory import Trajectory
 
 NX, NV, NTAU, NFEET = 24, 24, 18, 4
 NLAM = 3 * NFEET

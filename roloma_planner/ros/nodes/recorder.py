@@ -1,6 +1,6 @@
 """The recorder: every topic of the running system to a rosbag2 folder with MCAP storage.
 
-    python -m roloma_planner.ros.recorder OUT_DIR [--exclude REGEX ...]
+    python -m roloma_planner.ros.nodes.recorder OUT_DIR [--exclude REGEX ...]
 
 Subscribes (raw CDR, no deserialisation) to every topic it discovers, re-checking twice a second;
 latched (transient-local) topics are subscribed transient-local so their last message is recorded.
@@ -18,13 +18,13 @@ import time
 from pathlib import Path
 
 import rclpy
-from .runtime import GuardedNode
+from roloma_planner.ros.runtime import GuardedNode
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.rosbag2.enums import CompressionFormat, CompressionMode
 
-from ..processes import background, realtime_children
-from .bag import typestore
+from roloma_planner.system.processes import background, realtime_children
+from roloma_planner.ros.bag import typestore
 
 
 DRAIN = 100      # messages taken directly per executor callback (rclpy's dispatch costs ~0.1 ms each)
@@ -113,7 +113,7 @@ def _msg_class(msgtype: str):
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m roloma_planner.ros.recorder")
+    ap = argparse.ArgumentParser(prog="python -m roloma_planner.ros.nodes.recorder")
     ap.add_argument("out", help="rosbag2 folder to create (must not exist)")
     ap.add_argument("--exclude", nargs="*", default=[r"^/parameter_events$"],
                     help="topic regexes not to record (/rosout is recorded: node logs, restarts)")

@@ -1,7 +1,7 @@
 """The reference streamer: turns a planned trajectory into the controller's reference stream, paced by
 the robot's clock (the simulator's /clock), not the wall clock.
 
-    python -m roloma_planner.ros.streamer
+    python -m roloma_planner.ros.nodes.streamer
 
 A process of its own (started by `roloma launch`). It receives a roloma_msgs/WholeBodyTrajectory on
 /roloma/execute, resamples it (`roloma_planner.execution.ReferenceSchedule`: 400 samples per simulated
@@ -25,8 +25,8 @@ import time
 
 import rclpy
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
-from .qos import LATCHED
-from .runtime import GuardedNode
+from roloma_planner.ros.qos import LATCHED
+from roloma_planner.ros.runtime import GuardedNode
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from roloma_msgs.msg import JointReference, WholeBodyTrajectory
 from rosgraph_msgs.msg import Clock
@@ -36,7 +36,7 @@ from std_srvs.srv import SetBool, Trigger
 from roloma_msgs_py.convert import time_to_msg, trajectory_from_msg
 from roloma_planner.config import load_config
 from roloma_planner.execution import GraspSteps, ReferenceSchedule
-from roloma_planner.processes import realtime
+from roloma_planner.system.processes import realtime
 
 
 CLOCK_TIMEOUT_S = 10.0   # [s, wall] no /clock for this long while streaming: the simulator is gone, abort
@@ -218,7 +218,7 @@ class Streamer(GuardedNode):
 
 
 def main(argv: list[str] | None = None) -> int:
-    from .runtime import run_node
+    from roloma_planner.ros.runtime import run_node
 
     sys.setswitchinterval(0.0005)      # (one Python thread; should rclpy ever add one, the GIL comes back fast)
     # real-time scheduling for the whole process before rclpy starts its threads (they inherit it): the

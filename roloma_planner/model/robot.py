@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from .config import load_config
+from roloma_planner.config import load_config
 
 
 def _cmeel_share(package: str) -> Path:
