@@ -37,7 +37,8 @@ def _synthetic_trajectory(robot, duration: float):
 
 def _run(case: str, duration: float, physics_hz: float, control_hz: float) -> dict:
     from roloma_planner.model.robot import load_robot
-    from roloma_sim.simulator import Simulator, TrajectoryStreamer
+    from roloma_sim.execute import TrajectoryStreamer
+    from roloma_sim.simulator import Simulator
 
     robot = load_robot()
     t0 = time.perf_counter()

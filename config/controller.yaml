@@ -45,7 +45,8 @@ modes:
   initial: teleop            # teleop | autonomous
   complete_after: 0.3        # [s] after the last sample (index == count-1) the task counts as done
   auto_start_on_reference: true   # a sample with index 0 of a new trajectory_id starts a task
-  fall_tilt_deg: 45.0        # base tilt at which a running task counts as failed
+  fall_tilt_deg: 45.0        # [deg] base tilt at which the robot counts as fallen (a running task fails)
+  fall_base_height_m: 0.08   # [m] base height below which the robot counts as fallen
 
 joystick:
   # sensor_msgs/Joy: command = scale * axes[axis] (with deadband); buttons by index.

@@ -10,7 +10,8 @@ from geometry_msgs.msg import Pose as PoseMsg
 from roloma_msgs.msg import JointReference, SufProfile as SufProfileMsg
 from roloma_msgs.srv import TaskRequest as TaskRequestSrv
 
-from roloma_planner.requests import JointReferenceSample, Pose, SufProfile, TaskRequest, TaskResult
+from roloma_planner.requests import Pose, SufProfile, TaskRequest, TaskResult
+from roloma_sim.control.reference import JointReferenceSample
 
 
 def time_to_msg(t: float) -> Time:

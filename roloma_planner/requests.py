@@ -1,4 +1,4 @@
-"""Plain data classes exchanged between the planner core, the simulator and the ROS adapters.
+"""What a caller sends the planner and gets back: task requests, results, SUF profiles, poses.
 
 No ROS here: `roloma_msgs_py.convert` maps these to and from `roloma_msgs` messages.
 Units: m, s, Hz, N, N m, rad. Poses are in the world frame, quaternions are (x, y, z, w).
@@ -105,17 +105,3 @@ class SufProfile:
     @property
     def suf_mean(self) -> float:
         return float(np.mean(self.suf)) if self.suf.size else math.nan
-
-
-@dataclass
-class JointReferenceSample:
-    """One controller reference: joint positions [rad], velocities [rad/s], feed-forward torques [N m]."""
-
-    t: float                            # [s] time at which it applies
-    names: list[str]
-    position: np.ndarray
-    velocity: np.ndarray
-    effort: np.ndarray
-    index: int = 0
-    count: int = 0
-    trajectory_id: str = ""

@@ -47,7 +47,7 @@ class TaskMonitor:
             cur["fell"] = True
         c = sim.controller
         if c.status in (TRACKING, TRANSITION):
-            err = float(np.max(np.abs(c.applied.q - sim._q[7:])))
+            err = float(np.max(np.abs(c.applied.q - sim.q_measured[7:])))
             if err > cur["tracking_error_max_rad"]:
                 cur["tracking_error_max_rad"] = err
             cur["tracked_ticks"] += 1

@@ -22,7 +22,9 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from roloma_sim.control.modes import AUTONOMOUS
-from roloma_sim.simulator import Simulator, TrajectoryStreamer, tilt_of
+from roloma_sim.control.loop import tilt_of
+from roloma_sim.execute import TrajectoryStreamer
+from roloma_sim.simulator import Simulator
 
 
 @dataclass
@@ -135,7 +137,7 @@ def run_push_test(trajectory=None, *, frame: str | None = None, directions: int 
             if state["fail"] is not None:
                 return
             F = rate * (s.t - t0)
-            q = s._q
+            q = s.q_measured
             contact = s.feet_in_contact()
             state["off"] = np.where(contact, 0.0, state["off"] + prev_dt)
             feet = s.foot_positions()

@@ -1,18 +1,21 @@
 """The pure pieces of the simulator stack: joint controller, reference supervision, modes, joystick, gait IK."""
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
 import pytest
 
 from roloma_planner.model.robot import load_robot
-from roloma_planner.requests import JointReferenceSample
+from roloma_sim.control.reference import JointReferenceSample
 from roloma_sim.control.controller import (BLEND_TO_STAND, HOLDING, STAND, TRACKING, TRANSITION, ControllerConfig,
                                    JointController, ReferenceRejected, StandFeedforward, make_controller,
                                    validate_sample)
 from roloma_sim.control.gait import Command, TeleopGait, joy_to_command
 from roloma_sim.control.modes import AUTONOMOUS, TELEOP, ModeManager
+from roloma_sim.control.settings import Gait, Joystick, load_controller_settings
+from roloma_planner.schema import load_typed
 
 pytestmark = pytest.mark.timeout(90)
 
@@ -268,8 +271,9 @@ def test_mode_manager_rules():
 
 
 def test_joystick_mapping():
-    jcfg = {"axes": {"vx": {"axis": 1, "scale": 0.25}, "vy": {"axis": 0, "scale": 0.15},
-                     "yaw_rate": {"axis": 3, "scale": 0.5}}, "deadband": 0.1}
+    jcfg = load_typed(Joystick, {"axes": {"vx": {"axis": 1, "scale": 0.25}, "vy": {"axis": 0, "scale": 0.15},
+                                          "yaw_rate": {"axis": 3, "scale": 0.5}}, "deadband": 0.1,
+                                 "timeout": 0.5, "buttons": {}}, "joystick")
     c = joy_to_command([0.0, 1.0, 0.0, -1.0], jcfg)
     assert c.vx == pytest.approx(0.25) and c.yaw_rate == pytest.approx(-0.5) and c.vy == 0.0
     assert joy_to_command([0.05, 0.05, 0, 0.05], jcfg).is_zero()
@@ -278,7 +282,8 @@ def test_joystick_mapping():
 
 
 def test_gait_ik_and_continuity(robot):
-    gait = TeleopGait(robot, {"period": 0.5, "duty": 0.55})
+    gait_cfg = load_controller_settings().gait
+    gait = TeleopGait(robot, dataclasses.replace(gait_cfg, period=0.5, duty=0.55), 0.5)
     q = robot.q_standing.copy()
     q[7:] = robot.q_arm_parked
     feet = gait._fk_feet(q[7:])
@@ -296,4 +301,4 @@ def test_gait_ik_and_continuity(robot):
     assert np.max(np.abs(ref.q - q_ref)) < 0.01
     assert gait.busy                   # commands wait for the blend into the walking stance
     with pytest.raises(ValueError):
-        TeleopGait(robot, {"duty": 0.5})
+        load_typed(Gait, {**dataclasses.asdict(gait_cfg), "duty": 0.5}, "gait")

@@ -4,7 +4,8 @@ import math
 import numpy as np
 import pytest
 
-from roloma_planner.execution import ExecutionSpec, GraspSteps, ReferenceSchedule, judge
+from roloma_planner.execution import ExecutionSpec, judge
+from roloma_sim.control.reference import GraspSteps, ReferenceSchedule
 from roloma_planner.trajectory import Trajectory
 
 

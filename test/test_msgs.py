@@ -101,7 +101,8 @@ def test_suf_profile_and_reference_roundtrip(echo_node):
     from roloma_msgs_py.convert import (joint_reference_from_msg, joint_reference_to_msg,
                                         suf_profile_from_msg, suf_profile_to_msg)
     from roloma_planner.model.robot import load_robot
-    from roloma_planner.requests import JointReferenceSample, SufProfile
+    from roloma_planner.requests import SufProfile
+    from roloma_sim.control.reference import JointReferenceSample
 
     node, ex = echo_node
     rng = np.random.default_rng(3)

@@ -7,8 +7,9 @@ import numpy as np
 import pytest
 
 from roloma_planner.model.robot import load_robot
-from roloma_planner.requests import JointReferenceSample
-from roloma_sim.simulator import Simulator, execute_trajectory
+from roloma_sim.control.reference import JointReferenceSample
+from roloma_sim.execute import execute_trajectory
+from roloma_sim.simulator import Simulator
 
 pytestmark = pytest.mark.timeout(180)
 

@@ -24,7 +24,7 @@ def _cmd_sim_run(args: argparse.Namespace) -> int:
     except ValueError as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
-    from roloma_sim.simulator import execute_trajectory
+    from roloma_sim.execute import execute_trajectory
 
     res = execute_trajectory(traj, props=not args.no_props, grasp=not args.no_grasp, realtime=args.realtime,
                              video=args.video, settle=args.settle, after=args.after)

@@ -140,7 +140,7 @@ def render(log: Path, out: Path, fps: float = 30.0, task: str | None = "turn_whe
     windows = motion_windows(log) if motions_only else None
     ts, qs, pa = _robot_states(log, fps, windows or None)
     sim = Simulator(task=task, visual=True)
-    adr = sim._prop_joint_adr
+    adr = sim.prop_joint_qpos_adr
     frames = []
     with SceneRenderer(sim.scene, 640, 480) as r:
         for q, angles in zip(qs, pa):

@@ -7,7 +7,7 @@ measured joint state at each tick and gets the torques, like a ros2_control cont
 hardware interface (roloma_sim.simulator) and the reference sources (a planned trajectory streamed as
 samples, or the teleop gait).
 
-References are `roloma_planner.requests.JointReferenceSample`s (joint names, position, velocity, effort
+References are `roloma_sim.control.reference.JointReferenceSample`s (joint names, position, velocity, effort
 = feed-forward torque, stamp, index/count/trajectory id). `set_reference` validates a sample: its names
 must be exactly the controller's joints (any order; it is permuted), arrays must have matching lengths
 (velocity/effort may be empty = zero), all finite and within sanity bounds; otherwise it is rejected,
@@ -37,7 +37,8 @@ from typing import Callable, Sequence
 
 import numpy as np
 
-from roloma_planner.requests import JointReferenceSample
+from roloma_sim.control.reference import JointReferenceSample
+from roloma_sim.control.settings import ControllerSettings, GainGroup, References, load_controller_settings
 
 # statuses of the reference generator inside the controller
 STAND = "stand"                  # holding a stand pose (start-up, after a blend); no stream expected
@@ -57,78 +58,75 @@ def smooth_step(s: float) -> tuple[float, float]:
 # ---- configuration --------------------------------------------------------------------------------------
 @dataclass
 class ControllerConfig:
-    """Gains, limits and timeouts; arrays in `joint_names` order (18 joints, Pinocchio order)."""
+    """Gains, limits and timeouts as arrays in `joint_names` order (the robot's joints, Pinocchio order),
+    built from the typed `ControllerSettings` of config/controller.yaml (the only defaults)."""
 
     joint_names: tuple[str, ...]
     kp: np.ndarray
     kd: np.ndarray
-    tau_max: np.ndarray
-    rate_hz: float = 400.0
-    max_lead: float = 2.0             # [s] samples stamped further ahead of now are rejected
-    max_buffer: int = 2000            # samples waiting for their time at most
-    hold_timeout: float = 0.25        # [s]
-    stand_timeout: float = 0.5        # [s]
-    max_step: float = 0.15            # [rad]
-    transition_speed: float = 0.5     # [rad/s]
-    min_blend_time: float = 1.0       # [s]
-    max_abs_position: float = 20.0
-    max_abs_velocity: float = 50.0
-    max_abs_effort: float = 500.0
-    safe_stand_arm: str = "hold"      # hold | parked | standing
-    raw: dict = field(default_factory=dict, repr=False)   # the whole YAML (modes, joystick, gait)
+    tau_max: np.ndarray            # [N m]
+    settings: ControllerSettings = field(repr=False)
+
+    @property
+    def rate_hz(self) -> float:
+        return self.settings.rate_hz
 
     @property
     def dt(self) -> float:
         return 1.0 / self.rate_hz
 
-    @classmethod
-    def from_yaml(cls, robot, config: dict | str | None = "controller") -> "ControllerConfig":
-        """From config/controller.yaml (a name, a path or an already loaded dict) for `robot`."""
-        from roloma_planner.config import load_config
+    def __getattr__(self, name: str):
+        # the reference limits and timeouts (max_lead, hold_timeout, ...) read as attributes
+        refs = self.__dict__.get("settings")
+        if refs is not None and name in References.__dataclass_fields__:
+            return getattr(refs.references, name)
+        raise AttributeError(name)
 
-        cfg = load_config(config) if isinstance(config, str) else dict(config or {})
+    @property
+    def safe_stand_arm(self) -> str:
+        return self.settings.safe_stand.arm
+
+    @property
+    def modes(self):
+        return self.settings.modes
+
+    @property
+    def joystick(self):
+        return self.settings.joystick
+
+    @property
+    def gait(self):
+        return self.settings.gait
+
+    @classmethod
+    def from_yaml(cls, robot, config: dict | str | ControllerSettings = "controller") -> "ControllerConfig":
+        """From config/controller.yaml (a name, a path, a loaded dict or settings) for `robot`."""
+        st = config if isinstance(config, ControllerSettings) else load_controller_settings(config)
         names = tuple(robot.joint_names)
-        kp = np.full(len(names), np.nan)
-        kd = np.full(len(names), np.nan)
-        for group, g in (cfg.get("gains") or {}).items():
-            if "joints" in g:
-                members = list(g["joints"])
-            else:
-                members = [f"{leg}_{group}" for leg in robot.legs]
-            for key, arr in (("kp", kp), ("kd", kd)):
-                val = np.broadcast_to(np.asarray(g[key], dtype=float), (len(members),))
-                for j, x in zip(members, val):
-                    if j not in names:
-                        raise ValueError(f"controller config: gain group '{group}' names unknown joint '{j}'")
-                    arr[names.index(j)] = x
-        missing = [n for n, a, b in zip(names, kp, kd) if not (np.isfinite(a) and np.isfinite(b))]
-        if missing:
-            raise ValueError(f"controller config: no gains for joints {missing}")
-        if (kp < 0).any() or (kd < 0).any():
-            raise ValueError("controller config: gains must be >= 0")
-        ref = cfg.get("references") or {}
-        for gone in ("timing", "late_tolerance"):
-            if gone in ref:
-                raise ValueError(f"controller config: references.{gone} is gone: samples always apply at their "
-                                 "stamp (robot time); see references.max_lead")
-        arm_mode = str((cfg.get("safe_stand") or {}).get("arm", "hold"))
-        if arm_mode not in ("hold", "parked", "standing"):
-            raise ValueError(f"controller config: safe_stand.arm '{arm_mode}' is not hold|parked|standing")
-        return cls(
-            joint_names=names, kp=kp, kd=kd,
-            tau_max=np.asarray(robot.tau_max, dtype=float) * float(cfg.get("effort_limit_scale", 1.0)),
-            rate_hz=float(cfg.get("rate_hz", 400.0)),
-            max_lead=float(ref.get("max_lead", 2.0)), max_buffer=int(ref.get("max_buffer", 2000)),
-            hold_timeout=float(ref.get("hold_timeout", 0.25)),
-            stand_timeout=float(ref.get("stand_timeout", 0.5)),
-            max_step=float(ref.get("max_step", 0.15)),
-            transition_speed=float(ref.get("transition_speed", 0.5)),
-            min_blend_time=float(ref.get("min_blend_time", 1.0)),
-            max_abs_position=float(ref.get("max_abs_position", 20.0)),
-            max_abs_velocity=float(ref.get("max_abs_velocity", 50.0)),
-            max_abs_effort=float(ref.get("max_abs_effort", 500.0)),
-            safe_stand_arm=arm_mode, raw=cfg,
-        )
+        kp, kd = _gain_arrays(robot, st.gains)
+        return cls(joint_names=names, kp=kp, kd=kd,
+                   tau_max=np.asarray(robot.tau_max, dtype=float) * st.effort_limit_scale, settings=st)
+
+
+def _gain_arrays(robot, gains: dict[str, GainGroup]) -> tuple[np.ndarray, np.ndarray]:
+    """(kp, kd) per joint from the gain groups; every joint must get both, all >= 0."""
+    names = tuple(robot.joint_names)
+    kp = np.full(len(names), np.nan)
+    kd = np.full(len(names), np.nan)
+    for group, g in gains.items():
+        members = list(g.joints) if g.joints is not None else [f"{leg}_{group}" for leg in robot.legs]
+        for value, arr in ((g.kp, kp), (g.kd, kd)):
+            val = np.broadcast_to(np.asarray(value, dtype=float), (len(members),))
+            for j, x in zip(members, val):
+                if j not in names:
+                    raise ValueError(f"controller config: gain group '{group}' names unknown joint '{j}'")
+                arr[names.index(j)] = x
+    missing = [n for n, a, b in zip(names, kp, kd) if not (np.isfinite(a) and np.isfinite(b))]
+    if missing:
+        raise ValueError(f"controller config: no gains for joints {missing}")
+    if (kp < 0).any() or (kd < 0).any():
+        raise ValueError("controller config: gains must be >= 0")
+    return kp, kd
 
 
 # ---- references --------------------------------------------------------------------------------------------
@@ -509,7 +507,7 @@ class StandFeedforward:
         return self._cache[key].copy()
 
 
-def make_controller(robot, config: dict | str | None = "controller", stand_q: np.ndarray | None = None,
+def make_controller(robot, config: dict | str = "controller", stand_q: np.ndarray | None = None,
                     feedforward: bool = True) -> JointController:
     """A JointController for `robot` with gains from config/controller.yaml, standing at `stand_q`
     (18; default the teleop pose: legs standing, arm parked) with static feed-forward."""

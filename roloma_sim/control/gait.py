@@ -32,6 +32,7 @@ import numpy as np
 import pinocchio as pin
 
 from roloma_sim.control.controller import Reference, smooth_step
+from roloma_sim.control.settings import Gait, Joystick
 
 TROT_OFFSETS = {"LF": 0.0, "RH": 0.0, "RF": 0.5, "LH": 0.5}
 
@@ -51,21 +52,21 @@ class Command:
         return bool(np.all(np.abs(self.as_array()) < eps))
 
 
-def joy_to_command(axes, joystick_cfg: dict) -> Command:
+def joy_to_command(axes, joystick: Joystick) -> Command:
     """sensor_msgs/Joy axes -> Command with the axis mapping, scales and deadband of config/controller.yaml."""
     axes = list(axes or [])
-    db = float(joystick_cfg.get("deadband", 0.0))
+    db = float(joystick.deadband)
     out = {}
     for key in ("vx", "vy", "yaw_rate"):
-        m = (joystick_cfg.get("axes") or {}).get(key)
+        m = joystick.axes.get(key)
         val = 0.0
-        if m is not None and 0 <= int(m["axis"]) < len(axes):
-            a = float(axes[int(m["axis"])])
+        if m is not None and 0 <= m.axis < len(axes):
+            a = float(axes[m.axis])
             if not math.isfinite(a):
                 a = 0.0
             a = max(-1.0, min(1.0, a))
             a = 0.0 if abs(a) < db else math.copysign((abs(a) - db) / (1.0 - db), a) if db < 1 else 0.0
-            val = float(m.get("scale", 1.0)) * a
+            val = m.scale * a
         out[key] = val
     return Command(**out)
 
@@ -82,18 +83,18 @@ def _rz(a: float) -> np.ndarray:
 class TeleopGait:
     """Trot generator producing `Reference`s for the joint controller (18 joints, robot order)."""
 
-    def __init__(self, robot, config: dict | None = None, transition_speed: float = 0.5):
-        cfg = dict(config or {})
+    def __init__(self, robot, config: Gait, transition_speed: float):
+        """config: config/controller.yaml `gait` (checked settings); transition_speed [rad/s]: of the
+        blends into and out of the walking stance."""
+        cfg = config
         self.robot = robot
-        self.period = float(cfg.get("period", 0.5))
-        self.duty = float(cfg.get("duty", 0.55))
-        self.step_height = float(cfg.get("step_height", 0.07))
-        self.k_velocity = float(cfg.get("k_velocity", 0.06))
-        if not 0.5 < self.duty < 1.0:
-            raise ValueError(f"gait duty {self.duty} must be in (0.5, 1): the trot needs all-stance windows")
-        self.max_accel = float(cfg.get("max_accel", 0.5))
-        self.stop_after = float(cfg.get("stop_after", 0.6))
-        self.ik_iterations = int(cfg.get("ik_iterations", 3))
+        self.period = cfg.period
+        self.duty = cfg.duty
+        self.step_height = cfg.step_height
+        self.k_velocity = cfg.k_velocity
+        self.max_accel = cfg.max_accel
+        self.stop_after = cfg.stop_after
+        self.ik_iterations = cfg.ik_iterations
         self.transition_speed = float(transition_speed)
         self.model = robot.model
         self.data = robot.model.createData()
@@ -105,15 +106,15 @@ class TeleopGait:
         qs = robot.q_standing
         feet = robot.foot_positions(qs)
         self.p_nom = feet - qs[:3]
-        self.p_nom[:, 1] += np.sign(self.p_nom[:, 1]) * float(cfg.get("stance_width_extra", 0.0))
+        self.p_nom[:, 1] += np.sign(self.p_nom[:, 1]) * cfg.stance_width_extra
         # centre the footprint under the centre of mass (arm parked): a trot's diagonal support lines
         # cross at the footprint centre, so an offset CoM would topple the robot at every step
         q_walk = qs.copy()
         q_walk[7:] = robot.q_arm_parked
         com = pin.centerOfMass(robot.model, robot.model.createData(), q_walk) - qs[:3]
-        self.com_offset = np.array([com[0], com[1], 0.0]) if cfg.get("centre_on_com", True) else np.zeros(3)
+        self.com_offset = np.array([com[0], com[1], 0.0]) if cfg.centre_on_com else np.zeros(3)
         self.p_nom += self.com_offset
-        bh = cfg.get("base_height")
+        bh = cfg.base_height
         self.base_height = float(-self.p_nom[:, 2].mean() if bh is None else bh)
         self.p_nom[:, 2] = -self.base_height
         self.q_parked = np.asarray(robot.q_arm_parked, dtype=float)

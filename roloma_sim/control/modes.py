@@ -62,11 +62,10 @@ class ModeManager:
         self.mode = self.initial
 
     @classmethod
-    def from_config(cls, cfg: dict | None) -> "ModeManager":
-        cfg = dict(cfg or {})
-        ca = cfg.get("complete_after", 0.3)
-        return cls(initial=str(cfg.get("initial", TELEOP)), complete_after=None if ca is None else float(ca),
-                   auto_start_on_reference=bool(cfg.get("auto_start_on_reference", True)))
+    def from_config(cls, cfg) -> "ModeManager":
+        """From config/controller.yaml `modes` (`roloma_sim.control.settings.Modes`)."""
+        return cls(initial=cfg.initial, complete_after=cfg.complete_after,
+                   auto_start_on_reference=cfg.auto_start_on_reference)
 
     # ---- internals ----------------------------------------------------------------------------------------
     def _switch(self, t: float, new: str, reason: str) -> Transition | None:

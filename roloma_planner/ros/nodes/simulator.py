@@ -274,7 +274,7 @@ class SimNode(GuardedNode):
         n = sim.ticks
         stamp = time_to_msg(sim.t)
         if n % self.js_every == 0:
-            q, v = sim._q, sim._v
+            q, v = sim.q_measured, sim.v_measured
             js = self._js
             js.header.stamp = stamp
             js.position = q[7:].tolist()
@@ -293,7 +293,7 @@ class SimNode(GuardedNode):
         if self.publish_clock and n % self.clock_every == 0:
             self.pub_clock.publish(Clock(clock=stamp))
         if n % self.tf_every == 0:
-            self.pub_tf.publish(self._tf_message(self.tf_tree.moving(sim._q), stamp))
+            self.pub_tf.publish(self._tf_message(self.tf_tree.moving(sim.q_measured), stamp))
         if n % self.mocap_every == 0:
             for name, mp in sim.mocap().items():
                 for (pub, m), pos, quat in zip(self.pub_mocap[name], (mp.position, mp.base_position),

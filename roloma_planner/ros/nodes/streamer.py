@@ -35,7 +35,7 @@ from std_srvs.srv import SetBool, Trigger
 
 from roloma_msgs_py.convert import time_to_msg, trajectory_from_msg
 from roloma_planner.config import load_config
-from roloma_planner.execution import GraspSteps, ReferenceSchedule
+from roloma_sim.control.reference import GraspSteps, ReferenceSchedule
 from roloma_planner.system.processes import realtime
 
 
