@@ -1,11 +1,12 @@
-# The running system (roloma launch): topic and service names shared by the planner node, the
-# launcher, the operator tools and the tests. The simulator node's own names are documented in
-# roloma_sim/node.py; the ones the planner uses are repeated here.
+# The running system (roloma launch): the one source of topic and service names (read through
+# roloma_planner.ros.names by every node, the launcher, the operator tools, replay and the tests), and
+# the nodes' settings. Schema: roloma_planner/ros/settings.py (unknown or missing keys are errors).
 domain_id: 42                            # default ROS_DOMAIN_ID of `roloma launch` / `roloma call` (env wins)
 topics:
   joint_states: /joint_states            # sensor_msgs/JointState (simulator)
   odom: /roloma/odom                     # nav_msgs/Odometry (simulator)
   mode: /roloma/mode                     # std_msgs/String, latched (mode switcher)
+  mode_request: /roloma/mode_request     # std_msgs/String: teleop | autonomous (operator -> mode switcher)
   reference: /roloma/reference           # roloma_msgs/JointReference, 400 Hz (planner -> controller)
   trajectory: /roloma/planned_trajectory # trajectory_msgs/JointTrajectory, latched
   whole_body_trajectory: /roloma/planned_whole_body  # roloma_msgs/WholeBodyTrajectory, latched
@@ -16,20 +17,31 @@ topics:
   streamer_status: /roloma/streamer/status  # std_msgs/String (JSON), latched
   planner_status: /roloma/planner/status # std_msgs/String (JSON), latched
   mocap: /roloma/mocap/{prop}/pose       # geometry_msgs/PoseStamped, world frame
+  mocap_in_base: /roloma/mocap/{prop}/pose_in_base  # geometry_msgs/PoseStamped, base frame
+  prop_joints: /roloma/prop_joints       # sensor_msgs/JointState: the props' hinge angles (simulator)
   joy: /joy                              # sensor_msgs/Joy
   host_latency: /roloma/host/latency     # std_msgs/String (JSON), 2 Hz (host monitor)
   sim_outcome: /roloma/sim/outcome       # std_msgs/String (JSON), latched: what the robot did in a task
   sim_status: /roloma/sim/status         # std_msgs/String (JSON): sim time, real-time factor, counters
+  sim_events: /roloma/sim/events         # std_msgs/String: the simulator's event log
   task_outcome: /roloma/task_outcome     # std_msgs/String (JSON), latched: judged outcome per trajectory
+  clock: /clock                          # rosgraph_msgs/Clock: sim time (simulator)
+  tf: /tf                                # tf2_msgs/TFMessage (simulator)
+  tf_static: /tf_static                  # tf2_msgs/TFMessage, latched
+  robot_description: /robot_description  # std_msgs/String, latched: the URDF
+  diagnostics: /diagnostics              # diagnostic_msgs/DiagnosticArray, 1 Hz (every node)
+  rosout: /rosout                        # rcl_interfaces/Log
 services:
   task: /roloma/{task}                   # roloma_msgs/TaskRequest, one per task
   plan: /roloma/plan                     # roloma_msgs/TaskRequest, task named in the request
   analyze: /roloma/analyze               # roloma_msgs/AnalyzeTrajectory
   set_autonomous: /roloma/sim/set_autonomous   # std_srvs/SetBool
+  start_task: /roloma/sim/start_task     # std_srvs/Trigger
+  abort: /roloma/sim/abort               # std_srvs/Trigger
   grasp: /roloma/sim/grasp               # std_srvs/Trigger
   release: /roloma/sim/release           # std_srvs/Trigger
   stream_stop: /roloma/streamer/stop     # std_srvs/Trigger
-host_monitor:                            # roloma_planner/host_latency.py: is a stall ours or the host's?
+host_monitor:                            # roloma_planner/system/host_latency.py: is a stall ours or the host's?
   enabled: false                         # off by default: its SCHED_FIFO 99 witness preempts every CPU 4000
                                          # times a second, which cost the simulator ~0.28 of its loop's wall
                                          # time (measured); execution runs in sim time, so host stalls no
@@ -42,7 +54,6 @@ simulator:                               # the simulator node as `roloma launch`
                                          # purpose; `roloma launch --sim-rtf`). Tasks run in simulated
                                          # time, so their outcome does not depend on it
 planner:
-  stream_rate_hz: 400.0                  # reference samples per simulated second
   stream_lookahead_s: 0.5                # [s, sim] samples are sent this far ahead of the sim clock
   stream_start_delay_s: 0.25             # [s, sim] the first sample applies this long after the clock seen
                                          # (covers the /clock message's own delivery delay on a busy host)

@@ -35,6 +35,7 @@ if "MUJOCO_GL" not in os.environ:  # before the first `import mujoco`, which fix
 
 import warnings
 import xml.etree.ElementTree as ET
+import dataclasses
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -42,7 +43,7 @@ import mujoco
 import numpy as np
 import pinocchio as pin
 
-from roloma_planner.config import load_config
+from roloma_sim.settings import load_sim_settings
 
 # ---- conventions shared with scene.py ---------------------------------------------------------------
 ROBOT_CONTYPE, ROBOT_CONAFFINITY = 1, 0     # robot geoms: collide with the environment only
@@ -51,16 +52,12 @@ VISUAL_GROUP, COLLISION_GROUP, SITE_GROUP = 2, 3, 4
 
 
 def sim_config(config: dict | str | None = "sim") -> dict:
-    """The simulator configuration (config/sim.yaml, a path, or a dict passed through); {} if missing."""
-    if isinstance(config, dict):
-        return config
+    """The simulator configuration: config/sim.yaml (a name, a path or a loaded dict) checked against its
+    schema (`roloma_sim.settings.SimSettings`: every key present, none unknown), as a dict; None: {}
+    (MuJoCo's own defaults)."""
     if config is None:
         return {}
-    try:
-        return load_config(config)
-    except FileNotFoundError:
-        warnings.warn(f"roloma_sim: config '{config}' not found, using MuJoCo defaults", RuntimeWarning)
-        return {}
+    return dataclasses.asdict(load_sim_settings(config))
 
 
 def _quat_wxyz(R: np.ndarray) -> np.ndarray:

@@ -99,19 +99,22 @@ def test_stream_follows_the_sim_clock(processes, rclpy_context, rtf):
     from roloma_msgs.msg import WholeBodyTrajectory
 
     from roloma_msgs_py.convert import trajectory_to_msg
-    from roloma_planner.config import load_config
+    from roloma_planner.ros import names
+    from roloma_planner.ros.settings import load_system_settings
+    from roloma_sim.control.settings import load_controller_settings
 
-    cfg = load_config("system")["planner"]
+    cfg = load_system_settings().planner
+    rate_hz = load_controller_settings().rate_hz          # the stream runs at the controller's rate
     proc = processes.start_python("streamer", "roloma_planner.ros.nodes.streamer", "--ros-args", "-p", "use_sim_time:=true")
     assert processes.wait_for_line(proc, "streamer ready", 60), proc.lines
     sim = FakeSim(rclpy_context, rtf)
     try:
-        pub = sim.node.create_publisher(WholeBodyTrajectory, "/roloma/execute", 10)
+        pub = sim.node.create_publisher(WholeBodyTrajectory, names.topics().execute, 10)
         deadline = time.monotonic() + 20
         while pub.get_subscription_count() == 0 and time.monotonic() < deadline:
             sim.ex.spin_once(timeout_sec=0.05)
         pub.publish(trajectory_to_msg(_traj(), "tid1", time.time()))
-        n = int(DURATION * cfg["stream_rate_hz"]) + 1
+        n = int(DURATION * rate_hz) + 1
         deadline = time.monotonic() + DURATION / rtf + 30
         while (len(sim.received) < n or not sim.releases) and time.monotonic() < deadline:
             sim.ex.spin_once(timeout_sec=0.01)
@@ -120,14 +123,14 @@ def test_stream_follows_the_sim_clock(processes, rclpy_context, rtf):
     msgs = [m for _, _, m in sim.received]
     assert [m.index for m in msgs] == list(range(n)), "every sample once, in order"
     stamps = np.array([m.header.stamp.sec + m.header.stamp.nanosec * 1e-9 for m in msgs])
-    assert np.allclose(np.diff(stamps), 1.0 / cfg["stream_rate_hz"], atol=1e-6)    # 400 per simulated second
+    assert np.allclose(np.diff(stamps), 1.0 / rate_hz, atol=1e-6)    # 400 per simulated second
     lead = stamps - np.array([s for _, s, _ in sim.received])
     print(f"rtf {rtf}: lead min {lead.min():.3f} s, max {lead.max():.3f} s; grasps at {sim.grasps}")
     assert lead.min() > 0.0, "a sample arrived after its time"
-    assert lead.max() <= cfg["stream_lookahead_s"] + cfg["stream_start_delay_s"] + 0.05
+    assert lead.max() <= cfg.stream_lookahead_s + cfg.stream_start_delay_s + 0.05
     # paced by the sim clock: the last sample leaves about (duration - lookahead) / rtf after the first
     wall = np.array([w for w, _, _ in sim.received])
-    expected = (DURATION - cfg["stream_lookahead_s"]) / rtf
+    expected = (DURATION - cfg.stream_lookahead_s) / rtf
     assert expected * 0.85 <= wall[-1] - wall[0] <= expected * 1.3 + 0.2, (wall[-1] - wall[0], expected)
     # the grasp at the end of the reach phase, in sim time; retried until made; released at the end
     t_start = stamps[0]

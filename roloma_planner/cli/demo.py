@@ -21,6 +21,9 @@ import signal
 import sys
 import time
 from pathlib import Path
+from roloma_planner.ros import names
+
+T = names.topics()            # topic names: config/system.yaml
 
 
 def run_demo(out: str | Path = "out", objective_wheel: str = "robust", objective_lever: str = "baseline",
@@ -109,8 +112,8 @@ def recorded_outcomes(bag: Path) -> dict:
 
     outcomes = {}
     props = []
-    for topic, _, m in read_messages(bag, ["/roloma/task_outcome", "/roloma/prop_joints"]):
-        if topic == "/roloma/task_outcome":
+    for topic, _, m in read_messages(bag, [T.task_outcome, T.prop_joints]):
+        if topic == T.task_outcome:
             o = json.loads(m.data)
             outcomes[o["trajectory_id"]] = o
         else:
@@ -130,7 +133,7 @@ def _plot_recorded_suf(bag: Path, path: Path) -> None:
     from roloma_planner.ros.bag import read_messages
 
     profiles = {}
-    plans = {m.trajectory_id: m.task for _, _, m in read_messages(bag, ["/roloma/planned_whole_body"])}
-    for _, _, m in read_messages(bag, ["/roloma/suf"]):
+    plans = {m.trajectory_id: m.task for _, _, m in read_messages(bag, [T.whole_body_trajectory])}
+    for _, _, m in read_messages(bag, [T.suf]):
         profiles[f"{plans.get(m.trajectory_id, '?')} ({m.trajectory_id})"] = (list(m.time), list(m.suf))
     plot_suf(profiles, path)

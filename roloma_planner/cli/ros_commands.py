@@ -8,11 +8,11 @@ from roloma_planner.cli.args import UsageError, parse_json_object, parse_pose, p
 
 
 def _launch(args) -> int:
-    from roloma_planner.config import load_config
     from roloma_planner.ros.launch import launch
+    from roloma_planner.ros.settings import load_system_settings
 
     try:
-        load_config(args.config)
+        load_system_settings(args.config)
     except (FileNotFoundError, ValueError) as e:
         raise UsageError(f"--config: {e}") from None
     return launch(headless=args.headless, record=args.record, config=args.config, sim_rtf=args.sim_rtf)

@@ -5,7 +5,8 @@ import json
 import sys
 import time
 
-from roloma_planner.config import load_config
+from roloma_planner.ros.settings import load_system_settings
+from roloma_sim.control.settings import load_controller_settings
 from roloma_planner.system.processes import isolated_ros_env
 
 
@@ -42,7 +43,7 @@ def call_task(task: str, target=None, objective: str = "baseline", execute: bool
     from roloma_planner.ros.qos import LATCHED, LATCHED_OUTCOMES
     from roloma_planner.requests import TaskRequest
 
-    cfg = load_config("system")
+    cfg = load_system_settings()
     node = rclpy.create_node("roloma_call", context=ctx)
     ex = SingleThreadedExecutor(context=ctx)
     ex.add_node(node)
@@ -55,7 +56,7 @@ def call_task(task: str, target=None, objective: str = "baseline", execute: bool
         except (ValueError, KeyError, TypeError):
             pass
 
-    node.create_subscription(String, cfg["topics"]["task_outcome"], on_outcome,
+    node.create_subscription(String, cfg.topics.task_outcome, on_outcome,
                              LATCHED_OUTCOMES)
     boots: list[str] = []             # the planner process ids seen on its latched status
 
@@ -67,10 +68,10 @@ def call_task(task: str, target=None, objective: str = "baseline", execute: bool
         if b and (not boots or boots[-1] != b):
             boots.append(b)
 
-    node.create_subscription(String, cfg["topics"]["planner_status"], on_status,
+    node.create_subscription(String, cfg.topics.planner_status, on_status,
                              LATCHED)
     try:
-        client = node.create_client(Srv, cfg["services"]["task"].format(task=task))
+        client = node.create_client(Srv, cfg.services.task.format(task=task))
         if not client.wait_for_service(timeout_sec=30.0):
             return {"success": False, "reason": f"service for task '{task}' not available (is the system running?)"}
         req = TaskRequest(task, target, duration, rate_hz, objective, execute, params or {})
@@ -122,7 +123,7 @@ def parse_joy_script(script: str, axes_cfg: dict | None = None) -> list[tuple[di
     """'vx=0.5,yaw_rate=0:2.0;vx=0:1' -> [({axis: value}, seconds), ...]; UsageError if malformed."""
     from roloma_planner.cli.args import UsageError
 
-    axes_cfg = axes_cfg if axes_cfg is not None else load_config("controller")["joystick"]["axes"]
+    axes_cfg = axes_cfg if axes_cfg is not None else load_controller_settings().joystick.axes
     steps = []
     for step in script.split(";"):
         vals, sep, secs = step.partition(":")
@@ -153,16 +154,16 @@ def joy(script: str | None, rate_hz: float = 20.0, domain: int | None = None) ->
     rclpy, ctx = _init(domain)
     from sensor_msgs.msg import Joy
 
-    cfg = load_config("system")
-    axes_cfg = load_config("controller")["joystick"]["axes"]
-    n_axes = 1 + max(int(a["axis"]) for a in axes_cfg.values())
+    cfg = load_system_settings()
+    axes_cfg = load_controller_settings().joystick.axes
+    n_axes = 1 + max(a.axis for a in axes_cfg.values())
     node = rclpy.create_node("roloma_joy", context=ctx)
-    pub = node.create_publisher(Joy, cfg["topics"]["joy"], 10)
+    pub = node.create_publisher(Joy, cfg.topics.joy, 10)
 
     def send(values: dict, seconds: float) -> None:
         axes = [0.0] * n_axes
         for name, val in values.items():          # (names checked by parse_joy_script / the key map)
-            axes[int(axes_cfg[name]["axis"])] = max(-1.0, min(1.0, float(val)))
+            axes[axes_cfg[name].axis] = max(-1.0, min(1.0, float(val)))
         end = time.monotonic() + seconds
         while time.monotonic() < end:
             m = Joy(axes=axes, buttons=[0] * 4)

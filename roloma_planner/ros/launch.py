@@ -21,7 +21,7 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from roloma_planner.config import load_config
+from roloma_planner.ros.settings import SystemSettings, load_system_settings
 from roloma_planner.system.processes import ManagedProcess, ProcessGroup, isolated_ros_env
 
 RECORDER_READY_S = 30.0   # [s] wait at most this long for the recorder to subscribe to the state topics
@@ -31,9 +31,10 @@ RESTART_WINDOW_S = 300.0  # [s]
 RESTARTED_ENV = "ROLOMA_RESTARTED"   # set for a restarted process: why (its node logs it on /rosout)
 
 
-def system_domain(cfg: dict | None = None) -> int:
-    cfg = cfg if cfg is not None else load_config("system")
-    return int(os.environ.get("ROS_DOMAIN_ID", cfg.get("domain_id", 42)))
+def system_domain(cfg: SystemSettings | None = None) -> int:
+    """$ROS_DOMAIN_ID, else config/system.yaml domain_id."""
+    cfg = cfg if cfg is not None else load_system_settings()
+    return int(os.environ.get("ROS_DOMAIN_ID", cfg.domain_id))
 
 
 @dataclass
@@ -104,15 +105,16 @@ class Supervisor:
                 sub.stop(timeout=10.0)
 
 
-def _members(cfg: dict, config: str, record: str | None, rtf: float, sim_args) -> list[Member]:
+def _members(cfg: SystemSettings, config: str, record: str | None, rtf: float, sim_args) -> list[Member]:
     ms = []
     if record:
         ms.append(Member("recorder", "roloma_planner.ros.nodes.recorder", (str(record),), "recording to", False))
-    if cfg.get("host_monitor", {}).get("enabled", True):
+    if cfg.host_monitor.enabled:
         ms.append(Member("host", "roloma_planner.ros.nodes.host_monitor", ("--ros-args", "-p", f"config:={config}"),
                          "host monitor ready", True))
     ms.append(Member("sim", "roloma_planner.ros.nodes.simulator", ("--ros-args", "-p", "realtime:=true", "-p",
-                                                f"real_time_factor:={rtf}", *sim_args), "ready", False))
+                                                f"real_time_factor:={rtf}", "-p", f"config:={config}", *sim_args),
+                     "ready", False))
     # every node on the simulator's clock (/clock): stamps and waits are in simulated time. The streamer's
     # DDS writes are asynchronous: publish() hands the sample to FastDDS's sender thread and returns.
     ms.append(Member("streamer", "roloma_planner.ros.nodes.streamer", ("--ros-args", "-p", f"config:={config}",
@@ -124,12 +126,12 @@ def _members(cfg: dict, config: str, record: str | None, rtf: float, sim_args) -
     return ms
 
 
-def _wait_for_recorder(cfg: dict, rec: ManagedProcess, stop: dict) -> None:
+def _wait_for_recorder(cfg: SystemSettings, rec: ManagedProcess, stop: dict) -> None:
     """'ready' includes the recorder: the state topics are subscribed (and the latched mode received)."""
-    T = cfg["topics"]
+    T = cfg.topics
     keys = ["mode", "joint_states", "odom", "reference", "planner_status"]
-    keys += ["host_latency"] if cfg.get("host_monitor", {}).get("enabled", True) else []
-    wanted = [f"recording {T[k]} " for k in keys]
+    keys += ["host_latency"] if cfg.host_monitor.enabled else []
+    wanted = [f"recording {getattr(T, k)} " for k in keys]
     deadline = time.monotonic() + RECORDER_READY_S
     while not stop["flag"] and rec.alive() and time.monotonic() < deadline:
         if all(any(w in line for line in rec.lines) for w in wanted):
@@ -155,8 +157,8 @@ def launch(headless: bool = True, record: str | None = None, config: str = "syst
            ready_timeout: float = 120.0, until=None, sim_rtf: float | None = None) -> int:
     """Run the system until Ctrl-C / SIGTERM (or until `until()` returns True). Returns 0 on a clean stop.
     sim_rtf: the simulator's pace (simulated s per wall s; default config simulator.real_time_factor)."""
-    cfg = load_config(config)
-    rtf = float(cfg.get("simulator", {}).get("real_time_factor", 1.0) if sim_rtf is None else sim_rtf)
+    cfg = load_system_settings(config)
+    rtf = float(cfg.simulator.real_time_factor if sim_rtf is None else sim_rtf)
     if not (0.01 <= rtf <= 100.0):
         print(f"[launch] error: --sim-rtf {rtf} outside 0.01..100", file=sys.stderr)
         return 2

@@ -17,6 +17,9 @@ from pathlib import Path
 import numpy as np
 
 from roloma_planner.ros.bag import read_messages, recover
+from roloma_planner.ros import names
+
+T = names.topics()            # topic names: config/system.yaml
 
 
 def _usable(log: Path) -> Path:
@@ -46,8 +49,8 @@ def republish(log: Path, rate: float = 1.0, topics: list[str] | None = None, dom
     try:
         with AnyReader([log], default_typestore=typestore()) as reader:
             conns = [c for c in reader.connections if topics is None or c.topic in topics]
-            latched = {"/roloma/mode", "/roloma/suf", "/roloma/suf_markers", "/roloma/planned_trajectory",
-                       "/roloma/planned_whole_body", "/roloma/planner/status"}
+            latched = {T.mode, T.suf, T.suf_markers, T.trajectory,
+                       T.whole_body_trajectory, T.planner_status}
             for c in conns:
                 qos = QoSProfile(depth=100, durability=DurabilityPolicy.TRANSIENT_LOCAL if c.topic in latched
                                  else DurabilityPolicy.VOLATILE)
@@ -75,7 +78,7 @@ def republish(log: Path, rate: float = 1.0, topics: list[str] | None = None, dom
 
 def motion_windows(log: Path, margin: float = 1.0) -> list[tuple[int, int]]:
     """Log-time windows [ns] of the autonomous (executed) motions, widened by `margin` [s]."""
-    modes = [(t, m.data) for _, t, m in read_messages(log, ["/roloma/mode"])]
+    modes = [(t, m.data) for _, t, m in read_messages(log, [T.mode])]
     wins, start = [], None
     for t, mode in modes:
         if mode == "autonomous" and start is None:
@@ -95,11 +98,11 @@ def _robot_states(log: Path, fps: float, windows: list[tuple[int, int]] | None =
 
     robot = load_robot()
     js, od, props = [], [], []
-    for topic, t, m in read_messages(log, ["/joint_states", "/roloma/odom", "/roloma/prop_joints"]):
-        if topic == "/joint_states":
+    for topic, t, m in read_messages(log, [T.joint_states, T.odom, T.prop_joints]):
+        if topic == T.joint_states:
             idx = {n: i for i, n in enumerate(m.name)}
             js.append((t, np.array([m.position[idx[n]] for n in robot.joint_names])))
-        elif topic == "/roloma/odom":
+        elif topic == T.odom:
             p, o = m.pose.pose.position, m.pose.pose.orientation
             od.append((t, np.array([p.x, p.y, p.z, o.x, o.y, o.z, o.w])))
         else:
@@ -158,7 +161,7 @@ def render(log: Path, out: Path, fps: float = 30.0, task: str | None = "turn_whe
 def sim_clock(log: Path) -> tuple[np.ndarray, np.ndarray]:
     """The recorded /clock: (log time [s, wall], sim time [s]) arrays."""
     wall, sim = [], []
-    for _, t, m in read_messages(log, ["/clock"]):
+    for _, t, m in read_messages(log, [T.clock]):
         wall.append(t * 1e-9)
         sim.append(m.clock.sec + m.clock.nanosec * 1e-9)
     return np.array(wall), np.array(sim)
@@ -173,7 +176,7 @@ def sim_pace(log: Path, window_s: float = 10.0, clock: tuple | None = None) -> d
         return {"overall": None}
     rate = lambda a, b: float((np.interp(b, wall, sim) - np.interp(a, wall, sim)) / (b - a)) if b > a else None  # noqa: E731
     solves, since = [], None
-    for _, t, m in read_messages(log, ["/roloma/planner/status"]):
+    for _, t, m in read_messages(log, [T.planner_status]):
         state = json.loads(m.data).get("state")
         if state == "planning" and since is None:
             since = t * 1e-9
@@ -201,7 +204,7 @@ def stream_timing(log: Path, clock: tuple | None = None
     wall, sim = sim_clock(log) if clock is None else clock
     stamps: dict[str, list[float]] = {}
     received: dict[str, list[float]] = {}
-    for _, t, m in read_messages(log, ["/roloma/reference"]):
+    for _, t, m in read_messages(log, [T.reference]):
         stamps.setdefault(m.trajectory_id, []).append(m.header.stamp.sec + m.header.stamp.nanosec * 1e-9)
         received.setdefault(m.trajectory_id, []).append(t * 1e-9)
     arrays = {tid: np.array(v) for tid, v in stamps.items()}
@@ -233,17 +236,17 @@ def analyze(log: Path, out: Path) -> dict:
 
     robot = load_robot()
     refs, js, modes, sufs, plans = [], [], [], [], []
-    for topic, t, m in read_messages(log, ["/roloma/reference", "/joint_states", "/roloma/mode",
-                                           "/roloma/suf", "/roloma/planned_whole_body"]):
-        if topic == "/roloma/reference":      # stamp: the sim time at which it applies
+    for topic, t, m in read_messages(log, [T.reference, T.joint_states, T.mode,
+                                           T.suf, T.whole_body_trajectory]):
+        if topic == T.reference:      # stamp: the sim time at which it applies
             refs.append((m.header.stamp.sec + m.header.stamp.nanosec * 1e-9, m.trajectory_id, np.array(m.position)))
-        elif topic == "/joint_states":        # stamp: the sim time of the measurement
+        elif topic == T.joint_states:        # stamp: the sim time of the measurement
             idx = {n: i for i, n in enumerate(m.name)}
             js.append((m.header.stamp.sec + m.header.stamp.nanosec * 1e-9,
                        np.array([m.position[idx[n]] for n in robot.joint_names])))
-        elif topic == "/roloma/mode":
+        elif topic == T.mode:
             modes.append((t, m.data))
-        elif topic == "/roloma/suf":
+        elif topic == T.suf:
             sufs.append(m)
         else:
             plans.append(m)

@@ -11,6 +11,9 @@ from typing import Callable
 import rclpy
 from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
+from roloma_planner.ros import names
+
+T = names.topics()            # topic names: config/system.yaml
 
 
 class GuardedNode(Node):
@@ -47,7 +50,7 @@ class GuardedNode(Node):
         from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 
         if not hasattr(self, "_pub_diagnostics"):
-            self._pub_diagnostics = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
+            self._pub_diagnostics = self.create_publisher(DiagnosticArray, T.diagnostics, 10)
         st = DiagnosticStatus(level={"ok": DiagnosticStatus.OK, "warn": DiagnosticStatus.WARN}.get(level, DiagnosticStatus.ERROR),
                               name=f"{self.get_name()}: {what}", message=message, hardware_id="roloma")
         st.values = [KeyValue(key=str(k), value=str(v)) for k, v in values.items()]

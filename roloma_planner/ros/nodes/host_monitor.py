@@ -23,7 +23,7 @@ import rclpy
 from roloma_planner.ros.runtime import GuardedNode
 from std_msgs.msg import String
 
-from roloma_planner.config import load_config
+from roloma_planner.ros.settings import load_system_settings
 from roloma_planner.system.host_latency import PERIOD_US, THRESHOLD_US, Witness, machine_stalls
 
 PUBLISH_PERIOD_S = 0.5
@@ -34,12 +34,12 @@ class HostMonitor(GuardedNode):
     def __init__(self):
         super().__init__("roloma_host_monitor")
         self.declare_parameter("config", "system")
-        cfg = load_config(str(self.get_parameter("config").value))
-        opts = cfg.get("host_monitor", {})
-        self.pub = self.create_publisher(String, cfg["topics"]["host_latency"], 50)
+        cfg = load_system_settings(str(self.get_parameter("config").value))
+        opts = cfg.host_monitor
+        self.pub = self.create_publisher(String, cfg.topics.host_latency, 50)
         self.pending: list[tuple[int, float, float]] = []
         self.lock = threading.Lock()
-        self.witness = Witness(int(opts.get("period_us", PERIOD_US)), int(opts.get("threshold_us", THRESHOLD_US)),
+        self.witness = Witness(opts.period_us, opts.threshold_us,
                                on_silent=self._on_silent).start()
         log = self.witness.log
         self.window_start = log.alive_until or self.get_clock().now().nanoseconds * 1e-9

@@ -46,7 +46,7 @@ from visualization_msgs.msg import Marker, MarkerArray
 
 from roloma_msgs_py.convert import (suf_profile_to_msg, task_request_from_msg, task_result_to_msg,
                                     time_to_msg, trajectory_to_msg)
-from roloma_planner.config import load_config
+from roloma_planner.ros.settings import load_system_settings
 from roloma_planner.planner import plan
 from roloma_planner.model.robot import load_robot
 from roloma_planner.tasks import TASKS
@@ -71,9 +71,9 @@ class PlannerNode(GuardedNode):
     def __init__(self):
         super().__init__("roloma_planner")
         self.declare_parameter("config", "system")
-        cfg = load_config(str(self.get_parameter("config").value))
+        cfg = load_system_settings(str(self.get_parameter("config").value))
         self.cfg = cfg
-        T, S, P = cfg["topics"], cfg["services"], cfg["planner"]
+        T, S, P = cfg.topics, cfg.services, cfg.planner
         self.pcfg = P
         self.boot = uuid.uuid4().hex[:8]
         self.robot = load_robot()
@@ -96,31 +96,31 @@ class PlannerNode(GuardedNode):
         services = ReentrantCallbackGroup()
         self.state_node = rclpy.create_node("roloma_planner_state", context=self.context)   # see watching_state
         self.state_executor = None
-        self.create_subscription(String, T["mode"], self._on_mode, LATCHED, callback_group=state)
-        self.pub_execute = self.create_publisher(WholeBodyTrajectory, T["execute"], 10)
-        self.create_subscription(String, T["streamer_status"], self._on_stream_status, LATCHED, callback_group=state)
+        self.create_subscription(String, T.mode, self._on_mode, LATCHED, callback_group=state)
+        self.pub_execute = self.create_publisher(WholeBodyTrajectory, T.execute, 10)
+        self.create_subscription(String, T.streamer_status, self._on_stream_status, LATCHED, callback_group=state)
         self.sim_time: float | None = None          # [s] the robot's clock, from the simulator's status (10 Hz)
         self.sim_time_wall = 0.0
         self.sim_rtf = None
         self.outcomes: dict[str, dict] = {}         # trajectory id -> what the simulator measured
         self.stream_result: dict = {}
-        self.create_subscription(String, T["sim_status"], self._on_sim_status, 10, callback_group=state)
-        self.create_subscription(String, T["sim_outcome"], self._on_sim_outcome, LATCHED_OUTCOMES,
+        self.create_subscription(String, T.sim_status, self._on_sim_status, 10, callback_group=state)
+        self.create_subscription(String, T.sim_outcome, self._on_sim_outcome, LATCHED_OUTCOMES,
                                  callback_group=state)
-        self.pub_outcome = self.create_publisher(String, T["task_outcome"], LATCHED_OUTCOMES)
-        self.pub_traj = self.create_publisher(JointTrajectory, T["trajectory"], LATCHED)
-        self.pub_wbt = self.create_publisher(WholeBodyTrajectory, T["whole_body_trajectory"], LATCHED)
+        self.pub_outcome = self.create_publisher(String, T.task_outcome, LATCHED_OUTCOMES)
+        self.pub_traj = self.create_publisher(JointTrajectory, T.trajectory, LATCHED)
+        self.pub_wbt = self.create_publisher(WholeBodyTrajectory, T.whole_body_trajectory, LATCHED)
         self.pub_suf = self.create_publisher(SufProfile,
-                                             T["suf"], LATCHED)
-        self.pub_markers = self.create_publisher(MarkerArray, T["suf_markers"], LATCHED)
-        self.pub_progress = self.create_publisher(SolverProgress, T["progress"], 10)
-        self.pub_status = self.create_publisher(String, T["planner_status"], LATCHED)
+                                             T.suf, LATCHED)
+        self.pub_markers = self.create_publisher(MarkerArray, T.suf_markers, LATCHED)
+        self.pub_progress = self.create_publisher(SolverProgress, T.progress, 10)
+        self.pub_status = self.create_publisher(String, T.planner_status, LATCHED)
         for task in TASKS:
-            self.create_service(TaskRequest, S["task"].format(task=task),
+            self.create_service(TaskRequest, S.task.format(task=task),
                                 lambda req, res, t=task: self._on_task(req, res, t), callback_group=services)
-        self.create_service(TaskRequest, S["plan"], lambda req, res: self._on_task(req, res, None),
+        self.create_service(TaskRequest, S.plan, lambda req, res: self._on_task(req, res, None),
                             callback_group=services)
-        self.create_service(AnalyzeTrajectory, S["analyze"], self._on_analyze, callback_group=services)
+        self.create_service(AnalyzeTrajectory, S.analyze, self._on_analyze, callback_group=services)
         self.last_status: dict = {}
         self._status("idle")
         self.create_timer(1.0, self._diagnostics, callback_group=state)
@@ -174,14 +174,14 @@ class PlannerNode(GuardedNode):
         CPU (subscribed all the time, rclpy's executor spent ~0.8 of a core on these callbacks, time the
         400 Hz streamer and the simulator need). The subscriptions live on a second node that only the
         calling thread spins: created, spun and destroyed in one thread, never under the main executor."""
-        T = self.cfg["topics"]
+        T = self.cfg.topics
         node = self.state_node
         self.js = self.odom = None
         self.mocap = {}
-        subs = [node.create_subscription(JointState, T["joint_states"], self._on_js, 1, raw=True),  # read lazily
-                node.create_subscription(Odometry, T["odom"], self._on_odom, 1, raw=True)]
-        for prop in {p for p in self.pcfg["mocap_props"].values() if p}:
-            subs.append(node.create_subscription(PoseStamped, T["mocap"].format(prop=prop),
+        subs = [node.create_subscription(JointState, T.joint_states, self._on_js, 1, raw=True),  # read lazily
+                node.create_subscription(Odometry, T.odom, self._on_odom, 1, raw=True)]
+        for prop in {p for p in self.pcfg.mocap_props.values() if p}:
+            subs.append(node.create_subscription(PoseStamped, T.mocap.format(prop=prop),
                                                  lambda m, p=prop: self.mocap.__setitem__(p, m), 1))
         self.state_executor = SingleThreadedExecutor(context=self.context)
         self.state_executor.add_node(node)
@@ -208,7 +208,7 @@ class PlannerNode(GuardedNode):
         """(q (25, Pinocchio), max |v|, sim time [s] of the joint states) from the latest joint states and
         odometry (inside `watching_state`; waits up to `state_timeout` for the first messages); PlanningError
         if missing or stale."""
-        timeout = float(self.pcfg["state_timeout"])
+        timeout = float(self.pcfg.state_timeout)
         self._pump(timeout, until=lambda: self.js is not None and self.odom is not None)
         now = time.monotonic()
         if self.js is None or self.odom is None or now - self.js_time > timeout or now - self.odom_time > timeout:
@@ -286,20 +286,20 @@ class PlannerNode(GuardedNode):
             q0, speed, t_sim = self.current_state()
             # wait in simulated time (the joint states' stamps) for the robot to come to rest, e.g. the arm
             # still parking after the last task; the wall-clock bound only guards against a frozen simulator
-            sim_deadline = t_sim + float(self.pcfg.get("rest_timeout", 0.0))
-            wall_deadline = time.monotonic() + 20.0 * float(self.pcfg.get("rest_timeout", 0.0))
-            while speed > float(self.pcfg["max_start_speed"]) and t_sim < sim_deadline \
+            sim_deadline = t_sim + self.pcfg.rest_timeout
+            wall_deadline = time.monotonic() + 20.0 * self.pcfg.rest_timeout
+            while speed > float(self.pcfg.max_start_speed) and t_sim < sim_deadline \
                     and time.monotonic() < wall_deadline:
                 self._pump(0.05)
                 q0, speed, t_sim = self.current_state()
-            if speed > float(self.pcfg["max_start_speed"]):
-                raise PlanningError(f"the robot is moving ({speed:.2f} > {self.pcfg['max_start_speed']} m/s or "
+            if speed > float(self.pcfg.max_start_speed):
+                raise PlanningError(f"the robot is moving ({speed:.2f} > {self.pcfg.max_start_speed} m/s or "
                                     "rad/s): plan from rest")
             target = request.target
             if target is None:
-                prop = self.pcfg["mocap_props"].get(request.task, "")
+                prop = self.pcfg.mocap_props.get(request.task, "")
                 if prop:
-                    self._pump(float(self.pcfg["state_timeout"]), until=lambda: prop in self.mocap)
+                    self._pump(float(self.pcfg.state_timeout), until=lambda: prop in self.mocap)
                     m = self.mocap.get(prop)
                     if m is None:
                         raise PlanningError(f"no target pose in the request and no motion-capture pose of "
@@ -309,11 +309,11 @@ class PlannerNode(GuardedNode):
             params = dict(request.params)
             solver_options = check_solver_options(params.pop("solver_options", None))
             # every request is bounded in wall time: IPOPT stops at the limit (a request may ask for less)
-            limit = float(self.pcfg["solve_time_limit_s"])
+            limit = float(self.pcfg.solve_time_limit_s)
             solver_options["max_wall_time"] = min(float(solver_options.get("max_wall_time", limit)), limit)
             if request.duration > 0:
                 params["duration"] = request.duration
-            rate = request.rate_hz if request.rate_hz > 0 else float(self.pcfg["default_rate_hz"])
+            rate = request.rate_hz if request.rate_hz > 0 else float(self.pcfg.default_rate_hz)
             if rate > 0:
                 params["rate_hz"] = rate
         except (PlanningError, ValueError) as e:
@@ -339,10 +339,10 @@ class PlannerNode(GuardedNode):
         return TaskResult(True, "", tid, res.solve_time_s, res.iterations, suf_min, suf_mean, traj.duration), traj
 
     def _solve(self, request, q0, target, params, solver_options=None):
-        every = int(self.pcfg.get("progress_every", 1))
+        every = self.pcfg.progress_every
         t_start = time.perf_counter()
 
-        limit_mb = float(self.pcfg["solve_memory_limit_mb"])
+        limit_mb = float(self.pcfg.solve_memory_limit_mb)
         guard = {"rss_mb": 0.0}
 
         def progress(it, f, viol, elapsed):
@@ -363,7 +363,7 @@ class PlannerNode(GuardedNode):
             res.reason = (f"memory limit: the planner reached {guard['rss_mb']:.0f} MiB (limit {limit_mb:.0f} MiB, "
                           "planner.solve_memory_limit_mb); the solve was stopped")
         elif not res.success and "Maximum_WallTime" in str(res.status):
-            res.reason = (f"time limit: the solve was stopped after {self.pcfg['solve_time_limit_s']} s of wall time "
+            res.reason = (f"time limit: the solve was stopped after {self.pcfg.solve_time_limit_s} s of wall time "
                           "(planner.solve_time_limit_s, or the request's max_wall_time)")
         done = SolverProgress(task=request.task, objective=request.objective, iteration=res.iterations,
                               elapsed_s=time.perf_counter() - t_start,
@@ -476,11 +476,11 @@ class PlannerNode(GuardedNode):
         from roloma_planner.execution import ExecutionSpec, judge
 
         t0 = self.sim_time if self.sim_time is not None else 0.0
-        sim_deadline = t0 + traj.duration + float(self.pcfg["execution_timeout"])
+        sim_deadline = t0 + traj.duration + float(self.pcfg.execution_timeout)
         while (measured := self.outcomes.get(tid)) is None:
             if self.sim_time is not None and self.sim_time > sim_deadline:
                 measured = {"trajectory_id": tid, "outcome": "failed", "reason": "no outcome from the simulator "
-                            f"{self.pcfg['execution_timeout']} s (sim) after the trajectory's end"}
+                            f"{self.pcfg.execution_timeout} s (sim) after the trajectory's end"}
                 break
             if time.monotonic() - self.sim_time_wall > SIM_SILENT_S and self.stream_done.is_set():
                 measured = {"trajectory_id": tid, "outcome": "failed",

@@ -1,5 +1,7 @@
 """ROS 2 simulator node: a thin adapter between ROS topics/services and `roloma_sim.simulator.Simulator`.
 
+Names come from config/system.yaml (`roloma_planner.ros.names`); the ones below are its defaults.
+
     python -m roloma_planner.ros.nodes.simulator --ros-args -p task:=turn_wheel -p realtime:=true
     roloma sim-node --ros-args --params-file sim.yaml
 
@@ -69,6 +71,7 @@ from tf2_msgs.msg import TFMessage
 
 from roloma_msgs.msg import JointReference
 from roloma_msgs_py.convert import joint_reference_from_msg, time_to_msg
+from roloma_planner.ros import names
 from roloma_planner.ros.qos import LATCHED, LATCHED_OUTCOMES
 from roloma_planner.ros.runtime import GuardedNode
 
@@ -79,40 +82,57 @@ from roloma_sim.simulator import Simulator
 class SimNode(GuardedNode):
     """The simulator as a ROS node (see the module docstring for the interface)."""
 
+    PARAMETERS = {"task": "turn_wheel", "physics_rate_hz": 0.0, "control_rate_hz": 0.0,
+                  "joint_state_rate_hz": 0.0, "mocap_rate_hz": 50.0, "status_rate_hz": 10.0,
+                  "clock_rate_hz": 100.0, "mocap_noise_position": 0.0, "mocap_noise_rotation": 0.0,
+                  "realtime": True, "real_time_factor": 1.0, "initial_mode": "", "reference_topic": "",
+                  "joy_topic": "", "controller_config": "controller", "config": "system", "seed": 0,
+                  "props": True, "publish_clock": True, "rtf_window_s": 10.0, "pace_period_s": 0.01,
+                  "tf_rate_hz": 50.0}
+    """ROS parameters and their values when not given (rates in Hz; 0 = the config's: physics from
+    config/sim.yaml's timestep, control from config/controller.yaml, joint states at the control rate;
+    "" topics = config/system.yaml's)."""
+
     def __init__(self, **overrides):
         super().__init__("roloma_sim", automatically_declare_parameters_from_overrides=False)
-        P = {"task": "turn_wheel", "physics_rate_hz": 1000.0, "control_rate_hz": 0.0,
-             "joint_state_rate_hz": 0.0, "mocap_rate_hz": 50.0, "status_rate_hz": 10.0,
-             "clock_rate_hz": 100.0,
-             "mocap_noise_position": 0.0, "mocap_noise_rotation": 0.0, "realtime": True,
-             "real_time_factor": 1.0, "initial_mode": "", "reference_topic": "/roloma/reference",
-             "joy_topic": "/joy", "controller_config": "controller", "seed": 0, "props": True,
-             "publish_clock": True, "rtf_window_s": 10.0, "pace_period_s": 0.01, "tf_rate_hz": 50.0}
-        P.update(overrides)
         from rcl_interfaces.msg import ParameterDescriptor
 
-        for k, v in P.items():   # dynamic typing: `-p control_rate_hz:=400` (an int) is fine too
+        for k, v in {**self.PARAMETERS, **overrides}.items():   # dynamic typing: `-p control_rate_hz:=400` is fine
             self.declare_parameter(k, v, ParameterDescriptor(dynamic_typing=True))
         g = lambda k: self.get_parameter(k).value  # noqa: E731
+        self.T, self.S = names.topics(str(g("config"))), names.services(str(g("config")))
         task = str(g("task")) or None
         self.sim = Simulator(task=task if g("props") else None,
                              placements=None if g("props") else [],
                              mode=str(g("initial_mode")) or None,
-                             physics_rate_hz=float(g("physics_rate_hz")),
+                             physics_rate_hz=float(g("physics_rate_hz")) or None,
                              control_rate_hz=float(g("control_rate_hz")) or None,
                              controller_config=str(g("controller_config")),
                              mocap_noise=(float(g("mocap_noise_position")), float(g("mocap_noise_rotation"))),
                              seed=int(g("seed")))
+        self._init_pacing(g)
+        self._init_publishers()
+        self._init_inputs(str(g("reference_topic")) or self.T.reference, str(g("joy_topic")) or self.T.joy)
+        self._init_wiring()
         sim = self.sim
+        self.get_logger().info(
+            f"roloma_sim ready: task {task}, props {[i.name for i in sim.prop_infos]}, physics "
+            f"{1.0 / sim.dt:.0f} Hz, control {sim.ctrl_config.rate_hz:.0f} Hz, joint states every "
+            f"{self.js_every} tick(s), mode {sim.mode}, references on {self.reference_topic}, "
+            f"{'real time x' + format(self.rtf, 'g') if self.realtime else 'as fast as possible'}")
+
+    def _init_pacing(self, g) -> None:
+        """Publication periods in control ticks, the real-time pacing and the loop profile."""
         self.realtime = bool(g("realtime"))
         self.rtf = float(g("real_time_factor"))
-        ctrl_hz = sim.ctrl_config.rate_hz
+        ctrl_hz = self.sim.ctrl_config.rate_hz
         js_hz = float(g("joint_state_rate_hz")) or ctrl_hz
+        every = lambda hz: max(1, int(round(ctrl_hz / max(float(hz), 1e-3))))  # noqa: E731
         self.js_every = max(1, int(round(ctrl_hz / js_hz)))
-        self.mocap_every = max(1, int(round(ctrl_hz / max(float(g("mocap_rate_hz")), 1e-3))))
-        self.clock_every = max(1, int(round(ctrl_hz / max(float(g("clock_rate_hz")), 1e-3))))
-        self.status_every = max(1, int(round(ctrl_hz / max(float(g("status_rate_hz")), 1e-3))))
-        self.tf_every = max(1, int(round(ctrl_hz / max(float(g("tf_rate_hz")), 1e-3))))
+        self.mocap_every = every(g("mocap_rate_hz"))
+        self.clock_every = every(g("clock_rate_hz"))
+        self.status_every = every(g("status_rate_hz"))
+        self.tf_every = every(g("tf_rate_hz"))
         self.publish_clock = bool(g("publish_clock"))
         self.rtf_window = float(g("rtf_window_s"))
         self.pace_period = float(g("pace_period_s"))
@@ -125,23 +145,24 @@ class SimNode(GuardedNode):
         self._last_profile: dict = {}
         self._status_count = 0
         self._diag_every = max(1, int(round(float(g("status_rate_hz")))))      # /diagnostics at 1 Hz
-        # ---- publishers ----------------------------------------------------------------------------------
-        self.pub_js = self.create_publisher(JointState, "/joint_states", 10)
-        self.pub_odom = self.create_publisher(Odometry, "/roloma/odom", 10)
-        self.pub_clock = self.create_publisher(Clock, "/clock", 10)
-        self.pub_mode = self.create_publisher(String, "/roloma/mode", LATCHED)
-        self.pub_status = self.create_publisher(String, "/roloma/sim/status", 10)
-        self.pub_events = self.create_publisher(String, "/roloma/sim/events", 50)
-        self.pub_props = self.create_publisher(JointState, "/roloma/prop_joints", 10)
-        self.pub_outcome = self.create_publisher(String, "/roloma/sim/outcome", LATCHED_OUTCOMES)
+
+    def _init_publishers(self) -> None:
+        T, sim = self.T, self.sim
+        self.pub_js = self.create_publisher(JointState, T.joint_states, 10)
+        self.pub_odom = self.create_publisher(Odometry, T.odom, 10)
+        self.pub_clock = self.create_publisher(Clock, T.clock, 10)
+        self.pub_mode = self.create_publisher(String, T.mode, LATCHED)
+        self.pub_status = self.create_publisher(String, T.sim_status, 10)
+        self.pub_events = self.create_publisher(String, T.sim_events, 50)
+        self.pub_props = self.create_publisher(JointState, T.prop_joints, 10)
+        self.pub_outcome = self.create_publisher(String, T.sim_outcome, LATCHED_OUTCOMES)
         # the robot for Foxglove / RViz: its URDF and transform tree
         self.tf_tree = TfTree(sim.robot)
-        self.pub_tf = self.create_publisher(TFMessage, "/tf", QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE))
-        self.pub_tf_static = self.create_publisher(TFMessage, "/tf_static", LATCHED)
-        self.pub_description = self.create_publisher(String, "/robot_description", LATCHED)
+        self.pub_tf = self.create_publisher(TFMessage, T.tf, QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE))
+        self.pub_tf_static = self.create_publisher(TFMessage, T.tf_static, LATCHED)
+        self.pub_description = self.create_publisher(String, T.robot_description, LATCHED)
         self.pub_description.publish(String(data=sim.robot.urdf_path.read_text()))
         self.pub_tf_static.publish(self._tf_message(self.tf_tree.static(), time_to_msg(sim.t)))
-        self.monitor = TaskMonitor(sim, on_outcome=self._on_outcome)
         self.pub_mocap = {}                      # prop -> ((publisher, its preallocated message) world, base)
 
         def posed(frame: str) -> PoseStamped:
@@ -151,27 +172,33 @@ class SimNode(GuardedNode):
 
         for info in sim.prop_infos:
             self.pub_mocap[info.name] = (
-                (self.create_publisher(PoseStamped, f"/roloma/mocap/{info.name}/pose", 10), posed("world")),
-                (self.create_publisher(PoseStamped, f"/roloma/mocap/{info.name}/pose_in_base", 10), posed("base")))
-        # ---- inputs ----------------------------------------------------------------------------------------
+                (self.create_publisher(PoseStamped, T.mocap.format(prop=info.name), 10), posed("world")),
+                (self.create_publisher(PoseStamped, T.mocap_in_base.format(prop=info.name), 10), posed("base")))
+
+    def _init_inputs(self, reference_topic: str, joy_topic: str) -> None:
         # The references are taken by the simulation thread itself, before every control tick, from a reader
         # on a node of their own that no executor spins: they never wait for the executor thread, which a
         # simulator running flat out (behind real time) starves of the GIL (measured under load: samples
         # reached the controller after their time). Deep: the streamer sends `stream_lookahead_s` of samples
         # (200 at 0.5 s) in one burst; a KEEP_LAST reader shallower than that drops the oldest silently.
+        S = self.S
+        self.reference_topic = reference_topic
         self.ref_node = rclpy.create_node("roloma_sim_references", context=self.context)
         self.ref_sub = self.ref_node.create_subscription(
-            JointReference, str(g("reference_topic")), lambda m: None,
+            JointReference, reference_topic, lambda m: None,
             QoSProfile(depth=2000, reliability=ReliabilityPolicy.RELIABLE))
-        sim.pre_tick_hooks.append(self._take_references)
-        self.create_subscription(Joy, str(g("joy_topic")), self._on_joy, 10)
-        self.create_subscription(String, "/roloma/mode_request", self._on_mode_request, 10)
-        self.create_service(Trigger, "/roloma/sim/start_task", self._srv_start)
-        self.create_service(Trigger, "/roloma/sim/abort", self._srv_abort)
-        self.create_service(SetBool, "/roloma/sim/set_autonomous", self._srv_set_autonomous)
-        self.create_service(Trigger, "/roloma/sim/grasp", self._srv_grasp)
-        self.create_service(Trigger, "/roloma/sim/release", self._srv_release)
-        # ---- wiring ----------------------------------------------------------------------------------------
+        self.sim.pre_tick_hooks.append(self._take_references)
+        self.create_subscription(Joy, joy_topic, self._on_joy, 10)
+        self.create_subscription(String, self.T.mode_request, self._on_mode_request, 10)
+        self.create_service(Trigger, S.start_task, self._srv_start)
+        self.create_service(Trigger, S.abort, self._srv_abort)
+        self.create_service(SetBool, S.set_autonomous, self._srv_set_autonomous)
+        self.create_service(Trigger, S.grasp, self._srv_grasp)
+        self.create_service(Trigger, S.release, self._srv_release)
+
+    def _init_wiring(self) -> None:
+        sim = self.sim
+        self.monitor = TaskMonitor(sim, on_outcome=self._on_outcome)
         self._js = JointState()
         self._js.name = list(sim.robot.joint_names)
         self._odom = Odometry()
@@ -191,11 +218,6 @@ class SimNode(GuardedNode):
         self._wall0 = time.perf_counter()
         self._sim0 = 0.0
         self._publish_mode()
-        self.get_logger().info(
-            f"roloma_sim ready: task {task}, props {[i.name for i in sim.prop_infos]}, physics "
-            f"{1.0 / sim.dt:.0f} Hz, control {ctrl_hz:.0f} Hz, joint states every {self.js_every} tick(s), "
-            f"mode {sim.mode}, references on {g('reference_topic')}, "
-            f"{'real time x' + format(self.rtf, 'g') if self.realtime else 'as fast as possible'}")
 
     # ---- the simulation thread ---------------------------------------------------------------------------
     def start(self) -> None:

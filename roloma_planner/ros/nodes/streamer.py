@@ -34,7 +34,8 @@ from std_msgs.msg import String
 from std_srvs.srv import SetBool, Trigger
 
 from roloma_msgs_py.convert import time_to_msg, trajectory_from_msg
-from roloma_planner.config import load_config
+from roloma_planner.ros.settings import load_system_settings
+from roloma_sim.control.settings import load_controller_settings
 from roloma_sim.control.reference import GraspSteps, ReferenceSchedule
 from roloma_planner.system.processes import realtime
 
@@ -51,22 +52,22 @@ class Streamer(GuardedNode):
     def __init__(self):
         super().__init__("roloma_streamer")
         self.declare_parameter("config", "system")
-        cfg = load_config(str(self.get_parameter("config").value))
-        T, S, P = cfg["topics"], cfg["services"], cfg["planner"]
-        self.rate = float(P["stream_rate_hz"])
-        self.lookahead = float(P["stream_lookahead_s"])
-        self.start_delay = float(P["stream_start_delay_s"])
+        cfg = load_system_settings(str(self.get_parameter("config").value))
+        T, S, P = cfg.topics, cfg.services, cfg.planner
+        self.rate = load_controller_settings().rate_hz     # the controller's rate: one setting
+        self.lookahead = float(P.stream_lookahead_s)
+        self.start_delay = float(P.stream_start_delay_s)
         self.sim_time: float | None = None        # latest /clock [s]
         self.sim_time_wall = 0.0                  # time.monotonic() of its arrival
         # depth 1: the newest sim time, never a queued old one
-        self.create_subscription(Clock, "/clock", self._on_clock, 1)
-        self.pub_ref = self.create_publisher(JointReference, T["reference"], REFERENCE_QOS)
-        self.pub_status = self.create_publisher(String, T["streamer_status"], LATCHED)
-        self.create_subscription(WholeBodyTrajectory, T["execute"], self._on_execute, 10)
-        self.create_service(Trigger, S["stream_stop"], self._on_stop)
-        self.cli_mode = self.create_client(SetBool, S["set_autonomous"])
-        self.cli_grasp = self.create_client(Trigger, S["grasp"])
-        self.cli_release = self.create_client(Trigger, S["release"])
+        self.create_subscription(Clock, T.clock, self._on_clock, 1)
+        self.pub_ref = self.create_publisher(JointReference, T.reference, REFERENCE_QOS)
+        self.pub_status = self.create_publisher(String, T.streamer_status, LATCHED)
+        self.create_subscription(WholeBodyTrajectory, T.execute, self._on_execute, 10)
+        self.create_service(Trigger, S.stream_stop, self._on_stop)
+        self.cli_mode = self.create_client(SetBool, S.set_autonomous)
+        self.cli_grasp = self.create_client(Trigger, S.grasp)
+        self.cli_release = self.create_client(Trigger, S.release)
         self.pending = None                    # (trajectory, id, task) waiting to be streamed
         self.current = ""
         self.streaming = False

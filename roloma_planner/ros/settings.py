@@ -1,0 +1,111 @@
+"""The schema of config/system.yaml: the running system's names, and the nodes' settings.
+
+`roloma_planner.ros.names` is the one place the nodes, the launcher, the operator tools, replay and the
+tests take topic and service names from (`names.topics()`, `names.services()`). The YAML holds every
+value; `load_system_settings()` checks it (unknown or missing keys are errors). Units: s, Hz, MiB.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from roloma_planner.schema import load_settings
+
+
+@dataclass(frozen=True)
+class Topics:
+    """Topic names ({prop} is a prop's name)."""
+
+    joint_states: str
+    odom: str
+    mode: str
+    mode_request: str
+    reference: str
+    trajectory: str
+    whole_body_trajectory: str
+    suf: str
+    suf_markers: str
+    progress: str
+    execute: str
+    streamer_status: str
+    planner_status: str
+    mocap: str
+    mocap_in_base: str
+    prop_joints: str
+    joy: str
+    host_latency: str
+    sim_outcome: str
+    sim_status: str
+    sim_events: str
+    task_outcome: str
+    clock: str
+    tf: str
+    tf_static: str
+    robot_description: str
+    diagnostics: str
+    rosout: str
+
+
+@dataclass(frozen=True)
+class Services:
+    """Service names ({task} is a task's name)."""
+
+    task: str
+    plan: str
+    analyze: str
+    set_autonomous: str
+    start_task: str
+    abort: str
+    grasp: str
+    release: str
+    stream_stop: str
+
+
+@dataclass(frozen=True)
+class HostMonitor:
+    enabled: bool
+    period_us: int             # [µs] wake-up period of the witness thread on each CPU
+    threshold_us: int          # [µs] later wake-ups are reported as silent intervals
+
+
+@dataclass(frozen=True)
+class SimulatorNode:
+    real_time_factor: float    # simulated seconds per wall second
+
+    def check(self) -> str:
+        return "" if self.real_time_factor > 0 else "real_time_factor must be > 0"
+
+
+@dataclass(frozen=True)
+class Planner:
+    """The planner node and its streamer (times marked sim are simulated seconds)."""
+
+    RETIRED = {"stream_rate_hz": "the reference stream runs at the controller's rate: config/controller.yaml rate_hz"}
+    stream_lookahead_s: float      # [s, sim] samples are sent this far ahead of the sim clock
+    stream_start_delay_s: float    # [s, sim] the first sample applies this long after the clock seen
+    default_objective: str
+    default_rate_hz: float         # [Hz] <= 0: the task's own default
+    max_start_speed: float         # [m/s, rad/s] the robot must be at rest to plan from its state
+    rest_timeout: float            # [s, sim]
+    state_timeout: float           # [s, wall]
+    mocap_props: dict[str, str]    # task -> the prop whose motion-capture pose is its target ("" none)
+    execution_timeout: float       # [s, sim] after the trajectory's end
+    solve_time_limit_s: float      # [s, wall]
+    solve_memory_limit_mb: float   # [MiB]
+    progress_every: int            # publish every n-th solver iteration
+
+
+@dataclass(frozen=True)
+class SystemSettings:
+    """config/system.yaml."""
+
+    domain_id: int
+    topics: Topics
+    services: Services
+    host_monitor: HostMonitor
+    simulator: SimulatorNode
+    planner: Planner
+
+
+def load_system_settings(config: str | dict = "system") -> SystemSettings:
+    """config/system.yaml (a name, a path or a loaded dict), checked against the schema."""
+    return load_settings(SystemSettings, config)
