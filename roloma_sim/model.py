@@ -43,6 +43,7 @@ import mujoco
 import numpy as np
 import pinocchio as pin
 
+from roloma_sim.pin_mujoco import quat_wxyz_from_matrix
 from roloma_sim.settings import load_sim_settings
 
 # ---- conventions shared with scene.py ---------------------------------------------------------------
@@ -58,12 +59,6 @@ def sim_config(config: dict | str | None = "sim") -> dict:
     if config is None:
         return {}
     return dataclasses.asdict(load_sim_settings(config))
-
-
-def _quat_wxyz(R: np.ndarray) -> np.ndarray:
-    q = np.zeros(4)
-    mujoco.mju_mat2Quat(q, np.ascontiguousarray(R, dtype=float).ravel())
-    return q
 
 
 def _rpy_xyz(elem: ET.Element | None) -> pin.SE3:
@@ -164,7 +159,7 @@ def _collision_primitives(robot) -> tuple[_Prim, ...]:
             warnings.warn(f"roloma_sim.model: collision geometry {g.name} ({type(geo).__name__}) ignored",
                           RuntimeWarning)
             continue
-        prims.append(_Prim(g.name, int(g.parentJoint), kind, tuple(size), tuple(p), tuple(_quat_wxyz(R)), frame))
+        prims.append(_Prim(g.name, int(g.parentJoint), kind, tuple(size), tuple(p), tuple(quat_wxyz_from_matrix(R)), frame))
     _PRIM_CACHE[key] = (model, tuple(prims))
     return _PRIM_CACHE[key][1]
 
@@ -202,7 +197,7 @@ def _urdf_visuals(urdf_path: Path, model: pin.Model) -> list[_Visual]:
             if geom is None or len(geom) == 0:
                 continue
             g = geom[0]
-            pos, quat = tuple(M.translation), tuple(_quat_wxyz(M.rotation))
+            pos, quat = tuple(M.translation), tuple(quat_wxyz_from_matrix(M.rotation))
             if g.tag == "mesh":
                 scale = tuple(float(x) for x in g.get("scale", "1 1 1").split())
                 visuals.append(_Visual(name, fr.parentJoint, pos, quat, g.get("filename"), scale, None, rgba))
@@ -305,7 +300,7 @@ def build_robot_spec(robot=None, spec: mujoco.MjSpec | None = None, *, config: d
         b = bodies[model.parents[j]].add_body()
         b.name = body_name(model, j)
         b.pos = M.translation.copy()
-        b.quat = _quat_wxyz(M.rotation)
+        b.quat = quat_wxyz_from_matrix(M.rotation)
         I = model.inertias[j]
         b.explicitinertial = True
         b.mass = float(I.mass)
@@ -352,7 +347,7 @@ def build_robot_spec(robot=None, spec: mujoco.MjSpec | None = None, *, config: d
         s = bodies[fr.parentJoint].add_site()
         s.name = fname
         s.pos = fr.placement.translation.copy()
-        s.quat = _quat_wxyz(fr.placement.rotation)
+        s.quat = quat_wxyz_from_matrix(fr.placement.rotation)
         s.size = [0.01, 0.01, 0.01]
         s.group = SITE_GROUP
         s.rgba = [1.0, 0.2, 0.2, 1.0]

@@ -14,12 +14,26 @@ qacc = T a + d with d = [R (omega x v_lin); 0; 0] (derivative of R v_lin).
 Generalised forces map with the transpose (power is invariant): tau_pin = T^T tau_mj.
 Hence the equations of motion M_mj qacc + c_mj = tau_mj become
   M_pin = T^T M_mj T,   nle_pin = T^T (c_mj + M_mj d).
-All functions take and return numpy arrays of the robot only (nq = 7 + n, nv = 6 + n); they do not need
+Rotation helpers: `quat_wxyz_from_matrix`, `quat_xyzw_from_matrix` (the one home of these conversions).
+All state functions take and return numpy arrays of the robot only (nq = 7 + n, nv = 6 + n); they do not need
 the models. Arrays with a leading batch dimension are not supported (loop instead).
 """
 from __future__ import annotations
 
+import mujoco
 import numpy as np
+
+
+def quat_wxyz_from_matrix(R: np.ndarray) -> np.ndarray:
+    """Unit quaternion (w, x, y, z), MuJoCo's order, of a 3x3 rotation matrix (mju_mat2Quat)."""
+    q = np.zeros(4)
+    mujoco.mju_mat2Quat(q, np.ascontiguousarray(R, dtype=float).ravel())
+    return q
+
+
+def quat_xyzw_from_matrix(R: np.ndarray) -> np.ndarray:
+    """Unit quaternion (x, y, z, w), Pinocchio's and ROS's order, of a 3x3 rotation matrix."""
+    return quat_wxyz_to_xyzw(quat_wxyz_from_matrix(R))
 
 
 def quat_xyzw_to_wxyz(quat: np.ndarray) -> np.ndarray:

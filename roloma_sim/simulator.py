@@ -34,6 +34,7 @@ from typing import Callable, Sequence
 
 import mujoco
 import numpy as np
+import pinocchio as pin
 
 from roloma_sim import props as props_mod
 from roloma_sim.control.controller import ControllerConfig
@@ -42,6 +43,7 @@ from roloma_sim.control.modes import TELEOP, Transition
 from roloma_sim.control.reference import JointReferenceSample
 from roloma_sim.control.settings import load_controller_settings
 from roloma_sim.model import body_name
+from roloma_sim.pin_mujoco import base_rotation, quat_xyzw_from_matrix
 from roloma_sim.scene import Scene
 
 
@@ -67,21 +69,6 @@ class MocapPose:
     quaternion: np.ndarray
     base_position: np.ndarray
     base_quaternion: np.ndarray
-
-
-def _quat_xyzw(R: np.ndarray) -> np.ndarray:
-    q = np.zeros(4)
-    mujoco.mju_mat2Quat(q, np.ascontiguousarray(R, dtype=float).ravel())
-    return np.array([q[1], q[2], q[3], q[0]])
-
-
-def _rotvec_to_R(w: np.ndarray) -> np.ndarray:
-    th = float(np.linalg.norm(w))
-    if th < 1e-12:
-        return np.eye(3)
-    k = w / th
-    K = np.array([[0, -k[2], k[1]], [k[2], 0, -k[0]], [-k[1], k[0], 0]])
-    return np.eye(3) + math.sin(th) * K + (1 - math.cos(th)) * K @ K
 
 
 class Simulator:
@@ -345,8 +332,6 @@ class Simulator:
     def mocap(self, noise: bool = True) -> dict[str, MocapPose]:
         """Target-frame poses of every prop, world and base-relative (optional Gaussian noise)."""
         q, _ = self.robot_state()
-        from roloma_sim.pin_mujoco import base_rotation
-
         Rb, pb = base_rotation(q), q[:3]
         out = {}
         sp, sr = self.mocap_noise if noise else (0.0, 0.0)
@@ -356,10 +341,10 @@ class Simulator:
             if sp > 0:
                 p = p + self.rng.normal(scale=sp, size=3)
             if sr > 0:
-                R = _rotvec_to_R(self.rng.normal(scale=sr, size=3)) @ R
+                R = pin.exp3(self.rng.normal(scale=sr, size=3)) @ R
             pr = Rb.T @ (p - pb)
             Rr = Rb.T @ R
-            out[name] = MocapPose(name, p, _quat_xyzw(R), pr, _quat_xyzw(Rr))
+            out[name] = MocapPose(name, p, quat_xyzw_from_matrix(R), pr, quat_xyzw_from_matrix(Rr))
         return out
 
     # ---- inputs (any thread) --------------------------------------------------------------------------

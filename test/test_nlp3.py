@@ -210,7 +210,7 @@ def test_cli_plan_robust_writes_npz(tmp_path, robot):
     from roloma_planner.cli.main import main
 
     out = tmp_path / "robust.npz"
-    assert main(["plan", "reach_point", "--objective", "robust", "--rate", "10", "--quiet", "--out", str(out)]) == 0
+    assert main(["plan", "reach_point", "--objective", "robust", "--rate-hz", "10", "--quiet", "--out", str(out)]) == 0
     traj = Trajectory.load(out)
     assert traj.meta["objective"] == "robust"
     assert len(traj.meta["nlp3"]["rho"]) == traj.n_intervals

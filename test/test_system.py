@@ -65,7 +65,7 @@ def _cli_call(task: str) -> dict:
     import subprocess
     import sys
 
-    p = subprocess.run([sys.executable, "-m", "roloma_planner.cli.main", "call", task, "--rate", str(RATE), "--wait",
+    p = subprocess.run([sys.executable, "-m", "roloma_planner.cli.main", "call", task, "--rate-hz", str(RATE), "--wait",
                         "--timeout", "600"], capture_output=True, text=True, timeout=700)
     res = json.loads(p.stdout.strip().splitlines()[-1])
     res.update(exit_code=p.returncode, said=(p.stderr.strip().splitlines() or [""])[-1])
@@ -232,7 +232,7 @@ def test_replay_reproduces_the_recorded_references(system, processes, tmp_path):
     import sys
 
     rep = processes.start("replay", [sys.executable, "-m", "roloma_planner.cli.main", "replay", str(bag),
-                                      "--topics", "/roloma/reference", "--rate", "4"])
+                                      "--topics", "/roloma/reference", "--speed", "4"])
     assert rep.popen.wait(120) == 0, rep.lines
     time.sleep(1.0)
     os.killpg(rec.popen.pid, signal.SIGINT)

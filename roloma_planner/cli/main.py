@@ -9,7 +9,7 @@ import argparse
 import importlib
 import sys
 
-from roloma_planner.cli.args import UsageError, parse_floats, parse_json_object, parse_pose  # noqa: F401
+from roloma_planner.cli.args import UsageError, parse_floats, parse_json_object, parse_pose, positive_float  # noqa: F401
 
 # Modules that add their own subcommands: each has `register(subparsers)` and imports its heavy
 # dependencies inside the handlers (so `roloma --help` stays fast).
@@ -71,8 +71,8 @@ def _cmd_plan(args: argparse.Namespace) -> int:
 
     robot = load_robot()
     params = parse_json_object(args.params)
-    if args.rate is not None:
-        params["rate_hz"] = args.rate
+    if args.rate_hz is not None:
+        params["rate_hz"] = args.rate_hz
     if args.duration is not None:
         params["duration"] = args.duration
     x, y, yaw = args.base_offset
@@ -145,7 +145,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     s = sub.add_parser("plan", help="solve a task and write the trajectory (.npz)")
     s.add_argument("task", help="task name, e.g. turn_wheel, pull_lever")
-    s.add_argument("--rate", type=float, help="discretisation rate [Hz] (task default)")
+    s.add_argument("--rate-hz", type=positive_float, help="discretisation rate [Hz] (task default)")
     s.add_argument("--duration", type=float, help="duration [s] (task default)")
     s.add_argument("--objective", default="baseline", choices=["baseline", "none", "robust"])
     s.add_argument("--base-offset", nargs=3, type=float, default=[0.0, 0.0, 0.0], metavar=("X", "Y", "YAW"),

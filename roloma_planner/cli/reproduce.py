@@ -39,7 +39,7 @@ def register(subparsers) -> None:
     s.add_argument("--out", default="out/reproduce", help="output directory")
     s.add_argument("--quick", action="store_true", help=f"low rates for speed ({QUICK_RATE:g} Hz instead of "
                                                         f"{FULL_RATE:g} Hz)")
-    s.add_argument("--rate", type=float, help="transcription rate [Hz] for every experiment (overrides --quick)")
+    s.add_argument("--rate-hz", type=float, help="transcription rate [Hz] for every experiment (overrides --quick)")
     s.add_argument("--only", nargs="+", choices=EXPERIMENTS, help="run only these experiments")
     s.add_argument("--quiet", action="store_true", help="no progress lines")
     s.set_defaults(func=_cmd_reproduce)
@@ -51,7 +51,7 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
     # single-threaded OpenBLAS in IPOPT/MUMPS unless the caller chose: a second thread measured no
     # faster on 2 cores and doubles the CPU time (read when the IPOPT plugin loads, at the first solve)
     os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
-    rate = args.rate or (QUICK_RATE if args.quick else FULL_RATE)
+    rate = args.rate_hz or (QUICK_RATE if args.quick else FULL_RATE)
     return reproduce(args.out, rate, args.only or EXPERIMENTS, None if args.quiet else _print)
 
 

@@ -27,7 +27,7 @@ def _call(args) -> int:
     target = parse_pose(args.target)
     params = parse_json_object(args.params)
     res = call_task(args.task, target, args.objective, not args.no_execute, args.duration or 0.0,
-                    args.rate or 0.0, params, wait=args.wait, timeout=args.timeout)
+                    args.rate_hz or 0.0, params, wait=args.wait, timeout=args.timeout)
     print(json.dumps(res))
     if args.wait and res.get("success") and not args.no_execute:
         o = res.get("outcome") or {}
@@ -44,7 +44,7 @@ def _joy(args) -> int:
 
     if args.script:
         parse_joy_script(args.script)          # bad scripts are refused before anything is published
-    return joy(args.script, args.rate)
+    return joy(args.script, args.rate_hz)
 
 
 def _replay(args) -> int:
@@ -68,8 +68,8 @@ def register(sub) -> None:
     s.add_argument("--target", help="target pose x,y,z[,qx,qy,qz,qw] in the world (default: motion capture)")
     s.add_argument("--objective", default="baseline", choices=["baseline", "robust", "none"])
     s.add_argument("--no-execute", action="store_true", help="plan only")
-    s.add_argument("--duration", type=float)
-    s.add_argument("--rate", type=float)
+    s.add_argument("--duration", type=float, help="[s] (task default)")
+    s.add_argument("--rate-hz", type=positive_float, help="discretisation rate [Hz] (task default)")
     s.add_argument("--params", help="task parameters as JSON")
     s.add_argument("--wait", action="store_true",
                    help="wait until the robot has done the motion; print its outcome, exit 1 if it was not done")
@@ -78,12 +78,12 @@ def register(sub) -> None:
 
     s = sub.add_parser("joy", help="send joystick commands from the keyboard or a script")
     s.add_argument("--script", help="e.g. 'vx=0.5:3;vx=0,yaw_rate=0.5:2' (axis=value,...:seconds;...)")
-    s.add_argument("--rate", type=positive_float, default=20.0, help="[Hz] Joy messages per second")
+    s.add_argument("--rate-hz", type=positive_float, default=20.0, help="[Hz] Joy messages per second")
     s.set_defaults(func=_joy)
 
     s = sub.add_parser("replay", help="republish, render or analyse a recording")
     s.add_argument("log", help="rosbag2 folder")
-    s.add_argument("--rate", type=positive_float, default=1.0, help="playback speed factor (> 0)")
+    s.add_argument("--speed", type=positive_float, default=1.0, help="playback speed: recorded seconds per wall second (> 0)")
     s.add_argument("--topics", nargs="*", help="only these topics")
     s.add_argument("--render", metavar="OUT.mp4", help="render the executed motions (autonomous mode) offscreen")
     s.add_argument("--all", action="store_true", help="with --render: the whole log, not only the motions")

@@ -63,7 +63,7 @@ def _cmd_push_test(args: argparse.Namespace) -> int:
 
     try:
         rep = run_push_test(traj, frame=args.frame, directions=args.directions, vertical=args.vertical,
-                            rate=args.rate, max_force=args.max_force, ee_threshold=args.ee_threshold,
+                            rate=args.ramp_n_per_s, max_force=args.max_force, ee_threshold=args.ee_threshold,
                             slip_threshold=args.slip_threshold, tilt_threshold_deg=args.tilt_threshold,
                             push_start=args.push_start, pose=args.pose)
     except ValueError as e:
@@ -100,7 +100,7 @@ def register(subparsers) -> None:
     s.add_argument("--frame", help="site / body / Pinocchio frame pushed (default: the end effector)")
     s.add_argument("--directions", type=positive_int, default=8, help="horizontal directions (default 8)")
     s.add_argument("--vertical", action="store_true", help="also push up and down")
-    s.add_argument("--rate", type=positive_float, default=25.0, help="[N/s] force ramp (default 25)")
+    s.add_argument("--ramp-n-per-s", type=positive_float, default=25.0, help="[N/s] force ramp (default 25)")
     s.add_argument("--max-force", type=float, default=400.0, help="[N] stop a trial there (default 400)")
     s.add_argument("--ee-threshold", type=float, default=0.10, help="[m] EE deviation counted as failure")
     s.add_argument("--slip-threshold", type=float, default=0.01, help="[m] foot slip counted as failure")

@@ -336,7 +336,7 @@ def main(args) -> int:
         if args.analyze:
             analyze(log, Path(args.analyze))
         if args.publish or not (args.render or args.analyze):
-            return republish(log, args.rate, args.topics)
+            return republish(log, args.speed, args.topics)
     except (ValueError, FileNotFoundError) as e:
         print(f"error: {e}", file=sys.stderr)
         return 2

@@ -31,6 +31,7 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
+from roloma_planner.model.geometry import rot_z, yaw_of
 from roloma_sim.control.controller import Reference, smooth_step
 from roloma_sim.control.settings import Gait, Joystick
 
@@ -69,15 +70,6 @@ def joy_to_command(axes, joystick: Joystick) -> Command:
             val = m.scale * a
         out[key] = val
     return Command(**out)
-
-
-def _yaw(R: np.ndarray) -> float:
-    return math.atan2(R[1, 0], R[0, 0])
-
-
-def _rz(a: float) -> np.ndarray:
-    c, s = math.cos(a), math.sin(a)
-    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
 
 
 class TeleopGait:
@@ -225,8 +217,8 @@ class TeleopGait:
         step = self.max_accel * dt
         self.cmd = self.cmd + np.clip(want - self.cmd, -step, step)
         Rb = pin.Quaternion(np.asarray(q[3:7])).toRotationMatrix()
-        yaw = _yaw(Rb)
-        Rh = _rz(yaw).T @ Rb                  # base -> horizontal frame
+        yaw = yaw_of(Rb)
+        Rh = rot_z(yaw).T @ Rb                  # base -> horizontal frame
         v_h = Rh @ np.asarray(v[:3])          # measured base velocity, horizontal frame
 
         arm_q = self.q_parked[self.arm_idx].copy()
@@ -294,7 +286,7 @@ class TeleopGait:
                 self.p_h[i, 2] = -self.base_height
             else:
                 s = (ph - self.duty) / (1.0 - self.duty)
-                target = _rz(0.5 * w * T_st) @ self.p_nom[i] + vxy * 0.5 * T_st
+                target = rot_z(0.5 * w * T_st) @ self.p_nom[i] + vxy * 0.5 * T_st
                 target[:2] += self.k_velocity * (v_h[:2] - vxy[:2])
                 target[2] = -self.base_height
                 ss, _ = smooth_step(min(1.0, s * 1.15))
