@@ -38,8 +38,8 @@ def _planner_hash() -> str:
 
     h = hashlib.sha256()
     pkg = repo_root() / "roloma_planner"
-    files = sorted([pkg / "transcription.py", pkg / "planner.py", pkg / "dynamics.py", pkg / "contacts.py",
-                    pkg / "mrp.py", *(pkg / "tasks").glob("*.py"), *config_dir().glob("*.yaml")])
+    files = sorted([pkg / "nlp" / "transcription.py", pkg / "nlp" / "layout.py", pkg / "planner.py",
+                    *(pkg / "model").glob("*.py"), *(pkg / "tasks").glob("*.py"), *config_dir().glob("*.yaml")])
     for f in files:
         if f.is_file():
             h.update(f.name.encode())

@@ -76,7 +76,7 @@ def solve_robust(problem, guess=None, solver=None, solver_options=None, progress
         rob_pb.suf_floor = s1.suf[:N]
     w = (1.0 if floor else WARM) if warm is None else warm
     res = solve(rob_pb, guess=guess, solver=solver, options=solver_options, progress=progress,
-                suf_guess=(w * s1.suf[:N], w * s1.K_lambda[:N].reshape(N, 12, 3)))
+                suf_guess=(w * s1.suf[:N], w * s1.K_lambda[:N].reshape(N, -1, 3)))   # (N, 3 n_feet, 3)
     total = time.perf_counter() - t0
     res.stats["total_s"] = total
     res.stats["baseline_solve_s"] = base_stats.get("solve_s")

@@ -1,14 +1,15 @@
 """Whole-body trajectories: the planner's result, its `.npz` file format and 400 Hz resampling.
 
-File format (`Trajectory.save`, readable with plain numpy: `np.load(path)`):
-  t      (M,)        mesh-point times [s], t[0] = 0
-  q      (M, 25)     Pinocchio configuration: base position [m, world], base quaternion
-                     (x, y, z, w) body->world, 18 joint angles [rad] in Pinocchio order
-  v      (M, 24)     Pinocchio velocity: base linear and angular velocity in the base frame
-                     [m/s, rad/s], 18 joint rates [rad/s]
-  tau    (N, 18)     joint torques [N m] on interval k (zero-order hold)
-  lam    (N, 4, 3)   world-frame foot forces [N] on interval k, feet LF LH RF RH
-  stance (N, 4)      bool, foot in stance on interval k
+File format (`Trajectory.save`, readable with plain numpy: `np.load(path)`), with n_j joints and n_f
+feet (18 and 4 for the ANYmal B with the Kinova arm):
+  t      (M,)          mesh-point times [s], t[0] = 0
+  q      (M, 7 + n_j)  Pinocchio configuration: base position [m, world], base quaternion
+                       (x, y, z, w) body->world, joint angles [rad] in Pinocchio order
+  v      (M, 6 + n_j)  Pinocchio velocity: base linear and angular velocity in the base frame
+                       [m/s, rad/s], joint rates [rad/s]
+  tau    (N, n_j)      joint torques [N m] on interval k (zero-order hold)
+  lam    (N, n_f, 3)   world-frame foot forces [N] on interval k, feet in the robot's leg order (LF LH RF RH)
+  stance (N, n_f)      bool, foot in stance on interval k
   meta   ()          JSON string: task, task parameters, rate_hz, mu, tau_max, armature,
                      joint_names, feet, contact normals, footholds, solver statistics, ...
 """
@@ -20,6 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
+BASE_NQ, BASE_NV = 7, 6      # free-flyer base: position + unit quaternion, linear + angular velocity
 
 @dataclass
 class Trajectory:
@@ -40,11 +42,29 @@ class Trajectory:
         self.stance = np.asarray(self.stance, dtype=bool)
         M = self.t.shape[0]
         N = M - 1
-        shapes = {"q": (M, 25), "v": (M, 24), "tau": (N, 18), "lam": (N, 4, 3), "stance": (N, 4)}
+        # the sizes come from the arrays: joints from q, feet from stance (then all must agree)
+        nj = max(self.q.shape[1] - BASE_NQ, 0) if self.q.ndim == 2 else 0
+        nf = self.stance.shape[1] if self.stance.ndim == 2 else 0
+        shapes = {"q": (M, BASE_NQ + nj), "v": (M, BASE_NV + nj), "tau": (N, nj), "lam": (N, nf, 3),
+                  "stance": (N, nf)}
         for name, shape in shapes.items():
             if getattr(self, name).shape != shape:
                 raise ValueError(f"trajectory field {name} has shape {getattr(self, name).shape}, "
                                  f"expected {shape} for {M} mesh points")
+
+    @property
+    def n_joints(self) -> int:
+        return self.tau.shape[1]
+
+    @property
+    def n_feet(self) -> int:
+        return self.stance.shape[1]
+
+    def check_robot(self, robot) -> None:
+        """ValueError unless the trajectory has the robot's numbers of joints and feet."""
+        if (self.n_joints, self.n_feet) != (robot.nj, len(robot.foot_frames)):
+            raise ValueError(f"the trajectory has {self.n_joints} joints and {self.n_feet} feet, the robot "
+                             f"{robot.nj} and {len(robot.foot_frames)}")
 
     @property
     def n_intervals(self) -> int:

@@ -6,11 +6,12 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
+from roloma_planner.nlp import oracles as O
 from roloma_planner.nlp import robustness as R
 from roloma_planner.model.contacts import friction_pyramid
 from roloma_planner.model.robot import load_robot
 from roloma_planner.trajectory import Trajectory
-from roloma_planner.nlp.transcription import static_torques_forces
+from roloma_planner.model.statics import static_torques_forces
 
 N_DIRS = 500
 
@@ -45,7 +46,7 @@ def _static(robot, stance, q=None, dt=0.1):
 
 def _check_certificate(robot, traj, res, k, tol=1e-6):
     """The returned gains satisfy eq. 17 and the robust constraints (eq. 16, 19) at mesh point k."""
-    q, tau, lam, stance, normals, mu = R.mesh_point_inputs(robot, traj, k)
+    q, tau, lam, stance, normals, mu = O.mesh_point_inputs(robot, traj, k)
     Js, Je = R.frame_jacobians(robot, q, res.frame)
     Js, Je = Js[0], Je[0]
     Kl, Kt, rho = res.K_lambda[k], res.K_tau[k], res.suf[k]
@@ -66,13 +67,13 @@ def test_suf_is_below_the_direction_sweep(robot, wheel, wheel_suf):
     rejectable force; the LP admits any response per direction, so only a small gap is expected."""
     res = wheel_suf
     M = wheel.t.shape[0]
-    dirs = R.fibonacci_sphere(N_DIRS)
+    dirs = O.fibonacci_sphere(N_DIRS)
     assert np.allclose(np.linalg.norm(dirs, axis=1), 1.0)
     assert abs(dirs.mean(axis=0)).max() < 1e-2            # spread over the whole sphere
     ratios = []
     for k in (2, M // 2, M - 3):
-        q, tau, lam, stance, normals, mu = R.mesh_point_inputs(robot, wheel, k)
-        alpha = R.direction_sweep(robot, q, tau, lam, stance, res.frame, dirs, normals, mu)
+        q, tau, lam, stance, normals, mu = O.mesh_point_inputs(robot, wheel, k)
+        alpha = O.direction_sweep(robot, q, tau, lam, stance, res.frame, dirs, normals, mu)
         amin = float(alpha.min())
         rho = float(res.suf[k])
         print(f"mesh point {k}: SUF {rho:.3f} N, sweep min {amin:.3f} N (max {alpha.max():.1f} N), "
@@ -82,7 +83,7 @@ def test_suf_is_below_the_direction_sweep(robot, wheel, wheel_suf):
         ratios.append(rho / amin)
         # the single-direction API gives the same number
         i = int(alpha.argmin())
-        a1 = R.direction_sweep_max_force(robot, q, tau, lam, stance, res.frame, dirs[i], normals, mu)
+        a1 = O.direction_sweep_max_force(robot, q, tau, lam, stance, res.frame, dirs[i], normals, mu)
         assert a1 == pytest.approx(amin, rel=1e-7, abs=1e-7)
         _check_certificate(robot, wheel, res, k)
     assert np.all(res.suf > 0) and all(s == "optimal" for s in res.status)
@@ -217,8 +218,8 @@ def test_leg_faults(robot, wheel, wheel_suf):
     print("leg faults, mean SUF:", {k: round(v, 2) for k, v in means.items()}, "weakest", lf.weakest_leg)
     # independent check of one faulted profile: its SUF is below the sweep with that leg fixed
     k = wheel.t.shape[0] // 2
-    q, tau, lam, stance, normals, mu = R.mesh_point_inputs(robot, wheel, k)
-    alpha = R.direction_sweep(robot, q, tau, lam, stance, robot.ee_frame, R.fibonacci_sphere(200), normals, mu,
+    q, tau, lam, stance, normals, mu = O.mesh_point_inputs(robot, wheel, k)
+    alpha = O.direction_sweep(robot, q, tau, lam, stance, robot.ee_frame, O.fibonacci_sphere(200), normals, mu,
                               fixed_legs=(lf.weakest_leg,))
     rho = lf.legs[lf.weakest_leg].suf[k]
     assert 0.3 * alpha.min() <= rho <= alpha.min() + 1e-6

@@ -103,6 +103,9 @@ class ContactSchedule:
             raise ValueError("an interval has no foot in stance: the robot would be flying")
 
 
+PYRAMID_ROWS = 5       # rows of `friction_pyramid`: four faces and the normal row
+
+
 def friction_pyramid(normal: np.ndarray, mu: float) -> np.ndarray:
     """(5, 3) matrix A with A f <= 0 the four-sided inner pyramid of eq. 9–11 and -n·f <= 0.
 

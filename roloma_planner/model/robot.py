@@ -76,8 +76,24 @@ class RobotDescription:
         return len(self.joint_names)
 
     @property
+    def n_base(self) -> int:
+        """Velocity entries of the floating base (6: linear and angular)."""
+        return self.model.nv - self.nj
+
+    @property
     def mass(self) -> float:
+        """Total mass [kg]."""
         return float(sum(self.model.inertias[i].mass for i in range(self.model.njoints)))
+
+    @property
+    def gravity(self) -> float:
+        """Magnitude of the model's gravity [m/s²] (Pinocchio `model.gravity`)."""
+        return float(np.linalg.norm(self.model.gravity.linear))
+
+    @property
+    def weight(self) -> float:
+        """m g [N]: total mass times the model's gravity."""
+        return self.mass * self.gravity
 
     # ---- lookups ---------------------------------------------------------------------------------
     def frame_id(self, name: str) -> int:
@@ -100,10 +116,6 @@ class RobotDescription:
     @property
     def arm_joint_indices(self) -> list[int]:
         return [self.joint_index(j) for j in self.arm_joints]
-
-    def frame_names(self) -> list[str]:
-        """Frames a disturbance or task can refer to (bodies, joints and fixed frames)."""
-        return [f.name for f in self.model.frames if f.name != "universe"]
 
     def foot_positions(self, q: np.ndarray) -> np.ndarray:
         """(4, 3) world positions of the feet at configuration q (Pinocchio convention)."""

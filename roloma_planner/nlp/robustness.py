@@ -12,7 +12,7 @@ by the affine response Δλ = K̄_λ u, Δτ = K̄_τ u:
     torques:     |τ_j| + ‖K̄_τ[j, :]‖ ≤ τ_max,j                         (eq. 19)
     maximise ρ ≥ 0                                                     (eq. 15, 20)
 
-J_s: stacked linear LOCAL_WORLD_ALIGNED Jacobians (3 x 24) of the stance feet, J_e: the same for the
+J_s: stacked linear LOCAL_WORLD_ALIGNED Jacobians (3 x nv) of the stance feet, J_e: the same for the
 disturbance frame (Pinocchio numerics). K̄_λ rows of swing feet are not variables (zero).
 
 Every mesh point is an independent second-order-cone programme (SOCP): 37 variables (ρ and K̄_λ for
@@ -25,8 +25,8 @@ points in one problem, `batch="loop"` one problem per point). The normal-row con
 because the four faces imply them (see `_build_group`). `suf_profile_nlp` writes the paper's formulation
 as ONE smooth NLP over all mesh points (CasADi + IPOPT; all five rows, the cones in squared form
 ‖w / s‖² ≤ 1 with the constant margin s > 0); both agree to ~1e-8 relative.
-`direction_sweep_max_force` is an independent check: for a single direction u, the largest |f| = α
-rejected with free Δλ, Δτ (linear programme, HiGHS); the SUF is a lower bound of min_u α(u).
+The independent brute-force check (one direction at a time, a linear programme) used by the tests and
+benchmarks is `roloma_planner.nlp.oracles`.
 
 Naming of the binding constraint: "friction <leg> face <i>" (i = 0..3: the ±t, ±b faces of
 `contacts.friction_pyramid`), "friction <leg> normal" (the −n row: the foot would lift) and
@@ -40,13 +40,12 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from roloma_planner.model.contacts import friction_pyramid
+from roloma_planner.model.contacts import PYRAMID_ROWS, friction_pyramid
 from roloma_planner.model.robot import RobotDescription
+from roloma_planner.nlp.layout import Layout
 from roloma_planner.trajectory import Trajectory
 from roloma_planner.requests import SufProfile
 
-NFACE = 5                    # pyramid rows per foot: 4 faces + the normal row
-NEQ = 18                     # eq. 18: 6 base rows x 3 force directions
 VIOLATION_TOL = 1e-6         # [N], [N m]: a current margin below -tol is a violated constraint
 FACE_NAMES = ("face 0", "face 1", "face 2", "face 3", "normal")
 
@@ -114,20 +113,24 @@ class LegFaultResult:
 # ---- per mesh point inputs -------------------------------------------------------------------------
 @dataclass
 class _Inputs:
+    """Per mesh point data of the SUF (sizes for this robot: nq 25, nv 24, n_tau 18, 4 feet)."""
+
     t: np.ndarray            # (M,)
-    q: np.ndarray            # (M, 25)
-    tau: np.ndarray          # (M, 18)
-    lam: np.ndarray          # (M, 4, 3)
-    stance: np.ndarray       # (M, 4) bool
-    A: np.ndarray            # (M, 4, 5, 3) friction pyramid rows
-    Js: np.ndarray           # (M, 4, 3, 24) feet, columns [base 6 | joints in robot.joint_names order]
-    Je: np.ndarray           # (M, 3, 24) disturbance frame
-    tau_max: np.ndarray      # (18,)
+    q: np.ndarray            # (M, nq)
+    tau: np.ndarray          # (M, n_tau)
+    lam: np.ndarray          # (M, n_feet, 3)
+    stance: np.ndarray       # (M, n_feet) bool
+    A: np.ndarray            # (M, n_feet, 5, 3) friction pyramid rows
+    Js: np.ndarray           # (M, n_feet, 3, nv) feet, columns [base | joints in robot.joint_names order]
+    Je: np.ndarray           # (M, 3, nv) disturbance frame
+    tau_max: np.ndarray      # (n_tau,)
+    layout: Layout
     jacobian_s: float = 0.0
 
 
-def _contact_params(robot: RobotDescription, traj: Trajectory, mu: float | None):
-    """(N, 4, 3) normals and (N, 4) friction coefficients from the trajectory's stance phases."""
+def contact_params(robot: RobotDescription, traj: Trajectory, mu: float | None):
+    """(N, n_feet, 3) normals and (N, n_feet) friction coefficients from the trajectory's stance phases
+    (`mu` overrides every coefficient)."""
     N, nf = traj.stance.shape
     normals = np.tile([0.0, 0.0, 1.0], (N, nf, 1))
     mu_default = traj.meta.get("mu") if traj.meta.get("mu") is not None else robot.mu
@@ -145,15 +148,15 @@ def _contact_params(robot: RobotDescription, traj: Trajectory, mu: float | None)
 
 
 def _joint_columns(robot: RobotDescription) -> np.ndarray:
-    """Velocity indices [0..5, idx_v of robot.joint_names...] (24,)."""
+    """Velocity indices [base 0..n_base-1, idx_v of robot.joint_names...] (nv,)."""
     m = robot.model
     idx = [m.joints[m.getJointId(n)].idx_v for n in robot.joint_names]
-    return np.array(list(range(6)) + idx)
+    return np.array(list(range(robot.n_base)) + idx)
 
 
 def frame_jacobians(robot: RobotDescription, q: np.ndarray, frame: str):
     """Linear LOCAL_WORLD_ALIGNED Jacobians at each configuration of q (M, 25) (or one (25,)):
-    feet (M, 4, 3, 24) and the frame (M, 3, 24), columns [base 6 | joints in robot.joint_names order]."""
+    feet (M, n_feet, 3, nv) and the frame (M, 3, nv), columns [base | joints in robot.joint_names order]."""
     import pinocchio as pin
 
     q = np.atleast_2d(np.asarray(q, dtype=float))
@@ -163,8 +166,8 @@ def frame_jacobians(robot: RobotDescription, q: np.ndarray, frame: str):
     fid_s = [robot.frame_id(f) for f in robot.foot_frames]
     cols = _joint_columns(robot)
     M = q.shape[0]
-    Js = np.empty((M, len(fid_s), 3, 24))
-    Je = np.empty((M, 3, 24))
+    Js = np.empty((M, len(fid_s), 3, robot.nv))
+    Je = np.empty((M, 3, robot.nv))
     for k in range(M):
         pin.computeJointJacobians(model, data, q[k])
         pin.updateFramePlacements(model, data)
@@ -179,13 +182,14 @@ def _inputs(robot: RobotDescription, traj: Trajectory, frame: str, mu=None, tau_
     M, N = traj.t.shape[0], traj.n_intervals
     if N < 1:
         raise ValueError("the trajectory needs at least 2 mesh points")
+    traj.check_robot(robot)
     for name in ("q", "tau", "lam"):
         if not np.all(np.isfinite(getattr(traj, name))):
             raise ValueError(f"the trajectory's {name} contains NaN or inf")
     iv = np.minimum(np.arange(M), N - 1)               # mesh point -> interval of its τ, λ, stance
-    normals, mus = _contact_params(robot, traj, mu)
+    normals, mus = contact_params(robot, traj, mu)
     nf = len(robot.legs)
-    A = np.empty((M, nf, NFACE, 3))
+    A = np.empty((M, nf, PYRAMID_ROWS, 3))
     cache: dict = {}
     for k in range(M):
         for f in range(nf):
@@ -198,7 +202,7 @@ def _inputs(robot: RobotDescription, traj: Trajectory, frame: str, mu=None, tau_
     if tmax.shape != (robot.nj,):
         raise ValueError(f"tau_max needs {robot.nj} entries, got {tmax.shape}")
     return _Inputs(traj.t.copy(), traj.q, traj.tau[iv], traj.lam[iv], traj.stance[iv].copy(), A, Js, Je,
-                   tmax, time.perf_counter() - t0)
+                   tmax, Layout.of(robot), time.perf_counter() - t0)
 
 
 # ---- one SOCP per mesh point as dense blocks ---------------------------------------------------------
@@ -206,7 +210,7 @@ def _inputs(robot: RobotDescription, traj: Trajectory, frame: str, mu=None, tau_
 class _Group:
     """Mesh points sharing the same adaptable feet: dense SOCP data A (G, R, n), b (G, R).
 
-    Rows per point: 18 equalities (eq. 18); the nonnegative rows ρ ≥ 0 and ‖J_e[:, j]‖ ρ ≤ margin_j for
+    Rows per point: n_eq = 18 equalities (eq. 18); the nonnegative rows ρ ≥ 0 and ‖J_e[:, j]‖ ρ ≤ margin_j for
     the joints no adaptable foot moves (their Δτ = −J_e[:, j]ᵀ ρ u depends on ρ alone, so the cone
     is a linear bound); then 4-row SOCs (margin; w) for the `nface` pyramid rows of every adaptable foot
     (5, or the 4 faces when the normal row is implied, see `_build_group`) and for the other torques. Variables x = [ρ, vec(K̄_λ)] with K̄_λ (3 ns x 3) row-major, K[r, c] at
@@ -217,9 +221,10 @@ class _Group:
     feet: tuple[int, ...]    # adaptable feet (stance and not faulted)
     cone_joints: np.ndarray  # joints with a torque cone (moved by an adaptable foot)
     lin_joints: np.ndarray   # joints with a linear torque bound on ρ
+    n_eq: int                # rows of eq. 18 (Layout.n_balance_rows)
     A: np.ndarray = None
     b: np.ndarray = None
-    nface: int = NFACE
+    nface: int = PYRAMID_ROWS
 
     @property
     def nvar(self) -> int:
@@ -235,23 +240,23 @@ class _Group:
 
     @property
     def nrows(self) -> int:
-        return NEQ + self.nlin + 4 * self.ncone
+        return self.n_eq + self.nlin + 4 * self.ncone
 
     @property
     def fric_heads(self) -> np.ndarray:
-        return NEQ + self.nlin + 4 * np.arange(self.nface * len(self.feet))
+        return self.n_eq + self.nlin + 4 * np.arange(self.nface * len(self.feet))
 
     @property
     def torque_heads(self) -> np.ndarray:
-        return NEQ + self.nlin + 4 * self.nface * len(self.feet) + 4 * np.arange(len(self.cone_joints))
+        return self.n_eq + self.nlin + 4 * self.nface * len(self.feet) + 4 * np.arange(len(self.cone_joints))
 
     @property
     def lin_rows(self) -> np.ndarray:
-        return NEQ + 1 + np.arange(len(self.lin_joints))
+        return self.n_eq + 1 + np.arange(len(self.lin_joints))
 
     def subset(self, sl) -> "_Group":
-        return _Group(self.points[sl], self.feet, self.cone_joints, self.lin_joints, self.A[sl], self.b[sl],
-                      self.nface)
+        return _Group(self.points[sl], self.feet, self.cone_joints, self.lin_joints, self.n_eq, self.A[sl],
+                      self.b[sl], self.nface)
 
 
 def _build_group(inp: _Inputs, points: np.ndarray, feet: tuple[int, ...], joints: np.ndarray,
@@ -266,29 +271,30 @@ def _build_group(inp: _Inputs, points: np.ndarray, feet: tuple[int, ...], joints
     G, ns = len(points), len(feet)
     fl = list(feet)
     in_feet = np.isin(joint_foot[joints], fl)
-    nface = NFACE
+    nface = PYRAMID_ROWS
     if drop_implied and ns:
         Af = inp.A[points][:, fl]
         c_fric = 0.5 * np.linalg.norm(Af[:, :, 0] + Af[:, :, 1], axis=-1)   # μ/√2 of every foot
         if np.all(c_fric > 1e-9):
             nface = 4
-    grp = _Group(points, feet, joints[in_feet], joints[~in_feet], nface=nface)
+    nb, nv = inp.layout.n_base, inp.layout.nv
+    grp = _Group(points, feet, joints[in_feet], joints[~in_feet], inp.layout.n_balance_rows, nface=nface)
     cj, lj = grp.cone_joints, grp.lin_joints
     n, R = grp.nvar, grp.nrows
     A = np.zeros((G, R, n))
     b = np.zeros((G, R))
-    Js = inp.Js[points][:, fl].reshape(G, 3 * ns, 24)           # (G, 3ns, 24)
-    Je = inp.Je[points]                                          # (G, 3, 24)
+    Js = inp.Js[points][:, fl].reshape(G, 3 * ns, nv)           # (G, 3ns, nv)
+    Je = inp.Je[points]                                          # (G, 3, nv)
     rK = np.arange(3 * ns)
     for c in range(3):
         # equalities: row 3 i + c, i = base dof
-        rows = 3 * np.arange(6) + c
-        A[:, rows, 0] = Je[:, c, :6]
-        A[:, rows[:, None], 1 + 3 * rK[None, :] + c] = np.transpose(Js[:, :, :6], (0, 2, 1))
-    A[:, NEQ, 0] = -1.0                                          # ρ ≥ 0
-    tmarg = inp.tau_max[None, :] - np.abs(inp.tau[points])       # (G, 18)
+        rows = 3 * np.arange(nb) + c
+        A[:, rows, 0] = Je[:, c, :nb]
+        A[:, rows[:, None], 1 + 3 * rK[None, :] + c] = np.transpose(Js[:, :, :nb], (0, 2, 1))
+    A[:, grp.n_eq, 0] = -1.0                                     # ρ ≥ 0
+    tmarg = inp.tau_max[None, :] - np.abs(inp.tau[points])       # (G, n_tau)
     if len(lj):
-        A[:, grp.lin_rows, 0] = np.linalg.norm(Je[:, :, 6 + lj], axis=1)
+        A[:, grp.lin_rows, 0] = np.linalg.norm(Je[:, :, nb + lj], axis=1)
         b[:, grp.lin_rows] = tmarg[:, lj]
     if ns:
         Af = inp.A[points][:, fl][:, :, :nface]                  # (G, ns, nface, 3)
@@ -304,9 +310,9 @@ def _build_group(inp: _Inputs, points: np.ndarray, feet: tuple[int, ...], joints
         heads = grp.torque_heads
         b[:, heads] = tmarg[:, cj]
         for c in range(3):
-            A[:, heads + 1 + c, 0] = Je[:, c, 6 + cj]
+            A[:, heads + 1 + c, 0] = Je[:, c, nb + cj]
             cols = 1 + 3 * rK + c                                 # (3ns,)
-            A[:, (heads + 1 + c)[:, None], cols[None, :]] = np.transpose(Js[:, :, 6 + cj], (0, 2, 1))
+            A[:, (heads + 1 + c)[:, None], cols[None, :]] = np.transpose(Js[:, :, nb + cj], (0, 2, 1))
     grp.A, grp.b = A, b
     return grp
 
@@ -314,7 +320,7 @@ def _build_group(inp: _Inputs, points: np.ndarray, feet: tuple[int, ...], joints
 def _cones(grp: _Group) -> list:
     import clarabel
 
-    return ([clarabel.ZeroConeT(NEQ), clarabel.NonnegativeConeT(grp.nlin)]
+    return ([clarabel.ZeroConeT(grp.n_eq), clarabel.NonnegativeConeT(grp.nlin)]
             + [clarabel.SecondOrderConeT(4)] * grp.ncone)
 
 
@@ -348,7 +354,7 @@ def _plan_points(robot: RobotDescription, inp: _Inputs, exclude_legs, violation_
         faulted_joints[robot.leg_joint_indices(leg)] = True
     fmargin = -np.einsum("kfid,kfd->kfi", inp.A, inp.lam)               # (M, 4, 5)
     fmargin = np.where(inp.stance[:, :, None], fmargin, np.nan)
-    tmargin = inp.tau_max[None, :] - np.abs(inp.tau)                     # (M, 18)
+    tmargin = inp.tau_max[None, :] - np.abs(inp.tau)                     # (M, n_tau)
     status = ["optimal"] * M
     binding = [""] * M
     joints = np.flatnonzero(~faulted_joints)
@@ -356,11 +362,11 @@ def _plan_points(robot: RobotDescription, inp: _Inputs, exclude_legs, violation_
     worst_f, worst_t = fm.argmin(axis=1), tmargin.argmin(axis=1)
     fmin, tmin = fm[np.arange(M), worst_f], tmargin[np.arange(M), worst_t]
     violated = np.minimum(fmin, tmin) < -violation_tol
-    moved = faulted_joints[None, :] & (np.linalg.norm(inp.Je[:, :, 6:], axis=1) > 1e-12)   # (M, 18)
+    moved = faulted_joints[None, :] & (np.linalg.norm(inp.Je[:, :, inp.layout.n_base:], axis=1) > 1e-12)  # (M, n_tau)
     for k in np.flatnonzero(violated):
         status[k] = "violated"
         if fmin[k] <= tmin[k]:
-            f, i = divmod(int(worst_f[k]), NFACE)
+            f, i = divmod(int(worst_f[k]), PYRAMID_ROWS)
             binding[k] = f"friction {legs[f]} {FACE_NAMES[i]} (violated)"
         else:
             binding[k] = f"torque {robot.joint_names[worst_t[k]]} (violated)"
@@ -385,21 +391,21 @@ def _extract(robot, inp, grp: _Group, x: np.ndarray, z: np.ndarray | None, out: 
     if ns:
         Kl[:, fl] = K
     out["K_lambda"][pts] = Kl
-    Js = inp.Js[pts]                                                      # (G, 4, 3, 24)
-    Ktau = -(np.einsum("gfdj,gfdc->gjc", Js[..., 6:], Kl)
-             + np.transpose(inp.Je[pts][:, :, 6:], (0, 2, 1)) * rho[:, None, None])
+    Js, nb = inp.Js[pts], inp.layout.n_base                              # (G, n_feet, 3, nv)
+    Ktau = -(np.einsum("gfdj,gfdc->gjc", Js[..., nb:], Kl)
+             + np.transpose(inp.Je[pts][:, :, nb:], (0, 2, 1)) * rho[:, None, None])
     out["K_tau"][pts] = Ktau
     inv_rho = 1.0 / np.maximum(rho, 1e-300)
     if ns:
         Af = inp.A[pts][:, fl]
         w = np.einsum("gpid,gpdc->gpic", Af, K)                           # (G, ns, 5, 3)
         marg = np.maximum(out["friction_margin"][pts][:, fl], 0.0)        # (G, ns, 5), as solved
-        sl = np.full((G, len(robot.legs), NFACE), np.nan)
+        sl = np.full((G, len(robot.legs), PYRAMID_ROWS), np.nan)
         sl[:, fl] = marg - np.linalg.norm(w, axis=-1)
         out["friction_slack"][pts] = sl
         if z is not None:
             nfc = grp.nface
-            sh = np.zeros((G, len(robot.legs), NFACE))
+            sh = np.zeros((G, len(robot.legs), PYRAMID_ROWS))
             sh[:, fl, :nfc] = (z[:, grp.fric_heads] * grp.b[:, grp.fric_heads]).reshape(G, ns, nfc)
             out["friction_share"][pts] = sh * inv_rho[:, None, None]
     jj = np.concatenate([grp.cone_joints, grp.lin_joints]).astype(int)
@@ -436,8 +442,8 @@ def _binding_names(robot, out: dict, status: list[str], binding: list[str], tie:
 def _empty_out(inp: _Inputs, nf: int, nj: int, fmargin, tmargin) -> dict:
     M = inp.t.shape[0]
     return {"suf": np.zeros(M), "K_lambda": np.zeros((M, nf, 3, 3)), "K_tau": np.zeros((M, nj, 3)),
-            "friction_margin": fmargin, "friction_slack": np.full((M, nf, NFACE), np.nan),
-            "friction_share": np.zeros((M, nf, NFACE)), "torque_margin": tmargin,
+            "friction_margin": fmargin, "friction_slack": np.full((M, nf, PYRAMID_ROWS), np.nan),
+            "friction_share": np.zeros((M, nf, PYRAMID_ROWS)), "torque_margin": tmargin,
             "torque_slack": np.full((M, nj), np.nan), "torque_share": np.zeros((M, nj))}
 
 
@@ -529,6 +535,47 @@ def _solve_group_chunks(grp: _Group, size: int, settings):
         yield ch, np.asarray(sol.x), np.asarray(sol.z), str(sol.status), int(sol.iterations), (m * n, m * R, data.size)
 
 
+def _chunk_results(grps: list[_Group], batch: str, size: int, settings):
+    """Solve the groups' SOCPs as `batch` says; yields (group, x, z, status, iterations, sizes) per group
+    or chunk of a group (x, z of its points only; a one-problem "block" counts its sizes once)."""
+    if batch == "block":
+        if grps:
+            x, z, offsets, st, it, sizes = _solve_chunk(grps, settings)
+            for g, (ro, co) in zip(grps, offsets):
+                G = len(g.points)
+                yield g, x[co:co + G * g.nvar], z[ro:ro + G * g.nrows], st, it, sizes
+                it, sizes = 0, (0, 0, 0)          # count the one problem once
+        return
+    for g in grps:    # a chunk never mixes groups: the blocks of a group share one layout
+        yield from _solve_group_chunks(g, size, settings)
+
+
+def _solve_clarabel(robot, inp: _Inputs, grps: list[_Group], batch: str, size: int, settings, out: dict,
+                    status: list[str]) -> tuple[dict, float]:
+    """Solve every group with Clarabel, scatter the solutions into `out` and mark the points where the
+    solver failed in `status`. Returns (stats, solver-only wall time [s])."""
+    iters, n_vars, n_cons, nnz, solve_only, n_problems = 0, 0, 0, 0, 0.0, 0
+    t0 = time.perf_counter()
+    for g, x, z, st, it, (n, R, nz) in _chunk_results(grps, batch, size, settings):
+        solve_only += time.perf_counter() - t0
+        G = len(g.points)
+        iters += it
+        n_vars, n_cons, nnz, n_problems = n_vars + n, n_cons + R, nnz + nz, n_problems + (1 if n else 0)
+        _extract(robot, inp, g, x.reshape(G, g.nvar), z.reshape(G, g.nrows), out)
+        if "Solved" not in st:
+            for k in g.points:
+                status[k] = f"solver: {st}"
+        t0 = time.perf_counter()
+    stats = {"n_vars": n_vars, "n_constraints": n_cons,
+             "n_equalities": sum(g.n_eq * len(g.points) for g in grps),
+             "n_cones": sum(g.ncone * len(g.points) for g in grps),
+             "n_linear": sum(g.nlin * len(g.points) for g in grps),
+             "nnz": nnz, "iterations": iters, "n_problems": n_problems,
+             "iterations_per_problem": iters / max(1, n_problems), "batch": batch, "chunk": size,
+             "n_points_solved": int(sum(len(g.points) for g in grps))}
+    return stats, solve_only
+
+
 def suf_profile(robot: RobotDescription, traj: Trajectory, frame: str | None = None,
                 exclude_legs=(), solver: str = "clarabel", *, batch: str = "chunked", chunk: int = 8,
                 drop_implied: bool = True,
@@ -561,47 +608,12 @@ def suf_profile(robot: RobotDescription, traj: Trajectory, frame: str | None = N
     frame, exclude_legs, inp, fmargin, tmargin, status, binding, grps, build_s = _prepare(
         robot, traj, frame, exclude_legs, mu, tau_max, violation_tol, drop_implied)
     out = _empty_out(inp, len(robot.legs), robot.nj, fmargin, tmargin)
-    settings = _clarabel_settings(tol)
     size = {"block": 1 << 30, "loop": 1, "chunked": max(1, int(chunk))}[batch]
-    iters, n_vars, n_cons, nnz, solve_only, n_problems = 0, 0, 0, 0, 0.0, 0
-
-    def chunk_results():
-        if batch == "block":
-            if grps:
-                x, z, offsets, st, it, sizes = _solve_chunk(grps, settings)
-                for g, (ro, co) in zip(grps, offsets):
-                    G = len(g.points)
-                    yield g, x[co:co + G * g.nvar], z[ro:ro + G * g.nrows], st, it, sizes
-                    it, sizes = 0, (0, 0, 0)          # count the one problem once
-            return
-        for g in grps:    # a chunk never mixes groups: the blocks of a group share one layout
-            yield from _solve_group_chunks(g, size, settings)
-
-    t0 = time.perf_counter()
-    for g, x, z, st, it, (n, R, nz) in chunk_results():
-        solve_only += time.perf_counter() - t0
-        G = len(g.points)
-        iters += it
-        n_vars, n_cons, nnz, n_problems = n_vars + n, n_cons + R, nnz + nz, n_problems + (1 if n else 0)
-        _extract(robot, inp, g, x.reshape(G, g.nvar), z.reshape(G, g.nrows), out)
-        if "Solved" not in st:
-            for k in g.points:
-                status[k] = f"solver: {st}"
-        t0 = time.perf_counter()
+    stats, solve_only = _solve_clarabel(robot, inp, grps, batch, size, _clarabel_settings(tol), out, status)
     _binding_names(robot, out, status, binding)
-    total = time.perf_counter() - t_start
-    stats = {"n_vars": n_vars, "n_constraints": n_cons,
-             "n_equalities": sum(NEQ * len(g.points) for g in grps),
-             "n_cones": sum(g.ncone * len(g.points) for g in grps),
-             "n_linear": sum(g.nlin * len(g.points) for g in grps),
-             "nnz": nnz, "iterations": iters, "n_problems": n_problems,
-             "iterations_per_problem": iters / max(1, n_problems), "batch": batch, "chunk": size,
-             "n_points_solved": int(sum(len(g.points) for g in grps))}
-    return SufResult(inp.t, out["suf"], frame, out["K_lambda"], out["K_tau"], binding, status,
-                     out["friction_margin"], out["friction_slack"], out["friction_share"],
-                     out["torque_margin"], out["torque_slack"], out["torque_share"], total, "clarabel",
-                     {"jacobians_s": inp.jacobian_s, "build_s": build_s, "solve_s": solve_only}, stats,
-                     exclude_legs)
+    timings = {"jacobians_s": inp.jacobian_s, "build_s": build_s, "solve_s": solve_only}
+    return SufResult(t=inp.t, frame=frame, binding=binding, status=status, solve_s=time.perf_counter() - t_start,
+                     solver="clarabel", timings=timings, stats=stats, exclude_legs=exclude_legs, **out)
 
 
 # ---- the paper's formulation: one NLP (CasADi + IPOPT) -------------------------------------------------
@@ -616,28 +628,48 @@ def nlp2_problem(robot: RobotDescription, traj: Trajectory, frame: str | None = 
     margin s > 0 (eq. 16, 19; a cone with s = 0 becomes the three equalities w = 0), and the linear
     torque bounds ‖J_e[:, j]‖ ρ ≤ s_j of the joints no adaptable foot moves (eq. 19 for those joints).
     """
-    import casadi as ca
     import scipy.sparse as sp
 
     t_start = time.perf_counter()
     frame, exclude_legs, inp, fmargin, tmargin, status, binding, grps, _ = _prepare(
         robot, traj, frame, exclude_legs, mu, tau_max, violation_tol)
-    rho_scale = float(rho_scale or robot.mass * 9.81 / 4.0)
+    rho_scale = float(rho_scale or robot.weight / 4.0)
     A, b, offsets, R, n = _block_sparse(grps) if grps else (sp.csc_matrix((0, 0)), np.zeros(0), [], 0, 0)
+    rho_mask, kind = _nlp2_row_kinds(grps, offsets, n, R)
     # variable scaling: x = D x̃ with ρ = rho_scale ρ̃
     dvec = np.ones(n)
+    dvec[rho_mask] = rho_scale
+    rows = _nlp2_rows((A @ sp.diags(dvec)).tocsr(), b, kind)
+    pb = _nlp2_expressions(rows, b, rho_mask)
+    pb.update({"groups": grps, "offsets": offsets, "dvec": dvec, "rho_scale": rho_scale, "inp": inp,
+               "status": status, "binding": binding, "fmargin": fmargin, "tmargin": tmargin, "frame": frame,
+               "exclude_legs": exclude_legs, "R": R, "heads_nl": rows["heads_nl"], "s_nl": rows["s_nl"],
+               "lin_rows": rows["lin_rows"], "build_s": time.perf_counter() - t_start})
+    return pb
+
+
+def _nlp2_row_kinds(grps: list[_Group], offsets: list, n: int, R: int) -> tuple[np.ndarray, np.ndarray]:
+    """(rho_mask (n,) bool: the ρ variables, kind (R,) int8 per row of the stacked conic blocks:
+    0 equality, 1 ρ >= 0, 4 linear torque bound, 2 cone head (the margin), 3 cone body)."""
     rho_mask = np.zeros(n, dtype=bool)
-    kind = np.empty(R, dtype=np.int8)          # 0 eq, 1 ρ >= 0, 4 linear bound, 2 cone head, 3 cone body
+    kind = np.empty(R, dtype=np.int8)
     for g, (ro, co) in zip(grps, offsets):
         rho_mask[co + g.nvar * np.arange(len(g.points))] = True
         per = np.full(g.nrows, 3, dtype=np.int8)
-        per[:NEQ] = 0
-        per[NEQ] = 1
+        per[:g.n_eq] = 0
+        per[g.n_eq] = 1
         per[g.lin_rows] = 4
         per[np.concatenate([g.fric_heads, g.torque_heads]).astype(int)] = 2
         kind[ro:ro + len(g.points) * g.nrows] = np.tile(per, len(g.points))
-    dvec[rho_mask] = rho_scale
-    A = (A @ sp.diags(dvec)).tocsr()
+    return rho_mask, kind
+
+
+def _nlp2_rows(A, b: np.ndarray, kind: np.ndarray) -> dict:
+    """The NLP's rows from the scaled conic rows A x + s = b: equalities Aeq (eq. 18, and the three
+    body rows of a cone whose margin is 0), the linear torque bounds Alin (those that bind on ρ), and
+    W = the cone bodies divided by their margin s > 0 (component 1, 2, 3 stacked), with the cone heads."""
+    import scipy.sparse as sp
+
     heads = np.flatnonzero(kind == 2)
     s = b[heads]
     zero_cone = s <= 0.0
@@ -647,20 +679,31 @@ def nlp2_problem(robot: RobotDescription, traj: Trajectory, frame: str | None = 
     heads_nl = heads[~zero_cone]
     s_nl = s[~zero_cone]
     W = sp.vstack([A[heads_nl + d].multiply(1.0 / s_nl[:, None]) for d in (1, 2, 3)]).tocsr()
-    Aeq, Alin = A[eq_rows], A[lin_rows]
-    nc = heads_nl.size
+    return {"Aeq": A[eq_rows], "Alin": A[lin_rows], "W": W, "lin_rows": lin_rows, "heads_nl": heads_nl,
+            "s_nl": s_nl}
 
-    def dm(mat):
-        mat = sp.csc_matrix(mat)
-        mat.sort_indices()
-        return ca.DM(ca.Sparsity(mat.shape[0], mat.shape[1], mat.indptr.tolist(), mat.indices.tolist()),
-                     mat.data)
 
+def _casadi_sparse(mat):
+    """A scipy sparse matrix as a CasADi DM with the same sparsity."""
+    import casadi as ca
+    import scipy.sparse as sp
+
+    mat = sp.csc_matrix(mat)
+    mat.sort_indices()
+    return ca.DM(ca.Sparsity(mat.shape[0], mat.shape[1], mat.indptr.tolist(), mat.indices.tolist()), mat.data)
+
+
+def _nlp2_expressions(rows: dict, b: np.ndarray, rho_mask: np.ndarray) -> dict:
+    """The CasADi nlp (x, f = −Σ ρ̃, g = [Aeq x; Alin x; ‖W x‖² − 1 per cone]), its bounds and sizes."""
+    import casadi as ca
+
+    Aeq, Alin, W, lin_rows = rows["Aeq"], rows["Alin"], rows["W"], rows["lin_rows"]
+    n, nc = rho_mask.size, rows["heads_nl"].size
     x = ca.MX.sym("x", n)
-    w = ca.mtimes(dm(W), x)
+    w = ca.mtimes(_casadi_sparse(W), x)
     w2 = w * w
     cone = w2[:nc] + w2[nc:2 * nc] + w2[2 * nc:] - 1.0
-    g_expr = ca.densify(ca.vertcat(ca.mtimes(dm(Aeq), x), ca.mtimes(dm(Alin), x), cone))
+    g_expr = ca.densify(ca.vertcat(ca.mtimes(_casadi_sparse(Aeq), x), ca.mtimes(_casadi_sparse(Alin), x), cone))
     obj_c = np.zeros(n)
     obj_c[rho_mask] = -1.0
     f_expr = ca.dot(ca.DM(obj_c), x)
@@ -675,10 +718,7 @@ def nlp2_problem(robot: RobotDescription, traj: Trajectory, frame: str | None = 
     return {"nlp": {"x": x, "f": f_expr, "g": g_expr}, "lbx": lbx, "ubx": np.full(n, np.inf),
             "lbg": lbg, "ubg": ubg, "n_vars": n, "n_eq": int(neq), "n_ineq": int(nlin + nc),
             "n_ineq_nonlinear": int(nc), "n_constraints": int(neq + nlin + nc), "jac_nnz": jac_nnz,
-            "groups": grps, "offsets": offsets, "dvec": dvec, "rho_scale": rho_scale, "inp": inp,
-            "status": status, "binding": binding, "fmargin": fmargin, "tmargin": tmargin, "frame": frame,
-            "exclude_legs": exclude_legs, "R": R, "heads_nl": heads_nl, "s_nl": s_nl,
-            "lin_rows": lin_rows, "n_eq_rows": neq, "build_s": time.perf_counter() - t_start}
+            "n_eq_rows": neq}
 
 
 IPOPT_OPTIONS = {"print_level": 0, "sb": "yes", "tol": 1e-10, "constr_viol_tol": 1e-9,
@@ -696,47 +736,49 @@ def suf_profile_nlp(robot: RobotDescription, traj: Trajectory, frame: str | None
 
     t_start = time.perf_counter()
     pb = nlp2_problem(robot, traj, frame, exclude_legs, mu, tau_max, violation_tol)
-    inp, grps = pb["inp"], pb["groups"]
+    inp, status, binding = pb["inp"], pb["status"], pb["binding"]
     out = _empty_out(inp, len(robot.legs), robot.nj, pb["fmargin"], pb["tmargin"])
-    status, binding = pb["status"], pb["binding"]
     iters, solve_only, nlp_status = 0, 0.0, "no variables"
     t0 = time.perf_counter()
     if pb["n_vars"]:
         opts = dict(IPOPT_OPTIONS, **(ipopt_options or {}))
         S = ca.nlpsol("nlp2", "ipopt", pb["nlp"], {"ipopt": opts, "print_time": False})
         build_s = time.perf_counter() - t0
-        x0 = np.zeros(pb["n_vars"])
         t0 = time.perf_counter()
-        sol = S(x0=x0, lbx=pb["lbx"], ubx=pb["ubx"], lbg=pb["lbg"], ubg=pb["ubg"])
+        sol = S(x0=np.zeros(pb["n_vars"]), lbx=pb["lbx"], ubx=pb["ubx"], lbg=pb["lbg"], ubg=pb["ubg"])
         solve_only = time.perf_counter() - t0
         st = S.stats()
         iters, nlp_status = int(st.get("iter_count", 0)), str(st.get("return_status", ""))
-        xs = np.asarray(sol["x"]).ravel() * pb["dvec"]
-        lam_g = np.asarray(sol["lam_g"]).ravel()
-        # cone duals from the multipliers μ of ‖A x‖²/s² − 1 ≤ 0: dρ/ds = 2 μ rho_scale / s = z0
-        z = np.zeros(pb["R"])
-        neq, nlin = pb["n_eq_rows"], len(pb["lin_rows"])
-        z[pb["lin_rows"]] = lam_g[neq:neq + nlin] * pb["rho_scale"]
-        z[pb["heads_nl"]] = 2.0 * lam_g[neq + nlin:] * pb["rho_scale"] / np.maximum(pb["s_nl"], 1e-300)
-        for g, (ro, co) in zip(grps, pb["offsets"]):
-            G = len(g.points)
-            _extract(robot, inp, g, xs[co:co + G * g.nvar].reshape(G, g.nvar),
-                     z[ro:ro + G * g.nrows].reshape(G, g.nrows), out)
-            if not st.get("success", False):
+        _extract_nlp2(robot, pb, sol, out)
+        if not st.get("success", False):
+            for g in pb["groups"]:
                 for k in g.points:
                     status[k] = f"solver: {nlp_status}"
     else:
         build_s = time.perf_counter() - t0
     _binding_names(robot, out, status, binding)
-    total = time.perf_counter() - t_start
     stats = {"n_vars": pb["n_vars"], "n_constraints": pb["n_constraints"], "n_eq": pb["n_eq"],
-             "n_ineq": pb["n_ineq"], "n_ineq_nonlinear": pb["n_ineq_nonlinear"], "jac_nnz": pb["jac_nnz"], "nnz": pb["jac_nnz"], "iterations": iters,
-             "return_status": nlp_status}
-    return SufResult(inp.t, out["suf"], pb["frame"], out["K_lambda"], out["K_tau"], binding, status,
-                     out["friction_margin"], out["friction_slack"], out["friction_share"],
-                     out["torque_margin"], out["torque_slack"], out["torque_share"], total, "ipopt",
-                     {"jacobians_s": inp.jacobian_s, "build_s": pb["build_s"] + build_s, "solve_s": solve_only},
-                     stats, pb["exclude_legs"])
+             "n_ineq": pb["n_ineq"], "n_ineq_nonlinear": pb["n_ineq_nonlinear"], "jac_nnz": pb["jac_nnz"],
+             "nnz": pb["jac_nnz"], "iterations": iters, "return_status": nlp_status}
+    timings = {"jacobians_s": inp.jacobian_s, "build_s": pb["build_s"] + build_s, "solve_s": solve_only}
+    return SufResult(t=inp.t, frame=pb["frame"], binding=binding, status=status,
+                     solve_s=time.perf_counter() - t_start, solver="ipopt", timings=timings, stats=stats,
+                     exclude_legs=pb["exclude_legs"], **out)
+
+
+def _extract_nlp2(robot, pb: dict, sol: dict, out: dict) -> None:
+    """Scatter the IPOPT solution of `nlp2_problem` into `out`, with the conic duals recovered from the
+    multipliers μ of ‖A x‖²/s² − 1 ≤ 0: dρ/ds = 2 μ rho_scale / s = z0 (linear bounds: μ rho_scale)."""
+    xs = np.asarray(sol["x"]).ravel() * pb["dvec"]
+    lam_g = np.asarray(sol["lam_g"]).ravel()
+    z = np.zeros(pb["R"])
+    neq, nlin = pb["n_eq_rows"], len(pb["lin_rows"])
+    z[pb["lin_rows"]] = lam_g[neq:neq + nlin] * pb["rho_scale"]
+    z[pb["heads_nl"]] = 2.0 * lam_g[neq + nlin:] * pb["rho_scale"] / np.maximum(pb["s_nl"], 1e-300)
+    for g, (ro, co) in zip(pb["groups"], pb["offsets"]):
+        G = len(g.points)
+        _extract(robot, pb["inp"], g, xs[co:co + G * g.nvar].reshape(G, g.nvar),
+                 z[ro:ro + G * g.nrows].reshape(G, g.nrows), out)
 
 
 # ---- leg faults (Fig. 5) -----------------------------------------------------------------------------
@@ -753,102 +795,3 @@ def leg_fault_profiles(robot: RobotDescription, traj: Trajectory, frame: str | N
         legs[leg] = suf_profile(robot, traj, frame, (leg,), solver, **kwargs)
     weakest = min(legs, key=lambda leg: (legs[leg].suf_mean, legs[leg].suf_min))
     return LegFaultResult(full, legs, weakest)
-
-
-# ---- independent check: one direction, a linear programme -------------------------------------------------
-def fibonacci_sphere(n: int) -> np.ndarray:
-    """(n, 3) unit vectors spread evenly over the sphere (golden-angle spiral)."""
-    i = np.arange(n) + 0.5
-    z = 1.0 - 2.0 * i / n
-    r = np.sqrt(np.maximum(0.0, 1.0 - z * z))
-    phi = np.pi * (3.0 - np.sqrt(5.0)) * i
-    return np.column_stack([r * np.cos(phi), r * np.sin(phi), z])
-
-
-def _sweep_lp(robot, q, tau, lam, stance, frame, normals, mu, tau_max=None, fixed_legs=()):
-    """LP data for the direction sweep at one mesh point; returns a function u -> max α."""
-    from scipy.optimize import linprog
-
-    q = np.asarray(q, dtype=float)
-    tau = np.asarray(tau, dtype=float).reshape(-1)
-    lam = np.asarray(lam, dtype=float).reshape(-1, 3)
-    stance = np.asarray(stance, dtype=bool).reshape(-1)
-    nf = len(robot.legs)
-    normals = np.broadcast_to(np.asarray(normals, dtype=float).reshape(-1, 3), (nf, 3))
-    mus = np.broadcast_to(np.asarray(mu, dtype=float).reshape(-1), (nf,))
-    tmax = np.asarray(robot.tau_max if tau_max is None else tau_max, dtype=float)
-    Js, Je = frame_jacobians(robot, q, frame or robot.ee_frame)
-    Js, Je = Js[0], Je[0]
-    fixed_feet = {robot.legs.index(leg) for leg in fixed_legs}
-    fixed_joints = [j for leg in fixed_legs for j in robot.leg_joint_indices(leg)]
-    feet = [f for f in range(nf) if stance[f] and f not in fixed_feet]
-    ns, nj = len(feet), robot.nj
-    # variables z = [Δλ (3 ns), Δτ (18), α]
-    nz = 3 * ns + nj + 1
-    Jsf = Js[feet].reshape(3 * ns, 24)
-    Aeq0 = np.zeros((24, nz))
-    Aeq0[:, :3 * ns] = Jsf.T
-    Aeq0[6:, 3 * ns:3 * ns + nj] = np.eye(nj)
-    A_ub, b_ub = [], []
-    ok = True
-    for f in range(nf):
-        if not stance[f]:
-            continue
-        Af = friction_pyramid(normals[f], float(mus[f]))
-        marg = -Af @ lam[f]
-        if np.any(marg < -VIOLATION_TOL):
-            ok = False
-        if f in feet:
-            p = feet.index(f)
-            row = np.zeros((NFACE, nz))
-            row[:, 3 * p:3 * p + 3] = Af
-            A_ub.append(row)
-            b_ub.append(np.maximum(marg, 0.0))
-    if np.any(np.abs(tau) - tmax > VIOLATION_TOL):
-        ok = False
-    A_ub = np.vstack(A_ub) if A_ub else np.zeros((0, nz))
-    b_ub = np.concatenate(b_ub) if b_ub else np.zeros(0)
-    lo = np.minimum(-tmax - tau, 0.0)
-    hi = np.maximum(tmax - tau, 0.0)
-    bounds = [(None, None)] * (3 * ns) + [(lo[j], hi[j]) for j in range(nj)] + [(0.0, 1e6)]
-    for j in fixed_joints:
-        bounds[3 * ns + j] = (0.0, 0.0)
-    c = np.zeros(nz)
-    c[-1] = -1.0
-
-    def solve(u: np.ndarray) -> float:
-        if not ok:
-            return 0.0
-        u = np.asarray(u, dtype=float) / np.linalg.norm(u)
-        Aeq = Aeq0.copy()
-        Aeq[:, -1] = Je.T @ u
-        res = linprog(c, A_ub=A_ub, b_ub=b_ub, A_eq=Aeq, b_eq=np.zeros(24), bounds=bounds, method="highs")
-        if res.status != 0:
-            return 0.0
-        return float(res.x[-1])
-
-    return solve
-
-
-def direction_sweep_max_force(robot: RobotDescription, q, tau, lam, stance, frame, u, normals, mu,
-                              tau_max=None, fixed_legs=()) -> float:
-    """Largest α [N] such that the force α u (u a world direction) on the origin of `frame` is
-    rejected at one mesh point with free Δλ (stance feet) and Δτ: same friction pyramids (incl. the
-    normal row), torque limits and equations of motion with v̇ fixed. LP with HiGHS; 0 if the current
-    state already violates a constraint or the LP is infeasible."""
-    return _sweep_lp(robot, q, tau, lam, stance, frame, normals, mu, tau_max, fixed_legs)(u)
-
-
-def direction_sweep(robot: RobotDescription, q, tau, lam, stance, frame, dirs, normals, mu,
-                    tau_max=None, fixed_legs=()) -> np.ndarray:
-    """`direction_sweep_max_force` for many directions (n, 3) at one mesh point (Jacobians once)."""
-    solve = _sweep_lp(robot, q, tau, lam, stance, frame, normals, mu, tau_max, fixed_legs)
-    return np.array([solve(u) for u in np.asarray(dirs, dtype=float)])
-
-
-def mesh_point_inputs(robot: RobotDescription, traj: Trajectory, k: int, mu=None):
-    """(q, tau, lam, stance, normals, mu) of mesh point k as `suf_profile` uses them."""
-    N = traj.n_intervals
-    i = min(k, N - 1)
-    normals, mus = _contact_params(robot, traj, mu)
-    return traj.q[k], traj.tau[i], traj.lam[i], traj.stance[i], normals[i], mus[i]

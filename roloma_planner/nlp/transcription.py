@@ -3,14 +3,15 @@
 Grid: N equal intervals of length h, mesh points (knots) k = 0..N (M = N + 1).
 Decision variables, ordered per stage as in eq. 4:
     ξ = {x_0, v_0, τ_0, λ_0, x_1, v_1, τ_1, λ_1, …, x_N, v_N}
-    x_k (24) = [base position r (world, m), MRP σ (body->world), 18 joints] (see `mrp`)
-    v_k (24) = Pinocchio free-flyer velocity (base linear/angular in the base frame, joint rates)
-    τ_k (18) joint torques [N m], λ_k (4 x 3) world-frame foot forces [N] on interval k.
+    x_k (nx = 24) = [base position r (world, m), MRP σ (body->world), 18 joints] (see `mrp`)
+    v_k (nv = 24) = Pinocchio free-flyer velocity (base linear/angular in the base frame, joint rates)
+    τ_k (n_tau = 18) joint torques [N m], λ_k (4 x 3) world-frame foot forces [N] on interval k.
+    (Sizes for this robot; the code takes them from `layout.Layout.of(robot)`.)
 Constraints:
     bounds on x (joints), v (velocity limits), τ (effort limits) (eq. 5–7); v_0 = v_N = 0; x_0 = start;
     dynamics defects on every interval (eq. 12–13):
-        f_id(x_k, v_k, (v_{k+1} − v_k)/h, λ_k) − [0₆; τ_k] = 0        (24 rows, full inverse dynamics)
-        x_k ⊕ h v_{k+1} − x_{k+1} = 0                                 (24 rows, semi-implicit Euler)
+        f_id(x_k, v_k, (v_{k+1} − v_k)/h, λ_k) − [0₆; τ_k] = 0        (nv rows, full inverse dynamics)
+        x_k ⊕ h v_{k+1} − x_{k+1} = 0                                 (nx rows, semi-implicit Euler)
     stance feet at their foothold (eq. 8), forces in the friction pyramid (eq. 9–11), swing forces zero
     (as bounds) and swing feet above the ground; end-effector position / axis constraints at chosen knots.
 Objective: none, or h Σ_k w_τ ‖τ_k / τ_max‖² + w_λ ‖λ_k / (m g)‖² ("baseline").
@@ -41,22 +42,12 @@ import numpy as np
 from roloma_planner.model import mrp
 from roloma_planner.nlp.codegen import compile_function
 from roloma_planner.config import load_config
-from roloma_planner.model.contacts import ContactSchedule, friction_pyramid
+from roloma_planner.model.contacts import PYRAMID_ROWS, ContactSchedule, friction_pyramid
 from roloma_planner.model.dynamics import SymbolicDynamics
 from roloma_planner.model.robot import RobotDescription
+from roloma_planner.model.statics import static_torques_forces
+from roloma_planner.nlp.layout import SPACE_DIM, Layout
 from roloma_planner.trajectory import Trajectory
-
-NX, NV, NTAU, NFEET = 24, 24, 18, 4
-NLAM = 3 * NFEET
-NZ_DYN = NX + NV + NTAU + NLAM + NX + NV     # 126: inputs of one interval kernel
-NG_DYN = NV + NX                              # 48: ID defect + integration defect
-NG_KNOT = 3 * NFEET + 3 + 1                   # 16: feet positions, EE position, EE axis alignment
-NP_KNOT = 6                                   # EE axis in the EE frame, target direction in world
-NK = 3 * NFEET * 3                            # 36: K̄_λ (feet x xyz, disturbance xyz), row-major
-NROB = 1 + NK                                 # ρ and K̄_λ per interval (NLP 3)
-NZ_ROB = NX + NTAU + NLAM + NROB              # 91: inputs of one robustness kernel
-NP_ROB = NFEET * 5 * 3                        # friction pyramid rows of the four feet
-NG_ROB = 18 + NFEET * 5 + 2 * NTAU            # 74: eq. 18, eq. 16, eq. 19 (both signs)
 
 
 # ---- problem description ---------------------------------------------------------------------------
@@ -138,39 +129,18 @@ class Kernels:
     """
 
     def __init__(self, robot: RobotDescription, ee_frame: str, compile: bool = True):
-        dyn = SymbolicDynamics(robot)
-        mg = robot.mass * float(np.linalg.norm(robot.model.gravity.linear))
+        self.layout = Layout.of(robot)
+        mg = robot.weight
         self.tau_scale = robot.tau_max.copy()
-        self.lam_scale = mg / NFEET
+        self.lam_scale = mg / self.layout.n_feet
         self.id_row_scale = np.concatenate([[mg] * 3, [mg * 1.0] * 3, robot.tau_max])
         self.rho_scale = 100.0                      # [N] per unit of the scaled SUF variable
         self.cone_eps = (1e-2, 1e-3)                # [N], [N m] smoothing of the NLP 3 cone norms
-        z = ca.SX.sym("z", NZ_DYN)
-        h = ca.SX.sym("h")
-        o = np.cumsum([0, NX, NV, NTAU, NLAM, NX, NV])
-        xk, vk, tk, lk, xk1, vk1 = (z[o[i]:o[i + 1]] for i in range(6))
-        tau = ca.DM(self.tau_scale) * tk
-        tau_all = dyn.rnea_expr(xk, vk, (vk1 - vk) / h, self.lam_scale * lk)
-        id_res = (tau_all - ca.vertcat(ca.SX.zeros(6), tau)) / ca.DM(self.id_row_scale)
-        g = ca.vertcat(id_res, mrp.integrate_xq(xk, vk1, h) - xk1)
-        mu = ca.SX.sym("mu", NG_DYN)
-        self.dyn = ca.Function("roloma_dyn", [z, h], [g])
-        self.dyn_jac = ca.Function("roloma_dyn_jac", [z, h], [ca.jacobian(g, z)])
-        Hd = ca.triu(ca.hessian(ca.dot(mu, g), z)[0])
-        self.dyn_hess = ca.Function("roloma_dyn_hess", [z, h, mu], [Hd])
-
-        x = ca.SX.sym("x", NX)
-        p = ca.SX.sym("p", NP_KNOT)
-        feet = [dyn.frame_placement_expr(x, f)[0] for f in robot.foot_frames]
-        pe, Re = dyn.frame_placement_expr(x, ee_frame)
-        gk = ca.vertcat(*feet, pe, ca.dot(ca.mtimes(Re, p[0:3]), p[3:6]))
-        nu = ca.SX.sym("nu", NG_KNOT)
-        self.knot = ca.Function("roloma_knot", [x, p], [gk])
-        self.knot_jac = ca.Function("roloma_knot_jac", [x, p], [ca.jacobian(gk, x)])
-        self.knot_hess = ca.Function("roloma_knot_hess", [x, p, nu], [ca.triu(ca.hessian(ca.dot(nu, gk), x)[0])])
-        self._dynamics = dyn
+        self._dynamics = SymbolicDynamics(robot)
         self._compile = compile
         self._robust: dict[str, tuple] = {}
+        self.dyn, self.dyn_jac, self.dyn_hess = self._interval_kernels()
+        self.knot, self.knot_jac, self.knot_hess = self._knot_kernels(ee_frame)
         if compile:
             # the constraint kernels carry their Jacobian so the NLP's own derivative graphs
             # (built by nlpsol at set-up) exist; the solver itself uses *_jac / *_hess
@@ -178,6 +148,36 @@ class Kernels:
                 setattr(self, name, compile_function(getattr(self, name), with_jacobian=True))
             for name in ("dyn_jac", "dyn_hess", "knot_jac", "knot_hess"):
                 setattr(self, name, compile_function(getattr(self, name)))
+
+    def _interval_kernels(self) -> tuple[ca.Function, ca.Function, ca.Function]:
+        """(g, jac, upper-triangular Hessian of μᵀg) of one interval: the scaled inverse-dynamics defect
+        and the integration defect, inputs z = [x_k, v_k, τ̃_k, λ̃_k, x_{k+1}, v_{k+1}] and h [s]."""
+        L = self.layout
+        z = ca.SX.sym("z", L.n_dyn_in)
+        h = ca.SX.sym("h")
+        o = np.cumsum([0, L.nx, L.nv, L.n_tau, L.n_lambda, L.nx, L.nv])
+        xk, vk, tk, lk, xk1, vk1 = (z[o[i]:o[i + 1]] for i in range(6))
+        tau = ca.DM(self.tau_scale) * tk
+        tau_all = self._dynamics.rnea_expr(xk, vk, (vk1 - vk) / h, self.lam_scale * lk)
+        id_res = (tau_all - ca.vertcat(ca.SX.zeros(L.n_base), tau)) / ca.DM(self.id_row_scale)
+        g = ca.vertcat(id_res, mrp.integrate_xq(xk, vk1, h) - xk1)
+        mu = ca.SX.sym("mu", L.n_dyn_rows)
+        Hd = ca.triu(ca.hessian(ca.dot(mu, g), z)[0])
+        return (ca.Function("roloma_dyn", [z, h], [g]), ca.Function("roloma_dyn_jac", [z, h], [ca.jacobian(g, z)]),
+                ca.Function("roloma_dyn_hess", [z, h, mu], [Hd]))
+
+    def _knot_kernels(self, ee_frame: str) -> tuple[ca.Function, ca.Function, ca.Function]:
+        """(g, jac, upper-triangular Hessian of νᵀg) of one knot: foot positions, EE position and the EE
+        axis alignment (EE axis p[0:3] in the EE frame, dotted with the world direction p[3:6])."""
+        L, dyn = self.layout, self._dynamics
+        x = ca.SX.sym("x", L.nx)
+        p = ca.SX.sym("p", L.n_knot_params)
+        feet = [dyn.frame_placement_expr(x, f)[0] for f in dyn.contact_frames]
+        pe, Re = dyn.frame_placement_expr(x, ee_frame)
+        gk = ca.vertcat(*feet, pe, ca.dot(ca.mtimes(Re, p[0:3]), p[3:6]))
+        nu = ca.SX.sym("nu", L.n_knot_rows)
+        return (ca.Function("roloma_knot", [x, p], [gk]), ca.Function("roloma_knot_jac", [x, p], [ca.jacobian(gk, x)]),
+                ca.Function("roloma_knot_hess", [x, p, nu], [ca.triu(ca.hessian(ca.dot(nu, gk), x)[0])]))
 
     def robust(self, frame: str) -> tuple[ca.Function, ca.Function, ca.Function]:
         """(g, jac, hess) of the NLP 3 robustness rows for a disturbance at `frame` (cached).
@@ -191,35 +191,11 @@ class Kernels:
         """
         if frame in self._robust:
             return self._robust[frame]
-        dyn = self._dynamics
-        mg = self.id_row_scale[0]
-        z = ca.SX.sym("z", NZ_ROB)
-        p = ca.SX.sym("p", NP_ROB)
-        o = np.cumsum([0, NX, NTAU, NLAM, 1, NK])
-        x, tk, lk, rk, kk = (z[o[i]:o[i + 1]] for i in range(5))
-        tau = ca.DM(self.tau_scale) * tk
-        lam = self.lam_scale * lk
-        rho = self.rho_scale * rk
-        K = self.lam_scale * ca.reshape(kk, 3, 3 * NFEET).T                  # (12, 3)
-        Js = ca.vertcat(*[dyn.frame_jacobian_expr(x, f)[0:3, :] for f in dyn.contact_frames])   # (12, 24)
-        Je = dyn.frame_jacobian_expr(x, frame)[0:3, :]                                            # (3, 24)
-        G = ca.mtimes(Js.T, K) + Je.T * rho                                                       # (24, 3)
-        rows = [ca.reshape(G[0:6, :].T, 18, 1) / mg]
-        eps_f, eps_t = self.cone_eps
-        for f in range(NFEET):
-            Kf = K[3 * f:3 * f + 3, :]
-            for i in range(5):
-                a = p[15 * f + 3 * i:15 * f + 3 * i + 3]
-                xi = ca.mtimes(Kf.T, a)
-                si = -ca.dot(a, lam[3 * f:3 * f + 3])            # slack of the nominal force, >= 0
-                rows.append((ca.sqrt(ca.dot(xi, xi) + eps_f ** 2) - si) / mg)
-        Ktau = -G[6:, :]
-        tmax = ca.DM(self.tau_scale)
-        nrm = ca.sqrt(ca.sum2(Ktau ** 2) + eps_t ** 2)
-        rows.append((nrm - (tmax - tau)) / tmax)
-        rows.append((nrm - (tmax + tau)) / tmax)
-        g = ca.vertcat(*rows)
-        mu = ca.SX.sym("mu", NG_ROB)
+        L = self.layout
+        z = ca.SX.sym("z", L.n_rob_in)
+        p = ca.SX.sym("p", L.n_rob_params)
+        g = self._robust_rows(frame, z, p)
+        mu = ca.SX.sym("mu", L.n_rob_rows)
         name = "roloma_rob_" + "".join(ch if ch.isalnum() else "_" for ch in frame)
         fg = ca.Function(name, [z, p], [g])
         fj = ca.Function(name + "_jac", [z, p], [ca.jacobian(g, z)])
@@ -230,6 +206,36 @@ class Kernels:
             fh = compile_function(fh)
         self._robust[frame] = (fg, fj, fh)
         return self._robust[frame]
+
+    def _robust_rows(self, frame: str, z: ca.SX, p: ca.SX) -> ca.SX:
+        """The scaled rows of eq. 18, 16 and 19 (see `robust`) as an SX expression of z and p."""
+        L, dyn = self.layout, self._dynamics
+        mg = self.id_row_scale[0]
+        o = np.cumsum([0, L.nx, L.n_tau, L.n_lambda, 1, L.n_gain])
+        x, tk, lk, rk, kk = (z[o[i]:o[i + 1]] for i in range(5))
+        tau = ca.DM(self.tau_scale) * tk
+        lam = self.lam_scale * lk
+        rho = self.rho_scale * rk
+        K = self.lam_scale * ca.reshape(kk, SPACE_DIM, L.n_lambda).T                   # (12, 3)
+        Js = ca.vertcat(*[dyn.frame_jacobian_expr(x, f)[0:3, :] for f in dyn.contact_frames])   # (12, nv)
+        Je = dyn.frame_jacobian_expr(x, frame)[0:3, :]                                            # (3, nv)
+        G = ca.mtimes(Js.T, K) + Je.T * rho                                                       # (nv, 3)
+        rows = [ca.reshape(G[0:L.n_base, :].T, L.n_balance_rows, 1) / mg]
+        eps_f, eps_t = self.cone_eps
+        for f in range(L.n_feet):
+            Kf = K[3 * f:3 * f + 3, :]
+            for i in range(PYRAMID_ROWS):
+                a0 = SPACE_DIM * (PYRAMID_ROWS * f + i)
+                a = p[a0:a0 + 3]
+                xi = ca.mtimes(Kf.T, a)
+                si = -ca.dot(a, lam[3 * f:3 * f + 3])            # slack of the nominal force, >= 0
+                rows.append((ca.sqrt(ca.dot(xi, xi) + eps_f ** 2) - si) / mg)
+        Ktau = -G[L.n_base:, :]
+        tmax = ca.DM(self.tau_scale)
+        nrm = ca.sqrt(ca.sum2(Ktau ** 2) + eps_t ** 2)
+        rows.append((nrm - (tmax - tau)) / tmax)
+        rows.append((nrm - (tmax + tau)) / tmax)
+        return ca.vertcat(*rows)
 
 
 @lru_cache(maxsize=4)
@@ -273,24 +279,64 @@ class KernelBlock:
 
 
 # ---- the transcription --------------------------------------------------------------------------------
+@dataclass
+class _KnotRows:
+    """Knot-kernel rows being collected: (knot, kernel row) with bounds, and linear terms
+    (row in this list, variable, coefficient) added to a row (e.g. a foothold variable)."""
+
+    rows: list = field(default_factory=list)
+    lo: list = field(default_factory=list)
+    hi: list = field(default_factory=list)
+    lin: list = field(default_factory=list)
+
+    def add(self, knot: int, row: int, lo: float, hi: float) -> None:
+        self.rows.append((knot, row))
+        self.lo.append(lo)
+        self.hi.append(hi)
+
+
+@dataclass
+class _Assembly:
+    """The NLP's constraint expressions and the triplets (row, column, value) of its Jacobian and of the
+    upper triangle of its Lagrangian Hessian, gathered block by block."""
+
+    g: list = field(default_factory=list)
+    j_rows: list = field(default_factory=list)
+    j_cols: list = field(default_factory=list)
+    j_vals: list = field(default_factory=list)
+    h_rows: list = field(default_factory=list)
+    h_cols: list = field(default_factory=list)
+    h_vals: list = field(default_factory=list)
+
+    def add_jacobian(self, rows, cols, vals) -> None:
+        self.j_rows.append(rows)
+        self.j_cols.append(cols)
+        self.j_vals.append(vals)
+
+
 class Transcription:
-    """Builds NLP 1 for a `Problem`: index maps, bounds, initial guess, solver."""
+    """Builds NLP 1 for a `Problem`: index maps, bounds, initial guess, solver.
+
+    `n_decision` is the number of decision variables ξ (all stages, plus the foothold variables);
+    `ng` (after `build`) the number of constraint rows.
+    """
 
     def __init__(self, problem: Problem, kernels: Kernels | None = None):
         self.pb = problem
         rb = problem.robot
         self.robot = rb
+        self.layout = Layout.of(rb)
         self.N = N = problem.n_intervals
         if N < 2:
             raise PlanningError("need at least two intervals (duration * rate_hz >= 2)")
         self.M = N + 1
         self.h = problem.h
         self.ee_frame = problem.ee_frame or rb.ee_frame
-        self.K = kernels or kernels_for(rb, self.ee_frame)
+        self.kernels = kernels or kernels_for(rb, self.ee_frame)
         sched = problem.schedule
-        if sched.n_intervals != N or sched.n_feet != NFEET:
+        if sched.n_intervals != N or sched.n_feet != self.layout.n_feet:
             raise PlanningError(f"contact schedule has {sched.n_intervals} intervals / {sched.n_feet} feet, "
-                                f"problem has {N} / {NFEET}")
+                                f"problem has {N} / {self.layout.n_feet}")
         sched.validate()
         self.stance = sched.stance()
         self.robust = problem.objective == "robust"
@@ -304,31 +350,30 @@ class Transcription:
 
     # -- variable layout (eq. 4) --
     def _index(self) -> None:
-        N = self.N
-        nrob = NROB if self.robust else 0
-        stage = NX + NV + NTAU + NLAM + nrob
-        self.nx = stage * N + NX + NV
+        N, L = self.N, self.layout
+        stage = L.n_stage + (L.n_robust if self.robust else 0)
+        self.n_decision = stage * N + L.nx + L.nv
         n_ph = len(self.pb.schedule.phases)
-        self.ifoot = (self.nx + np.arange(2 * n_ph).reshape(n_ph, 2)) if self.pb.optimize_footholds \
+        self.ifoot = (self.n_decision + np.arange(2 * n_ph).reshape(n_ph, 2)) if self.pb.optimize_footholds \
             else np.zeros((0, 2), dtype=np.int64)
-        self.nx += self.ifoot.size
+        self.n_decision += self.ifoot.size
         base = np.arange(self.M) * stage
-        self.ix = base[:, None] + np.arange(NX)                     # (M, 24)
-        self.iv = base[:, None] + NX + np.arange(NV)                # (M, 24)
-        self.itau = base[:N, None] + NX + NV + np.arange(NTAU)      # (N, 18)
-        self.ilam = base[:N, None] + NX + NV + NTAU + np.arange(NLAM)  # (N, 12)
+        self.ix = base[:, None] + np.arange(L.nx)                               # (M, nx)
+        self.iv = base[:, None] + L.nx + np.arange(L.nv)                        # (M, nv)
+        self.itau = base[:N, None] + L.nx + L.nv + np.arange(L.n_tau)           # (N, n_tau)
+        self.ilam = base[:N, None] + L.nx + L.nv + L.n_tau + np.arange(L.n_lambda)   # (N, n_lambda)
         self.zdyn = np.hstack([self.ix[:N], self.iv[:N], self.itau, self.ilam,
-                               self.ix[1:], self.iv[1:]])           # (N, 126)
+                               self.ix[1:], self.iv[1:]])                       # (N, n_dyn_in)
         if self.robust:
-            o = NX + NV + NTAU + NLAM
-            self.irho = base[:N] + o                                # (N,)
-            self.iK = base[:N, None] + o + 1 + np.arange(NK)        # (N, 36)
+            o = L.n_stage
+            self.irho = base[:N] + o                                            # (N,)
+            self.iK = base[:N, None] + o + 1 + np.arange(L.n_gain)              # (N, n_gain)
             self.zrob = np.hstack([self.ix[:N], self.itau, self.ilam, self.irho[:, None], self.iK])
 
     def _bounds(self) -> None:
-        rb, pb, N = self.robot, self.pb, self.N
-        lb = np.full(self.nx, -np.inf)
-        ub = np.full(self.nx, np.inf)
+        rb, pb, N, nb = self.robot, self.pb, self.N, self.layout.n_base
+        lb = np.full(self.n_decision, -np.inf)
+        ub = np.full(self.n_decision, np.inf)
         x0 = mrp.pin_q_to_xq(pb.q_start)
         # base position: generous box; MRP: |σ_i| <= 1.5 keeps away from the 360° singularity
         ground = float(np.mean([p.foothold[2] for p in pb.schedule.phases])) if pb.schedule.phases else 0.0
@@ -341,12 +386,12 @@ class Transcription:
         lb[self.iv], ub[self.iv] = -vmax, vmax
         lb[self.itau], ub[self.itau] = -1.0, 1.0            # τ̃ = τ / τ_max
         # swing feet carry no force
-        lam_free = np.repeat(self.stance, 3, axis=1)
+        lam_free = np.repeat(self.stance, SPACE_DIM, axis=1)
         lb[self.ilam] = np.where(lam_free, -np.inf, 0.0)
         ub[self.ilam] = np.where(lam_free, np.inf, 0.0)
         if self.robust:
             lb[self.irho], ub[self.irho] = 0.0, np.inf
-            k_free = np.repeat(self.stance, 9, axis=1)          # K̄ rows of swing feet are zero
+            k_free = np.repeat(self.stance, SPACE_DIM * SPACE_DIM, axis=1)   # K̄ rows of swing feet are zero
             lb[self.iK] = np.where(k_free, -np.inf, 0.0)
             ub[self.iK] = np.where(k_free, np.inf, 0.0)
         box = pb.foothold_box
@@ -354,10 +399,10 @@ class Transcription:
             lb[self.ifoot[i]] = ph.foothold[:2] - box
             ub[self.ifoot[i]] = ph.foothold[:2] + box
         for j, angle in pb.fixed_joints.items():
-            lb[self.ix[:, 6 + int(j)]] = ub[self.ix[:, 6 + int(j)]] = float(angle)
+            lb[self.ix[:, nb + int(j)]] = ub[self.ix[:, nb + int(j)]] = float(angle)
         if self.robust and pb.suf_floor is not None:
             floor = np.asarray(pb.suf_floor, dtype=float).reshape(-1)[:N]
-            lb[self.irho] = np.maximum(floor, 0.0) / self.K.rho_scale
+            lb[self.irho] = np.maximum(floor, 0.0) / self.kernels.rho_scale
         # start state and rest at both ends
         if pb.start not in ("fixed", "free"):
             raise PlanningError(f"start must be 'fixed' or 'free', not '{pb.start}'")
@@ -365,85 +410,100 @@ class Transcription:
             lb[self.ix[0]] = ub[self.ix[0]] = x0
         lb[self.iv[0]] = ub[self.iv[0]] = 0.0
         lb[self.iv[N]] = ub[self.iv[N]] = 0.0
-        if np.any(x0[6:] < rb.q_lower - 1e-9) or np.any(x0[6:] > rb.q_upper + 1e-9):
+        if np.any(x0[nb:] < rb.q_lower - 1e-9) or np.any(x0[nb:] > rb.q_upper + 1e-9):
             raise PlanningError("start configuration violates the joint limits")
         self.lbx, self.ubx, self.x_start = lb, ub, x0
 
     # -- knot constraints: stance feet, swing clearance, end-effector targets --
     def _knot_rows(self) -> None:
-        pb, sched, N = self.pb, self.pb.schedule, self.N
-        kp = sched.knot_phase()                                      # (M, 4)
-        rows, lo, hi = [], [], []                                    # rows: (knot, row-in-kernel)
-        lin = []                                                     # (row, variable, coefficient)
-        params = np.zeros((self.M, NP_KNOT))
-        k_first = 1 if pb.start == "fixed" else 0      # a fixed knot 0 has constant constraints
+        """The selected knot-kernel rows with their bounds, in (knot, row) order (`knot_rows`, `knot_lo`,
+        `knot_hi`, `knot_lin`) and the kernel parameters per knot (`knot_params`)."""
+        knot_phase = self.pb.schedule.knot_phase()                   # (M, n_feet)
+        acc = _KnotRows()
+        params = np.zeros((self.M, self.layout.n_knot_params))
+        k_first = 1 if self.pb.start == "fixed" else 0      # a fixed knot 0 has constant constraints
         for k in range(k_first, self.M):
-            for f in range(NFEET):
-                ph = kp[k, f]
-                if ph >= 0:
-                    # v_N = 0 makes x_N = x_{N-1}: the rows at N would duplicate those at N-1
-                    if k == N and kp[N - 1, f] == ph:
-                        continue
-                    fh = sched.phases[ph].foothold
-                    for a in range(3):
-                        if pb.optimize_footholds and a < 2:
-                            # FK_a(x_k) − p_a = 0 with the foothold p a decision variable
-                            lin.append((len(rows), int(self.ifoot[ph, a]), -1.0))
-                            lo.append(0.0)
-                            hi.append(0.0)
-                        else:
-                            lo.append(fh[a])
-                            hi.append(fh[a])
-                        rows.append((k, 3 * f + a))
+            for f in range(self.layout.n_feet):
+                if knot_phase[k, f] >= 0:
+                    self._stance_foot_rows(acc, knot_phase, k, f)
                 else:
-                    s0, s1 = self._swing_span(kp[:, f], k)
-                    frac = (k - s0) / max(1, s1 - s0)
-                    ground = self._ground_below(f, s0)
-                    clear = pb.swing_clearance if 0.3 <= frac <= 0.7 else 0.0
-                    rows.append((k, 3 * f + 2))
-                    lo.append(ground + clear)
-                    hi.append(ground + pb.swing_max_height)
-        seen_pos, seen_axis = {}, {}
+                    self._swing_foot_row(acc, knot_phase, k, f)
+        self._ee_target_rows(acc, params)
+        order = np.lexsort(([r for _, r in acc.rows], [k for k, _ in acc.rows])) if acc.rows \
+            else np.array([], int)
+        inv = np.empty_like(order)
+        inv[order] = np.arange(order.size)
+        self.knot_lin = [(int(inv[r]), v, c) for r, v, c in acc.lin]     # rows renumbered after sorting
+        self.knot_rows = np.array(acc.rows, dtype=np.int64).reshape(-1, 2)[order]
+        self.knot_lo = np.array(acc.lo)[order] if acc.rows else np.zeros(0)
+        self.knot_hi = np.array(acc.hi)[order] if acc.rows else np.zeros(0)
+        self.knot_params = params
+
+    def _stance_foot_rows(self, acc: _KnotRows, knot_phase: np.ndarray, k: int, f: int) -> None:
+        """Foot f at knot k is at the foothold of its stance phase (a variable in x, y when the footholds
+        are optimised)."""
+        phase = knot_phase[k, f]
+        # v_N = 0 makes x_N = x_{N-1}: the rows at N would duplicate those at N-1
+        if k == self.N and knot_phase[self.N - 1, f] == phase:
+            return
+        fh = self.pb.schedule.phases[phase].foothold
+        for a in range(3):
+            if self.pb.optimize_footholds and a < 2:
+                # FK_a(x_k) − p_a = 0 with the foothold p a decision variable
+                acc.lin.append((len(acc.rows), int(self.ifoot[phase, a]), -1.0))
+                acc.add(k, SPACE_DIM * f + a, 0.0, 0.0)
+            else:
+                acc.add(k, SPACE_DIM * f + a, fh[a], fh[a])
+
+    def _swing_foot_row(self, acc: _KnotRows, knot_phase: np.ndarray, k: int, f: int) -> None:
+        """Swing foot f at knot k: above the ground it left, by the clearance in the middle of the swing."""
+        pb = self.pb
+        s0, s1 = self._swing_span(knot_phase[:, f], k)
+        frac = (k - s0) / max(1, s1 - s0)
+        ground = self._ground_below(f, s0)
+        clear = pb.swing_clearance if 0.3 <= frac <= 0.7 else 0.0
+        acc.add(k, SPACE_DIM * f + 2, ground + clear, ground + pb.swing_max_height)
+
+    def _ee_target_rows(self, acc: _KnotRows, params: np.ndarray) -> None:
+        """End-effector position boxes and axis alignments of the problem's targets."""
+        pb, N = self.pb, self.N
+        seen_pos, seen_axis = {}, set()
         for t in pb.ee_targets:
             if not 0 <= t.knot <= N:
                 raise PlanningError(f"end-effector target at knot {t.knot} outside 0..{N}")
             if t.knot == 0 and pb.start == "fixed":
                 continue   # checked against the start state by the task
-            k = t.knot
-            if t.position is not None:
-                p = np.asarray(t.position, dtype=float)
-                if k == N and N - 1 in seen_pos:
-                    if np.max(np.abs(seen_pos[N - 1] - p)) > t.pos_tol + 1e-12:
-                        raise PlanningError("end-effector targets at the last two knots differ, but the robot "
-                                            "is at rest at the end (v_N = 0): hold the final target")
-                    continue
-                seen_pos[k] = p
-                for a in range(3):
-                    rows.append((k, 3 * NFEET + a))
-                    lo.append(p[a] - t.pos_tol)
-                    hi.append(p[a] + t.pos_tol)
-            if t.axis is not None:
-                if k == N and N - 1 in seen_axis:
-                    continue
-                seen_axis[k] = True
-                d = np.asarray(t.direction, dtype=float)
-                a = np.asarray(t.axis, dtype=float)
-                params[k] = np.concatenate([a / np.linalg.norm(a), d / np.linalg.norm(d)])
-                rows.append((k, 3 * NFEET + 3))
-                if t.mode == "perpendicular":
-                    lo.append(-math.sin(t.angle_tol))
-                    hi.append(math.sin(t.angle_tol))
-                else:
-                    lo.append(math.cos(t.angle_tol))
-                    hi.append(np.inf)
-        order = np.lexsort(([r for _, r in rows], [k for k, _ in rows])) if rows else np.array([], int)
-        inv = np.empty_like(order)
-        inv[order] = np.arange(order.size)
-        self.knot_lin = [(int(inv[r]), v, c) for r, v, c in lin]     # rows renumbered after sorting
-        self.knot_rows = np.array(rows, dtype=np.int64).reshape(-1, 2)[order]
-        self.knot_lo = np.array(lo)[order] if rows else np.zeros(0)
-        self.knot_hi = np.array(hi)[order] if rows else np.zeros(0)
-        self.knot_params = params
+            if t.position is not None and not self._ee_position_rows(acc, t, seen_pos):
+                continue   # the target repeats the one at N − 1 (the robot is at rest at the end)
+            if t.axis is not None and not (t.knot == N and N - 1 in seen_axis):
+                seen_axis.add(t.knot)
+                self._ee_axis_row(acc, t, params)
+
+    def _ee_position_rows(self, acc: _KnotRows, t: EndEffectorTarget, seen_pos: dict) -> bool:
+        """EE origin within t.pos_tol of t.position at t.knot. False (no rows) for a target at N when
+        N − 1 has one: x_N = x_{N-1}, so it must be the same target."""
+        N, k = self.N, t.knot
+        p = np.asarray(t.position, dtype=float)
+        if k == N and N - 1 in seen_pos:
+            if np.max(np.abs(seen_pos[N - 1] - p)) > t.pos_tol + 1e-12:
+                raise PlanningError("end-effector targets at the last two knots differ, but the robot "
+                                    "is at rest at the end (v_N = 0): hold the final target")
+            return False
+        seen_pos[k] = p
+        for a in range(3):
+            acc.add(k, self.layout.n_knot_ee_row + a, p[a] - t.pos_tol, p[a] + t.pos_tol)
+        return True
+
+    def _ee_axis_row(self, acc: _KnotRows, t: EndEffectorTarget, params: np.ndarray) -> None:
+        """EE axis aligned with (or perpendicular to) t.direction within t.angle_tol at t.knot."""
+        d = np.asarray(t.direction, dtype=float)
+        a = np.asarray(t.axis, dtype=float)
+        params[t.knot] = np.concatenate([a / np.linalg.norm(a), d / np.linalg.norm(d)])
+        row = self.layout.n_knot_ee_row + 3
+        if t.mode == "perpendicular":
+            acc.add(t.knot, row, -math.sin(t.angle_tol), math.sin(t.angle_tol))
+        else:
+            acc.add(t.knot, row, math.cos(t.angle_tol), np.inf)
 
     @staticmethod
     def _swing_span(col: np.ndarray, k: int) -> tuple[int, int]:
@@ -457,10 +517,10 @@ class Transcription:
 
     def _ground_below(self, foot: int, knot: int) -> float:
         """Height of the foothold the foot left (flat ground assumption for the swing clearance)."""
-        kp = self.pb.schedule.knot_phase()
-        ph = kp[max(knot, 0), foot]
+        knot_phase = self.pb.schedule.knot_phase()
+        ph = knot_phase[max(knot, 0), foot]
         if ph < 0:
-            ph = max(p for p in kp[:, foot])
+            ph = max(p for p in knot_phase[:, foot])
         return float(self.pb.schedule.phases[ph].foothold[2])
 
     # -- friction pyramids (linear in λ) --
@@ -470,26 +530,26 @@ class Transcription:
         r, c, val = [], [], []
         n = 0
         for k in range(self.N):
-            for f in range(NFEET):
+            for f in range(self.layout.n_feet):
                 ph = ip[k, f]
                 if ph < 0:
                     continue
                 A = friction_pyramid(sched.phases[ph].normal, sched.phases[ph].mu)
-                for i in range(5):
-                    for a in range(3):
+                for i in range(PYRAMID_ROWS):
+                    for a in range(SPACE_DIM):
                         r.append(n + i)
-                        c.append(self.ilam[k, 3 * f + a])
+                        c.append(self.ilam[k, SPACE_DIM * f + a])
                         val.append(A[i, a])
-                n += 5
+                n += PYRAMID_ROWS
         self.n_fric = n
         self.fric = (np.array(r, dtype=np.int64), np.array(c, dtype=np.int64), np.array(val))
 
     # -- constraint blocks --------------------------------------------------------------------------
     def blocks(self) -> list["KernelBlock"]:
         """The NLP's constraint rows as kernel blocks, in row order (linear friction rows come last)."""
-        K, N = self.K, self.N
+        K, N, n_rows = self.kernels, self.N, self.layout.n_dyn_rows
         out = [KernelBlock("dynamics", K.dyn, K.dyn_jac, K.dyn_hess, self.zdyn, np.full((N, 1), self.h),
-                           None, np.zeros(N * NG_DYN), np.zeros(N * NG_DYN)),
+                           None, np.zeros(N * n_rows), np.zeros(N * n_rows)),
                KernelBlock("kinematics", K.knot, K.knot_jac, K.knot_hess, self.ix, self.knot_params,
                            self.knot_rows, self.knot_lo, self.knot_hi, self.knot_lin)]
         if self.robust:
@@ -497,121 +557,120 @@ class Transcription:
         return out
 
     def _robust_block(self) -> "KernelBlock":
-        fg, fj, fh = self.K.robust(self.suf_frame)
+        fg, fj, fh = self.kernels.robust(self.suf_frame)
+        L = self.layout
+        n_bal, n_foot_params = L.n_balance_rows, PYRAMID_ROWS * SPACE_DIM
         sched = self.pb.schedule
         ip = sched.interval_phase()
-        params = np.zeros((self.N, NP_ROB))
+        params = np.zeros((self.N, L.n_rob_params))
         rows = []
         for k in range(self.N):
-            rows += [(k, r) for r in range(18)]
-            for f in range(NFEET):
+            rows += [(k, r) for r in range(n_bal)]
+            for f in range(L.n_feet):
                 ph = ip[k, f]
                 if ph < 0:
                     continue
                 A = friction_pyramid(sched.phases[ph].normal, sched.phases[ph].mu)
-                params[k, 15 * f:15 * f + 15] = A.ravel()
-                rows += [(k, 18 + 5 * f + i) for i in range(5)]
-            rows += [(k, 18 + 5 * NFEET + j) for j in range(2 * NTAU)]
+                params[k, n_foot_params * f:n_foot_params * (f + 1)] = A.ravel()
+                rows += [(k, n_bal + PYRAMID_ROWS * f + i) for i in range(PYRAMID_ROWS)]
+            rows += [(k, n_bal + PYRAMID_ROWS * L.n_feet + j) for j in range(2 * L.n_tau)]
         rows = np.array(rows, dtype=np.int64)
         n = len(rows)
-        lo = np.where(rows[:, 1] < 18, 0.0, -np.inf)
+        lo = np.where(rows[:, 1] < n_bal, 0.0, -np.inf)
         return KernelBlock("robustness", fg, fj, fh, self.zrob, params, rows, lo, np.zeros(n))
 
     def build(self):
         """Returns (nlp dict, jac_g Function, hess_lag Function) with exact, assembled derivatives."""
-        X = ca.MX.sym("xi", self.nx)
+        X = ca.MX.sym("xi", self.n_decision)
         lam_f = ca.MX.sym("lam_f")
         blocks = self.blocks()
         fr, fc, fv = self.fric
-        self.ng_blocks = sum(b.n_rows for b in blocks)
-        ng = self.ng_blocks + self.n_fric
+        ng = sum(b.n_rows for b in blocks) + self.n_fric
         lam_g = ca.MX.sym("lam_g", ng)
         lam_full = ca.vertcat(lam_g, 0.0)            # index ng is a zero multiplier
-        g_parts, j_rows, j_cols, j_vals, h_rows, h_cols, h_vals = [], [], [], [], [], [], []
+        acc = _Assembly()
         row0 = 0
         for b in blocks:
-            n, nin = b.zidx.shape
-            Z = ca.reshape(X[b.zidx.ravel().tolist()], nin, n)
-            P = ca.DM(b.params.T)
-            nout = b.fun.size1_out(0)
-            sel = b.flat_rows(nout)                  # selected rows, flat index k * nout + r
-            G = ca.vec(b.fun.map(n)(Z, P))
-            G = G[sel.tolist()] if b.rows is not None else G
-            if b.linear:
-                lr, lv, lc = (np.array(a) for a in zip(*b.linear))
-                G = G + ca.mtimes(ca.DM.triplet(lr.tolist(), lv.tolist(), ca.DM(lc), sel.size, self.nx), X)
-                j_rows.append(row0 + lr)
-                j_cols.append(lv)
-                j_vals.append(ca.DM(lc))
-            g_parts.append(G)
-            # Jacobian: kernel nonzeros of the selected rows, scattered to (global row, variable)
-            jr, jc = _sp_triplets(b.jac.sparsity_out(0))
-            nnz = jr.size
-            pos = np.full(n * nout, -1, dtype=np.int64)
-            pos[sel] = np.arange(sel.size)
-            inst = np.repeat(np.arange(n), nnz)
-            kr = np.tile(jr, n)
-            kc = np.tile(jc, n)
-            grow = pos[inst * nout + kr]
-            keep = grow >= 0
-            j_rows.append(row0 + grow[keep])
-            j_cols.append(b.zidx[inst[keep], kc[keep]])
-            j_vals.append(_nonzeros(b.jac.map(n)(Z, P))[np.nonzero(keep)[0].tolist()])
-            # Hessian: kernel upper triangles with the block's multipliers (zero for unselected rows)
-            mu_idx = np.full(n * nout, ng, dtype=np.int64)
-            mu_idx[sel] = row0 + np.arange(sel.size)
-            MU = ca.reshape(lam_full[mu_idx.tolist()], nout, n)
-            hr, hc = _sp_triplets(b.hess.sparsity_out(0))
-            h_rows.append(b.zidx[:, hr].ravel())
-            h_cols.append(b.zidx[:, hc].ravel())
-            h_vals.append(_nonzeros(b.hess.map(n)(Z, P, MU)))
-            row0 += sel.size
-        A_fric = ca.DM.triplet(fr.tolist(), fc.tolist(), ca.DM(fv), self.n_fric, self.nx)
-        g = ca.vertcat(*g_parts, ca.mtimes(A_fric, X))
-        j_rows.append(row0 + fr)
-        j_cols.append(fc)
-        j_vals.append(ca.DM(fv))
+            row0 += self._assemble_block(acc, b, X, lam_full, row0)
+        A_fric = ca.DM.triplet(fr.tolist(), fc.tolist(), ca.DM(fv), self.n_fric, self.n_decision)
+        g = ca.vertcat(*acc.g, ca.mtimes(A_fric, X))
+        acc.add_jacobian(row0 + fr, fc, ca.DM(fv))
 
         # objective: quadratic regularisation (baseline) and, for NLP 3, −mean scaled SUF
         w, c = self.objective_weights()
         f = ca.dot(ca.DM(w) * X, X) + ca.dot(ca.DM(c), X)
+        jac_g = self._jacobian_function(acc, X, g, ng)
+        hess_lag = self._hessian_function(acc, X, lam_f, lam_g, w)
+        self.ng = ng
+        self._blocks = blocks
+        return {"x": X, "f": f, "g": g}, jac_g, hess_lag
 
-        all_r = np.concatenate(j_rows)
-        all_c = np.concatenate(j_cols)
-        Jsp, mapping = ca.Sparsity.triplet(ng, self.nx, all_r.tolist(), all_c.tolist(), True)
+    def _assemble_block(self, acc: _Assembly, b: "KernelBlock", X: ca.MX, lam_full: ca.MX, row0: int) -> int:
+        """Add block b (its rows start at NLP row `row0`) to `acc`: its constraint expressions, Jacobian
+        nonzeros and Hessian upper triangles (weighted by its multipliers in `lam_full`). Returns its
+        number of rows."""
+        n, nin = b.zidx.shape
+        Z = ca.reshape(X[b.zidx.ravel().tolist()], nin, n)
+        P = ca.DM(b.params.T)
+        nout = b.fun.size1_out(0)
+        sel = b.flat_rows(nout)                  # selected rows, flat index k * nout + r
+        G = ca.vec(b.fun.map(n)(Z, P))
+        G = G[sel.tolist()] if b.rows is not None else G
+        if b.linear:
+            lr, lv, lc = (np.array(a) for a in zip(*b.linear))
+            G = G + ca.mtimes(ca.DM.triplet(lr.tolist(), lv.tolist(), ca.DM(lc), sel.size, self.n_decision), X)
+            acc.add_jacobian(row0 + lr, lv, ca.DM(lc))
+        acc.g.append(G)
+        acc.add_jacobian(*_block_jacobian(b, Z, P, sel, row0))
+        # Hessian: kernel upper triangles with the block's multipliers (zero for unselected rows)
+        mu_idx = np.full(n * nout, lam_full.numel() - 1, dtype=np.int64)     # the zero multiplier
+        mu_idx[sel] = row0 + np.arange(sel.size)
+        MU = ca.reshape(lam_full[mu_idx.tolist()], nout, n)
+        hr, hc = _sp_triplets(b.hess.sparsity_out(0))
+        acc.h_rows.append(b.zidx[:, hr].ravel())
+        acc.h_cols.append(b.zidx[:, hc].ravel())
+        acc.h_vals.append(_nonzeros(b.hess.map(n)(Z, P, MU)))
+        return sel.size
+
+    def _jacobian_function(self, acc: _Assembly, X: ca.MX, g: ca.MX, ng: int) -> ca.Function:
+        """jac_g for nlpsol: (ξ, p) -> (g, ∂g/∂ξ), the Jacobian assembled from the gathered triplets."""
+        all_r = np.concatenate(acc.j_rows)
+        all_c = np.concatenate(acc.j_cols)
+        Jsp, mapping = ca.Sparsity.triplet(ng, self.n_decision, all_r.tolist(), all_c.tolist(), True)
         mapping = np.asarray(mapping, dtype=np.int64)
         if Jsp.nnz() != all_r.size:
             raise RuntimeError("duplicate Jacobian entries in the transcription (bug)")
         perm = np.empty_like(mapping)
         perm[mapping] = np.arange(mapping.size)
-        J = ca.MX(Jsp, ca.vertcat(*j_vals)[perm.tolist()])
-        jac_g = ca.Function("nlp_jac_g", [X, ca.MX.sym("p", 0)], [g, J], ["x", "p"], ["g", "jac_g_x"])
+        J = ca.MX(Jsp, ca.vertcat(*acc.j_vals)[perm.tolist()])
+        self.jac_nnz = Jsp.nnz()
+        return ca.Function("nlp_jac_g", [X, ca.MX.sym("p", 0)], [g, J], ["x", "p"], ["g", "jac_g_x"])
 
+    def _hessian_function(self, acc: _Assembly, X: ca.MX, lam_f: ca.MX, lam_g: ca.MX,
+                          w: np.ndarray) -> ca.Function:
+        """hess_lag for nlpsol: the upper triangle of σ ∇²f + Σ λ_i ∇²g_i from the gathered triplets (entries
+        at the same position are summed) and the diagonal objective weights w."""
         obj_idx = np.nonzero(w)[0]
-        r_all = np.concatenate(h_rows + [obj_idx])
-        c_all = np.concatenate(h_cols + [obj_idx])
+        r_all = np.concatenate(acc.h_rows + [obj_idx])
+        c_all = np.concatenate(acc.h_cols + [obj_idx])
         lo_, hi_ = np.minimum(r_all, c_all), np.maximum(r_all, c_all)
-        Hsp, hmap = ca.Sparsity.triplet(self.nx, self.nx, lo_.tolist(), hi_.tolist(), True)
+        Hsp, hmap = ca.Sparsity.triplet(self.n_decision, self.n_decision, lo_.tolist(), hi_.tolist(), True)
         hmap = np.asarray(hmap, dtype=np.int64)
         S = ca.DM(ca.Sparsity.triplet(Hsp.nnz(), r_all.size, hmap.tolist(), list(range(r_all.size))),
                   np.ones(r_all.size).tolist())
-        hvals = ca.vertcat(*h_vals, lam_f * ca.DM(2.0 * w[obj_idx]))
+        hvals = ca.vertcat(*acc.h_vals, lam_f * ca.DM(2.0 * w[obj_idx]))
         H = ca.MX(Hsp, ca.mtimes(S, hvals))
-        hess_lag = ca.Function("nlp_hess_lag", [X, ca.MX.sym("p", 0), lam_f, lam_g], [H],
-                               ["x", "p", "lam_f", "lam_g"], ["triu_hess_gamma_x_x"])
-        self.ng = ng
-        self.jac_nnz = Jsp.nnz()
         self.hess_nnz = Hsp.nnz()
-        self._blocks = blocks
-        return {"x": X, "f": f, "g": g}, jac_g, hess_lag
+        return ca.Function("nlp_hess_lag", [X, ca.MX.sym("p", 0), lam_f, lam_g], [H],
+                           ["x", "p", "lam_f", "lam_g"], ["triu_hess_gamma_x_x"])
 
     def objective_weights(self) -> tuple[np.ndarray, np.ndarray]:
         """(w, c): the objective is Σ w_i ξ_i² + Σ c_i ξ_i over the scaled variables ξ."""
-        w = np.zeros(self.nx)
-        c = np.zeros(self.nx)
+        w = np.zeros(self.n_decision)
+        c = np.zeros(self.n_decision)
         cfg = load_config("solver")
         h = self.h
-        scale_lam = (self.K.lam_scale / (self.robot.mass * 9.81)) ** 2
+        scale_lam = (self.kernels.lam_scale / self.robot.weight) ** 2
         if self.pb.objective == "baseline":
             wt = cfg["nlp1"]["weights"]
             w[self.itau] = wt["tau"] * h                       # |τ / τ_max|²
@@ -638,22 +697,23 @@ class Transcription:
         NLP 3: `suf_guess` = (ρ (N,) [N], K̄_λ (N, 12, 3) [N]) from an SUF analysis of `guess`;
         without it ρ = 0, K̄ = 0, which is feasible for the robustness rows of any feasible guess.
         """
-        z = np.zeros(self.nx)
+        K, L = self.kernels, self.layout
+        z = np.zeros(self.n_decision)
         if self.robust and suf_guess is not None:
             rho, Kbar = suf_guess
-            z[self.irho] = np.asarray(rho, dtype=float)[:self.N] / self.K.rho_scale
-            z[self.iK] = np.asarray(Kbar, dtype=float)[:self.N].reshape(self.N, NK) / self.K.lam_scale
+            z[self.irho] = np.asarray(rho, dtype=float)[:self.N] / K.rho_scale
+            z[self.iK] = np.asarray(Kbar, dtype=float)[:self.N].reshape(self.N, L.n_gain) / K.lam_scale
         if guess is not None and guess.n_intervals == self.N:
             for k in range(self.M):
                 z[self.ix[k]] = mrp.pin_q_to_xq(guess.q[k])
                 z[self.iv[k]] = guess.v[k]
-            z[self.itau] = guess.tau / self.K.tau_scale
-            z[self.ilam] = guess.lam.reshape(self.N, NLAM) / self.K.lam_scale
+            z[self.itau] = guess.tau / K.tau_scale
+            z[self.ilam] = guess.lam.reshape(self.N, L.n_lambda) / K.lam_scale
         else:
             tau, lam = static_torques_forces(self.robot, self.pb.q_start, self.stance)
             z[self.ix] = self.x_start
-            z[self.itau] = tau / self.K.tau_scale
-            z[self.ilam] = lam.reshape(self.N, NLAM) / self.K.lam_scale
+            z[self.itau] = tau / K.tau_scale
+            z[self.ilam] = lam.reshape(self.N, L.n_lambda) / K.lam_scale
         for i, ph in enumerate(self.pb.schedule.phases if self.pb.optimize_footholds else []):
             z[self.ifoot[i]] = ph.foothold[:2]
         return np.clip(z, self.lbx, self.ubx)
@@ -666,6 +726,7 @@ class Transcription:
 
     # -- result --
     def unpack(self, z: np.ndarray, stats: dict) -> Trajectory:
+        """The trajectory (physical units) and its meta data from the decision vector z."""
         pb, rb = self.pb, self.robot
         q = np.array([mrp.xq_to_pin_q(z[self.ix[k]]) for k in range(self.M)])
         v = z[self.iv]
@@ -688,10 +749,11 @@ class Transcription:
         }
         t = np.arange(self.M) * self.h
         if self.robust:
-            meta["nlp3"] = {"frame": self.suf_frame, "rho": (z[self.irho] * self.K.rho_scale).tolist()}
-        tau = z[self.itau] * self.K.tau_scale
-        lam = z[self.ilam].reshape(self.N, NFEET, 3) * self.K.lam_scale
+            meta["nlp3"] = {"frame": self.suf_frame, "rho": (z[self.irho] * self.kernels.rho_scale).tolist()}
+        tau = z[self.itau] * self.kernels.tau_scale
+        lam = z[self.ilam].reshape(self.N, self.layout.n_feet, SPACE_DIM) * self.kernels.lam_scale
         return Trajectory(t, q, v, tau, lam, self.stance, meta)
+
 
 
 def _nonzeros(m: ca.MX) -> ca.MX:
@@ -699,35 +761,20 @@ def _nonzeros(m: ca.MX) -> ca.MX:
     return m.nz[:]
 
 
-def static_torques_forces(robot: RobotDescription, q: np.ndarray, stance: np.ndarray):
-    """Torques (N, 18) and foot forces (N, 4, 3) holding configuration q at rest on each interval's
-    stance feet: minimum-norm forces balancing the base rows of the gravity wrench (Pinocchio)."""
-    import pinocchio as pin
-
-    m, d = robot.model, robot.model.createData()
-    g = pin.computeGeneralizedGravity(m, d, q)
-    pin.computeJointJacobians(m, d, q)
-    pin.framesForwardKinematics(m, d, q)
-    Js = [pin.getFrameJacobian(m, d, robot.frame_id(f), pin.LOCAL_WORLD_ALIGNED)[:3] for f in robot.foot_frames]
-    N = stance.shape[0]
-    tau = np.zeros((N, NTAU))
-    lam = np.zeros((N, NFEET, 3))
-    cache = {}
-    for k in range(N):
-        key = tuple(stance[k])
-        if key not in cache:
-            feet = [f for f in range(NFEET) if stance[k, f]]
-            Jc = np.vstack([Js[f] for f in feet])                 # (3 nf, 24)
-            A = Jc[:, :6].T                                       # base rows
-            # minimum-norm forces with a preference for vertical forces
-            sol, *_ = np.linalg.lstsq(A, g[:6], rcond=None)
-            full = np.zeros((NFEET, 3))
-            for i, f in enumerate(feet):
-                full[f] = sol[3 * i:3 * i + 3]
-            t = g[6:] - Jc[:, 6:].T @ sol
-            cache[key] = (t, full)
-        tau[k], lam[k] = cache[key]
-    return tau, lam
+def _block_jacobian(b: KernelBlock, Z: ca.MX, P: ca.DM, sel: np.ndarray, row0: int):
+    """(rows, columns, values) of block b's Jacobian: the kernel nonzeros of the selected rows `sel`
+    (flat index instance * n_out + kernel row), scattered to (NLP row from `row0`, variable)."""
+    n, nout = b.zidx.shape[0], b.fun.size1_out(0)
+    jr, jc = _sp_triplets(b.jac.sparsity_out(0))
+    nnz = jr.size
+    pos = np.full(n * nout, -1, dtype=np.int64)
+    pos[sel] = np.arange(sel.size)
+    inst = np.repeat(np.arange(n), nnz)
+    kr = np.tile(jr, n)
+    kc = np.tile(jc, n)
+    grow = pos[inst * nout + kr]
+    keep = grow >= 0
+    return row0 + grow[keep], b.zidx[inst[keep], kc[keep]], _nonzeros(b.jac.map(n)(Z, P))[np.nonzero(keep)[0].tolist()]
 
 
 # ---- solving ----------------------------------------------------------------------------------------------
@@ -735,9 +782,9 @@ class _Progress(ca.Callback):
     """IPOPT iteration callback: prints / forwards one line per iteration; a sink that returns True stops
     the solve (e.g. the planner's memory guard)."""
 
-    def __init__(self, nx: int, ng: int, lbg, ubg, sink, every: int = 1):
+    def __init__(self, n_decision: int, ng: int, lbg, ubg, sink, every: int = 1):
         ca.Callback.__init__(self)
-        self.nx_, self.ng_ = nx, ng
+        self.n_decision, self.ng = n_decision, ng
         self.lbg, self.ubg = lbg, ubg
         self.sink = sink
         self.it = 0
@@ -760,9 +807,9 @@ class _Progress(ca.Callback):
     def get_sparsity_in(self, i):
         n = ca.nlpsol_out(i)
         if n in ("x", "lam_x"):
-            return ca.Sparsity.dense(self.nx_)
+            return ca.Sparsity.dense(self.n_decision)
         if n in ("g", "lam_g"):
-            return ca.Sparsity.dense(self.ng_)
+            return ca.Sparsity.dense(self.ng)
         if n == "f":
             return ca.Sparsity.dense(1)
         return ca.Sparsity(0, 0)
@@ -816,7 +863,7 @@ def solve(problem: Problem, guess: Trajectory | None = None, solver: str | None 
     opts = {"jac_g": jac_g, "hess_lag": hess_lag, "print_time": False, "calc_lam_p": False,
             "ipopt": plugin_opts}
     if progress is not None:
-        cb = _Progress(tr.nx, tr.ng, lbg, ubg, progress)
+        cb = _Progress(tr.n_decision, tr.ng, lbg, ubg, progress)
         opts["iteration_callback"] = cb
     S = ca.nlpsol(section, name, nlp, opts)
     build_s = time.perf_counter() - t_build
@@ -830,7 +877,7 @@ def solve(problem: Problem, guess: Trajectory | None = None, solver: str | None 
     success = bool(st.get("success", False))
     iters = int(st.get("iter_count", -1))
     stats = {"solver": name, "status": status, "success": success, "iterations": iters,
-             "solve_s": wall, "build_s": build_s, "n_vars": tr.nx, "n_constraints": tr.ng,
+             "solve_s": wall, "build_s": build_s, "n_vars": tr.n_decision, "n_constraints": tr.ng,
              "jac_nnz": tr.jac_nnz, "hess_nnz": tr.hess_nnz, "objective": float(sol["f"]),
              "t_proc_nlp_f": st.get("t_proc_nlp_f"), "t_proc_nlp_jac_g": st.get("t_proc_nlp_jac_g"),
              "t_proc_nlp_hess_l": st.get("t_proc_nlp_hess_l"), "t_wall_total": st.get("t_wall_total")}

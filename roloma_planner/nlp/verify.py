@@ -12,8 +12,9 @@ from roloma_planner.trajectory import Trajectory
 
 
 def eom_residuals(robot: RobotDescription, traj: Trajectory) -> np.ndarray:
-    """(N, 24) residual of eq. 2 on every interval k with v̇_k = (v_{k+1} − v_k)/h:
+    """(N, nv) residual of eq. 2 on every interval k with v̇_k = (v_{k+1} − v_k)/h:
     rnea(q_k, v_k, v̇_k, f_ext(λ_k)) − [0₆; τ_k], feet forces applied at the foot frames (world)."""
+    traj.check_robot(robot)
     m = robot.model
     d = m.createData()
     fids = [robot.frame_id(f) for f in robot.foot_frames]
@@ -67,20 +68,28 @@ def check_trajectory(robot: RobotDescription, traj: Trajectory) -> dict:
     ee_pos_err     max distance of the EE from its position targets     [m]
     ee_angle_err   max angle of the EE axis beyond its tolerance        [rad]
     """
-    meta = traj.meta
     res = eom_residuals(robot, traj)
-    mg = robot.mass * 9.81
-    out = {"eom_abs": float(np.abs(res).max()), "eom_rel": float(np.abs(res).max() / mg)}
-    feet = np.stack([frame_positions(robot, traj, f) for f in robot.foot_frames], axis=1)   # (M, 4, 3)
+    out = {"eom_abs": float(np.abs(res).max()), "eom_rel": float(np.abs(res).max() / robot.weight)}
+    out.update(_contact_checks(robot, traj))
+    out["tau_viol"] = float((np.abs(traj.tau) - robot.tau_max).max())
+    out["v_viol"] = float((np.abs(traj.v[:, robot.n_base:]) - robot.v_max).max())
+    out["ee_pos_err"], out["ee_angle_err"] = _ee_target_errors(robot, traj)
+    out["integ_err"] = _integration_error(robot, traj)
+    return out
+
+
+def _contact_checks(robot: RobotDescription, traj: Trajectory) -> dict:
+    """stance_drift, friction_viol, swing_force, swing_min_height, swing_max_height (see
+    `check_trajectory`) from the stance phases in the trajectory's meta data."""
+    feet = np.stack([frame_positions(robot, traj, f) for f in robot.foot_frames], axis=1)   # (M, n_feet, 3)
     drift, fric = 0.0, 0.0
-    for ph in meta.get("stance_phases", []):
+    for ph in traj.meta.get("stance_phases", []):
         f, s, e = ph["foot"], ph["start"], ph["end"]
         P = feet[s:e + 1, f]
         drift = max(drift, float(np.linalg.norm(P - np.asarray(ph["foothold"]), axis=1).max()))
         A = friction_pyramid(np.asarray(ph["normal"]), ph["mu"])
         fric = max(fric, float((traj.lam[s:e, f] @ A.T).max()))
-    out["stance_drift"] = drift
-    out["friction_viol"] = fric
+    out = {"stance_drift": drift, "friction_viol": fric}
     swing = ~traj.stance
     out["swing_force"] = float(np.linalg.norm(traj.lam[swing], axis=-1).max()) if swing.any() else 0.0
     # knots strictly inside a swing (both adjacent intervals in swing): foot heights [m]
@@ -88,13 +97,16 @@ def check_trajectory(robot: RobotDescription, traj: Trajectory) -> dict:
     inside[1:-1] = swing[1:] & swing[:-1]
     out["swing_min_height"] = float(feet[inside][:, 2].min()) if inside.any() else None
     out["swing_max_height"] = float(feet[inside][:, 2].max()) if inside.any() else None
-    out["tau_viol"] = float((np.abs(traj.tau) - robot.tau_max).max())
-    out["v_viol"] = float((np.abs(traj.v[:, 6:]) - robot.v_max).max())
-    ee = meta.get("ee_frame", robot.ee_frame)
+    return out
+
+
+def _ee_target_errors(robot: RobotDescription, traj: Trajectory) -> tuple[float, float]:
+    """(ee_pos_err [m], ee_angle_err [rad]) over the end-effector targets in the meta data."""
+    ee = traj.meta.get("ee_frame", robot.ee_frame)
     m, d = robot.model, robot.model.createData()
     fid = robot.frame_id(ee)
     pos_err, ang_err = 0.0, 0.0
-    for t in meta.get("ee_targets", []):
+    for t in traj.meta.get("ee_targets", []):
         pin.framesForwardKinematics(m, d, traj.q[t["knot"]])
         M = d.oMf[fid]
         if t["position"] is not None:
@@ -107,12 +119,15 @@ def check_trajectory(robot: RobotDescription, traj: Trajectory) -> dict:
                 ang_err = max(ang_err, abs(np.arcsin(cosang)) - t["angle_tol"])
             else:
                 ang_err = max(ang_err, np.arccos(cosang) - t["angle_tol"])
-    out["ee_pos_err"] = pos_err
-    out["ee_angle_err"] = float(ang_err)
+    return pos_err, float(ang_err)
+
+
+def _integration_error(robot: RobotDescription, traj: Trajectory) -> float:
+    """integ_err: max |q_{k+1} ⊖ (q_k ⊕ h v_{k+1})| with Pinocchio's integrate / difference."""
+    m = robot.model
     integ = 0.0
     h = traj.h
     for k in range(traj.n_intervals):
         qn = pin.integrate(m, traj.q[k], h * traj.v[k + 1])
         integ = max(integ, float(np.abs(pin.difference(m, qn, traj.q[k + 1])).max()))
-    out["integ_err"] = integ
-    return out
+    return integ

@@ -496,7 +496,7 @@ class StandFeedforward:
         return self
 
     def __call__(self, q18: np.ndarray) -> np.ndarray:
-        from roloma_planner.nlp.transcription import static_torques_forces
+        from roloma_planner.model.statics import static_torques_forces
 
         q18 = np.asarray(q18, dtype=float)
         key = np.round(q18, 6).tobytes()
