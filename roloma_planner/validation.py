@@ -198,10 +198,10 @@ def check_string(name: str, value: str, limit_key: str = "max_name_chars") -> No
         raise ValidationError(f"{name}: {len(value)} characters (at most {limit})")
 
 
-def load_trajectory_checked(path: str | os.PathLike):
+def load_trajectory_checked(path: str | os.PathLike, robot=None):
     """`Trajectory.load` with every way a file can be wrong turned into ValueError with the reason: not a
     file, too large, empty, not a zip (.npz), a missing key, wrong shapes, non-finite values, intervals of
-    zero or negative length, meta not a JSON object."""
+    zero or negative length, meta not a JSON object; with `robot`, also joints and feet not the robot's."""
     from roloma_planner.trajectory import Trajectory
 
     p = Path(path)
@@ -243,6 +243,8 @@ def load_trajectory_checked(path: str | os.PathLike):
         raise ValidationError(f"trajectory_path: {t.size - 1} intervals (at most {LIMITS['max_intervals']})")
     try:
         traj = Trajectory(t, arrays["q"], arrays["v"], arrays["tau"], arrays["lam"], arrays["stance"], meta)
+        if robot is not None:
+            traj.check_robot(robot)
     except ValueError as e:
         raise ValidationError(f"trajectory_path: {e}") from None
     qn = np.linalg.norm(traj.q[:, 3:7], axis=1)

@@ -217,14 +217,6 @@ def write_mp4(frames: Sequence[np.ndarray], path: str | Path, fps: float | None 
     return path
 
 
-def render_mp4(qs: Iterable[np.ndarray], path: str | Path, scene: Scene | None = None, fps: float | None = None,
-               **kw) -> Path:
-    """Render a configuration sequence (sampled at `fps`, default config `render.fps`) to an MP4."""
-    scene = scene if scene is not None else Scene()
-    fps = fps if fps is not None else float(_render_cfg(scene).get("fps", 30))
-    return write_mp4(render_frames(qs, scene, **kw), path, fps)
-
-
 if __name__ == "__main__":  # python -m roloma_sim.render [out.png]
     import sys
 

@@ -2,7 +2,7 @@
 
     roloma reproduce --quick                 # 20 Hz everywhere (a few minutes)
     roloma reproduce --out out/paper         # 50 Hz (the rate of the paper's Table 1)
-    roloma reproduce --only wheel_lever footstep --rate 25
+    roloma reproduce --only wheel_lever footstep --rate-hz 25
 
 Writes into --out (default out/reproduce):
   fig4c_wheel_lever_suf.png   SUF over time, baseline vs proposed, hand wheel and lever (Fig. 4c)

@@ -1,7 +1,7 @@
 """`roloma replay LOG`: republish a recording with its original timing, render it, or analyse it.
 
 - republish: every message as recorded (raw CDR, same topics and types), paced by the log times
-  scaled by `--rate`, optionally only `--topics`;
+  scaled by `--speed`, optionally only `--topics`;
 - `--render OUT.mp4`: the recorded robot (joint states + odometry) and prop angles, offscreen;
 - `--analyze [OUT.png]`: tracking error (reference vs joint states) and the SUF recomputed from the
   recorded whole-body trajectory, beside the recorded SUF profile and the mode timeline.

@@ -483,7 +483,7 @@ class JointController:
 # ---- stand feed-forward (Pinocchio) ------------------------------------------------------------------------
 class StandFeedforward:
     """tau_ff(q18): joint torques holding the robot still on its four feet at joint configuration q18
-    with a level base (`roloma_planner.nlp.transcription.static_torques_forces`). Cached per configuration."""
+    with a level base (`roloma_planner.model.statics.static_torques_forces`). Cached per configuration."""
 
     def __init__(self, robot, base_q: np.ndarray | None = None):
         self.robot = robot

@@ -416,7 +416,7 @@ class PlannerNode(GuardedNode):
         try:
             check_string("trajectory_path", req.trajectory_path, "max_path_chars")
             check_string("frame", req.frame)
-            traj = load_trajectory_checked(req.trajectory_path) if req.trajectory_path else self.last
+            traj = load_trajectory_checked(req.trajectory_path, self.robot) if req.trajectory_path else self.last
             if traj is None:
                 raise ValidationError("trajectory_path: empty, and no trajectory planned yet")
             frame = req.frame or None
