@@ -135,7 +135,7 @@ def trajectory_to_msg(traj, trajectory_id: str = "", stamp: float = 0.0):
     """roloma_planner.trajectory.Trajectory -> roloma_msgs/WholeBodyTrajectory (row-major arrays)."""
     from roloma_msgs.msg import WholeBodyTrajectory
 
-    from roloma_planner.trajectory import _json_default
+    from roloma_planner.trajectory import json_default
 
     m = WholeBodyTrajectory()
     m.header.stamp = time_to_msg(stamp)
@@ -148,7 +148,7 @@ def trajectory_to_msg(traj, trajectory_id: str = "", stamp: float = 0.0):
     m.tau = traj.tau.ravel().tolist()
     m.lam = traj.lam.ravel().tolist()
     m.stance = [bool(x) for x in traj.stance.ravel()]
-    m.meta_json = json.dumps(traj.meta, default=_json_default)
+    m.meta_json = json.dumps(traj.meta, default=json_default)
     return m
 
 

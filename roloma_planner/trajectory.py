@@ -89,7 +89,7 @@ class Trajectory:
         path = Path(path)
         path.parent.mkdir(parents=True, exist_ok=True)
         np.savez_compressed(path, t=self.t, q=self.q, v=self.v, tau=self.tau, lam=self.lam,
-                            stance=self.stance, meta=np.array(json.dumps(self.meta, default=_json_default)))
+                            stance=self.stance, meta=np.array(json.dumps(self.meta, default=json_default)))
         return path
 
     @classmethod
@@ -129,9 +129,16 @@ class Trajectory:
                 "tau": self.tau[k], "k": k}
 
 
-def _json_default(o):
+def json_default(o):
     if isinstance(o, np.ndarray):
         return o.tolist()
     if isinstance(o, (np.floating, np.integer, np.bool_)):
         return o.item()
     raise TypeError(f"not JSON serialisable: {type(o)}")
+
+
+def smooth_step(s):
+    """Quintic 0 -> 1 on s in [0, 1] (clipped) and its slope d/ds: zero velocity and acceleration at both
+    ends. s: a float or an array; returns (value, slope) of the same shape."""
+    s = np.clip(s, 0.0, 1.0)
+    return s ** 3 * (10 - 15 * s + 6 * s * s), 30 * s * s * (1 - s) ** 2

@@ -18,3 +18,11 @@ def rot_z(yaw: float) -> np.ndarray:
     """3x3 rotation about world z by `yaw` [rad]."""
     c, s = math.cos(yaw), math.sin(yaw)
     return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+def heading_rotation(q: np.ndarray) -> np.ndarray:
+    """3x3 rotation about world z by the heading (yaw) of the base of configuration q (Pinocchio q)."""
+    x, y, z, w = (float(c) for c in q[3:7])
+    n = x * x + y * y + z * z + w * w
+    # yaw of the base rotation matrix: atan2(R[1, 0], R[0, 0]) of the unit quaternion
+    return rot_z(math.atan2(2 * (x * y + z * w) / n, 1 - 2 * (y * y + z * z) / n))

@@ -12,6 +12,7 @@ from roloma_planner.model.contacts import ContactSchedule
 from roloma_planner.model.robot import RobotDescription
 from roloma_planner.nlp.transcription import EndEffectorTarget, PlanningError, Problem
 from roloma_planner.requests import Pose
+from roloma_planner.trajectory import smooth_step
 
 
 class UnreachableTarget(PlanningError):
@@ -26,12 +27,6 @@ class TaskContext:
     q_start: np.ndarray
     target: pin.SE3
     params: dict
-
-
-def smooth_step(s: np.ndarray) -> np.ndarray:
-    """Quintic 0 -> 1 on s in [0, 1] with zero velocity and acceleration at both ends."""
-    s = np.clip(s, 0.0, 1.0)
-    return s ** 3 * (10 - 15 * s + 6 * s ** 2)
 
 
 class Task:
@@ -123,7 +118,7 @@ class Task:
         t = np.arange(N + 1) * h
         s = (t - p["reach_time"]) / max(dur - p["reach_time"] - p["hold_time"], 1e-9)
         knots = np.nonzero(t >= p["reach_time"] - 1e-9)[0]
-        sk = smooth_step(s[knots])
+        sk, _ = smooth_step(s[knots])
         pts = self.path(ctx, sk)
         dirs = self.approach(ctx, sk)
         self.check_reachable(ctx, pts)

@@ -7,23 +7,17 @@ four-foot support phases between steps for the CoM to move over the next support
 """
 from __future__ import annotations
 
-import math
 
 import numpy as np
-import pinocchio as pin
 
 from roloma_planner.model.contacts import ContactSchedule
+from roloma_planner.model.geometry import heading_rotation
 from roloma_planner.model.robot import RobotDescription
 from roloma_planner.nlp.transcription import PlanningError, Problem
 from roloma_planner.requests import Pose
 from roloma_planner.tasks.base import Task, TaskContext
 
 LEGS = ("LF", "LH", "RF", "RH")
-
-
-def _yaw_rotation(q: np.ndarray) -> np.ndarray:
-    R0 = pin.Quaternion(np.asarray(q[3:7])).toRotationMatrix()
-    return pin.utils.rpyToMatrix(0.0, 0.0, math.atan2(R0[1, 0], R0[0, 0]))
 
 
 def step_times(params: dict) -> list[tuple[str, float, float]]:
@@ -43,7 +37,7 @@ def crawl_schedule(robot: RobotDescription, q_start: np.ndarray, params: dict, n
     """The static crawl schedule (all feet in stance at q_start's footholds, then one swing per step)
     and a list of the steps {leg, foot, start, end (intervals), foothold}."""
     feet = robot.foot_positions(q_start)
-    back = _yaw_rotation(q_start) @ np.array([-1.0, 0.0, 0.0]) * float(params["step_length"])
+    back = heading_rotation(q_start) @ np.array([-1.0, 0.0, 0.0]) * float(params["step_length"])
     sched = ContactSchedule.all_stance(n_intervals, feet, robot.mu)
     current = feet.copy()
     steps = []
@@ -91,7 +85,7 @@ class PullRope(Task):
             raise PlanningError("pull_direction_in_base must be a non-zero 3-vector")
 
     def _line(self, ctx: TaskContext) -> np.ndarray:
-        d = _yaw_rotation(ctx.q_start) @ np.asarray(ctx.params["pull_direction_in_base"], dtype=float)
+        d = heading_rotation(ctx.q_start) @ np.asarray(ctx.params["pull_direction_in_base"], dtype=float)
         return d / np.linalg.norm(d)
 
     def path(self, ctx: TaskContext, s: np.ndarray) -> np.ndarray:
@@ -103,7 +97,7 @@ class PullRope(Task):
         a = ctx.params.get("approach_in_base")
         if a is None:
             return None
-        d = _yaw_rotation(ctx.q_start) @ np.asarray(a, dtype=float)
+        d = heading_rotation(ctx.q_start) @ np.asarray(a, dtype=float)
         return np.tile(d / np.linalg.norm(d), (len(s), 1))
 
     def problem(self, robot: RobotDescription, q_start: np.ndarray, target: Pose | None = None,

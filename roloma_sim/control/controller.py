@@ -37,6 +37,7 @@ from typing import Callable, Sequence
 
 import numpy as np
 
+from roloma_planner.trajectory import smooth_step
 from roloma_sim.control.reference import JointReferenceSample
 from roloma_sim.control.settings import ControllerSettings, GainGroup, References, load_controller_settings
 
@@ -47,12 +48,6 @@ HOLDING = "holding"              # samples stopped: holding the last position
 TRANSITION = "transition"        # rate-limited approach to a far-away new sample
 BLEND_TO_STAND = "blend_to_stand"  # stream timed out: blending to the safe stand
 STAMP_EPS = 1e-6                 # [s] a stamp this close to now is on time
-
-
-def smooth_step(s: float) -> tuple[float, float]:
-    """Quintic 0 -> 1 on s in [0, 1] and its derivative d/ds (zero velocity/acceleration at the ends)."""
-    s = min(max(s, 0.0), 1.0)
-    return s ** 3 * (10 - 15 * s + 6 * s * s), 30 * s * s * (1 - s) ** 2
 
 
 # ---- configuration --------------------------------------------------------------------------------------

@@ -32,7 +32,8 @@ import numpy as np
 import pinocchio as pin
 
 from roloma_planner.model.geometry import rot_z, yaw_of
-from roloma_sim.control.controller import Reference, smooth_step
+from roloma_planner.trajectory import smooth_step
+from roloma_sim.control.controller import Reference
 from roloma_sim.control.settings import Gait, Joystick
 
 TROT_OFFSETS = {"LF": 0.0, "RH": 0.0, "RF": 0.5, "LH": 0.5}

@@ -24,7 +24,7 @@ from roloma_planner.ros.runtime import GuardedNode
 from std_msgs.msg import String
 
 from roloma_planner.ros.settings import load_system_settings
-from roloma_planner.system.host_latency import PERIOD_US, THRESHOLD_US, Witness, machine_stalls
+from roloma_planner.system.host_latency import Witness, machine_stalls
 
 PUBLISH_PERIOD_S = 0.5
 WARN_STALL_S = 0.005
