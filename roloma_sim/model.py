@@ -282,18 +282,33 @@ def build_robot_spec(robot=None, spec: mujoco.MjSpec | None = None, *, config: d
     contact = cfg.get("contact", {})
     if visual is None:
         visual = bool(cfg.get("meshes", {}).get("visual", True))
-    model = robot.model
     if spec is None:
         spec = mujoco.MjSpec()
         spec.modelname = "roloma_robot"
     configure_compiler(spec)
+    _check_joint_layout(robot)
+    bodies = _add_bodies(spec, robot.model)
+    _add_motors(spec, robot)
+    _add_frame_sites(robot, bodies)
+    _add_collision_geoms(robot, bodies, contact, collision)
+    if visual:
+        add_visuals(spec, robot, bodies, max_faces=cfg.get("meshes", {}).get("max_faces"))
+    return spec
+
+
+def _check_joint_layout(robot) -> None:
+    """Refuse a model without a free-flyer root or whose actuated joints are not Pinocchio joints 2, 3, ..."""
+    model = robot.model
     if model.joints[1].shortname() != "JointModelFreeFlyer":
         raise ValueError("roloma_sim expects a Pinocchio model with a free-flyer root joint")
     for i, name in enumerate(robot.joint_names):
         if model.getJointId(name) != i + 2:
             raise ValueError(f"joint order mismatch: {name} is not Pinocchio joint {i + 2}")
 
-    # ---- bodies, joints, inertias -------------------------------------------------------------------
+
+def _add_bodies(spec: mujoco.MjSpec, model: pin.Model) -> dict[int, mujoco.MjsBody]:
+    """One body per Pinocchio joint (body frame = joint frame, in Pinocchio's order) with its inertia and
+    joint (free joint on the base). Returns Pinocchio joint id -> body (0: the world body)."""
     bodies: dict[int, mujoco.MjsBody] = {0: spec.worldbody}
     for j in range(1, model.njoints):
         M = model.jointPlacements[j]
@@ -301,36 +316,50 @@ def build_robot_spec(robot=None, spec: mujoco.MjSpec | None = None, *, config: d
         b.name = body_name(model, j)
         b.pos = M.translation.copy()
         b.quat = quat_wxyz_from_matrix(M.rotation)
-        I = model.inertias[j]
-        b.explicitinertial = True
-        b.mass = float(I.mass)
-        b.ipos = np.asarray(I.lever, dtype=float).copy()
-        Ic = np.asarray(I.inertia, dtype=float)
-        b.fullinertia = [Ic[0, 0], Ic[1, 1], Ic[2, 2], Ic[0, 1], Ic[0, 2], Ic[1, 2]]
+        _set_inertia(b, model.inertias[j])
         if j == 1:
             fj = b.add_freejoint()
             fj.name = model.names[1]
         else:
-            kind, axis = _joint_axis(model.joints[j])
-            jt = b.add_joint()
-            jt.name = model.names[j]
-            jt.type = mujoco.mjtJoint.mjJNT_HINGE if kind == "hinge" else mujoco.mjtJoint.mjJNT_SLIDE
-            jt.axis = axis
-            jt.pos = [0.0, 0.0, 0.0]
-            iv = model.joints[j].idx_v
-            jt.armature = float(model.armature[iv])
-            jt.damping = [0.0, 0.0, 0.0]
-            jt.frictionloss = 0.0
-            iq = model.joints[j].idx_q
-            lo, hi = float(model.lowerPositionLimit[iq]), float(model.upperPositionLimit[iq])
-            if np.isfinite(lo) and np.isfinite(hi) and hi > lo and max(abs(lo), abs(hi)) < 1e10:
-                jt.limited = mujoco.mjtLimited.mjLIMITED_TRUE
-                jt.range = [lo, hi]
-            else:
-                jt.limited = mujoco.mjtLimited.mjLIMITED_FALSE
+            _add_joint(b, model, j)
         bodies[j] = b
+    return bodies
 
-    # ---- actuators: torque motors in joint order ------------------------------------------------------
+
+def _set_inertia(b: mujoco.MjsBody, I: pin.Inertia) -> None:
+    """Explicit body inertia from Pinocchio: mass [kg], CoM [m] and rotational inertia at the CoM [kg m^2],
+    both in the joint (= body) frame."""
+    b.explicitinertial = True
+    b.mass = float(I.mass)
+    b.ipos = np.asarray(I.lever, dtype=float).copy()
+    Ic = np.asarray(I.inertia, dtype=float)
+    b.fullinertia = [Ic[0, 0], Ic[1, 1], Ic[2, 2], Ic[0, 1], Ic[0, 2], Ic[1, 2]]
+
+
+def _add_joint(b: mujoco.MjsBody, model: pin.Model, j: int) -> None:
+    """The hinge / slide joint of 1-dof Pinocchio joint `j` on body `b`: axis in the joint frame, armature
+    from the model, no damping or friction loss, range [rad or m] when the model's limits are finite."""
+    kind, axis = _joint_axis(model.joints[j])
+    jt = b.add_joint()
+    jt.name = model.names[j]
+    jt.type = mujoco.mjtJoint.mjJNT_HINGE if kind == "hinge" else mujoco.mjtJoint.mjJNT_SLIDE
+    jt.axis = axis
+    jt.pos = [0.0, 0.0, 0.0]
+    iv = model.joints[j].idx_v
+    jt.armature = float(model.armature[iv])
+    jt.damping = [0.0, 0.0, 0.0]
+    jt.frictionloss = 0.0
+    iq = model.joints[j].idx_q
+    lo, hi = float(model.lowerPositionLimit[iq]), float(model.upperPositionLimit[iq])
+    if np.isfinite(lo) and np.isfinite(hi) and hi > lo and max(abs(lo), abs(hi)) < 1e10:
+        jt.limited = mujoco.mjtLimited.mjLIMITED_TRUE
+        jt.range = [lo, hi]
+    else:
+        jt.limited = mujoco.mjtLimited.mjLIMITED_FALSE
+
+
+def _add_motors(spec: mujoco.MjSpec, robot) -> None:
+    """One torque motor per actuated joint, in joint order, gear 1, ctrlrange +-robot.tau_max [N m]."""
     for i, name in enumerate(robot.joint_names):
         a = spec.add_actuator()
         a.name = name
@@ -341,7 +370,10 @@ def build_robot_spec(robot=None, spec: mujoco.MjSpec | None = None, *, config: d
         a.ctrllimited = mujoco.mjtLimited.mjLIMITED_TRUE
         a.ctrlrange = [-float(robot.tau_max[i]), float(robot.tau_max[i])]
 
-    # ---- sites at the feet and the end effector --------------------------------------------------------
+
+def _add_frame_sites(robot, bodies: dict[int, mujoco.MjsBody]) -> None:
+    """Sites named like the foot and end-effector frames, placed at those frames (site group)."""
+    model = robot.model
     for fname in (*robot.foot_frames, robot.ee_frame):
         fr = model.frames[robot.frame_id(fname)]
         s = bodies[fr.parentJoint].add_site()
@@ -352,7 +384,11 @@ def build_robot_spec(robot=None, spec: mujoco.MjSpec | None = None, *, config: d
         s.group = SITE_GROUP
         s.rgba = [1.0, 0.2, 0.2, 1.0]
 
-    # ---- contact geoms -----------------------------------------------------------------------------------
+
+def _add_collision_geoms(robot, bodies: dict[int, mujoco.MjsBody], contact: dict, collision: bool) -> None:
+    """The foot contact spheres (radius robot.foot_radius [m], centred on each foot frame) and, if
+    `collision`, the URDF collision primitives, all with the robot's contact bits and parameters."""
+    model = robot.model
     for fname in robot.foot_frames:
         fr = model.frames[robot.frame_id(fname)]
         g = bodies[fr.parentJoint].add_geom()
@@ -369,11 +405,6 @@ def build_robot_spec(robot=None, spec: mujoco.MjSpec | None = None, *, config: d
             g.size = list(p.size) + [0.0] * (3 - len(p.size))
             g.pos, g.quat = list(p.pos), list(p.quat)
             _robot_collision_flags(g, contact, robot.mu)
-
-    # ---- visuals --------------------------------------------------------------------------------------------
-    if visual:
-        add_visuals(spec, robot, bodies, max_faces=cfg.get("meshes", {}).get("max_faces"))
-    return spec
 
 
 def _robot_collision_flags(g, contact: dict, mu: float) -> None:
