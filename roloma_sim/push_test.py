@@ -84,93 +84,22 @@ def run_push_test(trajectory=None, *, frame: str | None = None, directions: int 
         from roloma_planner.model.robot import load_robot
 
         robot = load_robot()
-    if trajectory is not None:
-        q0 = trajectory.q[0]
-    else:
-        q0 = robot.q_standing.copy()
-        if pose == "parked":
-            q0[7:] = robot.q_arm_parked
-        elif pose != "standing":
-            raise ValueError("pose must be 'standing' or 'parked'")
+    q0 = _initial_q(robot, trajectory, pose)
     sim = Simulator(robot, task=None, placements=[], q0=q0, mode=AUTONOMOUS)
     sim.modes.complete_after = None          # keep the trajectory's end pose; no switch to teleop
     target = _resolve_frame(sim, frame)
-    streamer = None
-    nominal_ee: dict[int, np.ndarray] = {}
-    if trajectory is None:
-        sim.run(settle)
-        t_push, t_stop = sim.t, math.inf
-    else:
-        streamer = TrajectoryStreamer(trajectory, sim)
-        sim.pre_tick_hooks.append(streamer)
-        tp = trajectory.meta.get("task_params") or {}
-        t_push = streamer.t_start + (float(tp.get("reach_time", 0.0)) if push_start is None else float(push_start))
-        t_stop = streamer.t_start + trajectory.duration + 0.25
-        sim.run(max(0.0, t_push - sim.t))
-
-        def record(s: Simulator) -> None:
-            nominal_ee[s.ticks] = _point_of(s, sim.robot.ee_frame)
-
-        sim.tick_hooks.append(record)
-        snap = sim.snapshot()
-        last = streamer.last
-        sim.run(t_stop - sim.t)                # the unpushed reference run
-        sim.tick_hooks.remove(record)
-        sim.restore(snap)
-        streamer.last = last
+    streamer, t_stop, nominal_ee = _advance_to_push(sim, trajectory, push_start, settle)
     snap = sim.snapshot()
     stream_last = streamer.last if streamer is not None else None
-    ee0 = _point_of(sim, sim.robot.ee_frame)
-    tilt0 = sim.base_tilt()
-    feet0 = sim.foot_positions()
+    crit = _Criteria(slip_threshold, lift_time, tilt_threshold_deg, ee_threshold,
+                     ee0=_point_of(sim, sim.robot.ee_frame), tilt0=sim.base_tilt(), feet0=sim.foot_positions(),
+                     nominal_ee=nominal_ee if streamer is not None else None)
     results: list[PushResult] = []
     for d in push_directions(directions, vertical):
         sim.restore(snap)
         if streamer is not None:
             streamer.last = stream_last
-        sim.mark_feet()
-        state = {"fail": None, "survived": 0.0, "t": None, "detail": "", "off": np.zeros(4)}
-        t0 = sim.t
-        prev_dt = sim.control_dt
-
-        def check(s: Simulator) -> None:
-            if state["fail"] is not None:
-                return
-            F = rate * (s.t - t0)
-            q = s.q_measured
-            contact = s.feet_in_contact()
-            state["off"] = np.where(contact, 0.0, state["off"] + prev_dt)
-            feet = s.foot_positions()
-            if s.foot_slip() > slip_threshold:
-                state.update(fail="slip", detail=f"foot slid {s.foot_slip() * 100:.1f} cm")
-            elif np.max(state["off"]) > lift_time or np.max(feet[:, 2] - feet0[:, 2]) > 0.01:
-                i = int(np.argmax(np.maximum(state["off"], feet[:, 2] - feet0[:, 2])))
-                state.update(fail="lift", detail=f"{s.robot.legs[i]} foot lifted")
-            elif math.degrees(abs(tilt_of(q) - tilt0)) > tilt_threshold_deg:
-                state.update(fail="tilt", detail=f"base tilted {math.degrees(tilt_of(q)):.1f} deg")
-            else:
-                ref = ee0 if streamer is None else nominal_ee.get(s.ticks, None)
-                if ref is not None:
-                    dev = float(np.linalg.norm(_point_of(s, s.robot.ee_frame) - ref))
-                    if dev > ee_threshold:
-                        state.update(fail="ee", detail=f"end effector {dev * 100:.1f} cm off")
-            if state["fail"] is None:
-                state["survived"] = F
-            else:
-                state["t"] = s.t - t0
-            s.set_push(target, min(F + rate * s.control_dt, max_force) * d)
-
-        sim.tick_hooks.append(check)
-        sim.set_push(target, 0.0 * d)
-        t_end = min(t0 + max_force / rate + 0.05, t_stop)
-        sim.run(t_end - sim.t, until=lambda s: state["fail"] is not None)
-        sim.tick_hooks.remove(check)
-        sim.set_push(None, None)
-        az = math.degrees(math.atan2(d[1], d[0]))
-        el = math.degrees(math.asin(max(-1.0, min(1.0, d[2]))))
-        results.append(PushResult([float(x) for x in d], round(az, 1), round(el, 1), round(float(state["survived"]), 2),
-                                  state["fail"] or "none", state["t"],
-                                  state["detail"] or ("reached max force" if t_end < t_stop else "trajectory ended")))
+        results.append(_push_direction(sim, d, target, rate, max_force, t_stop, crit))
     worst = min(results, key=lambda r: r.survived_n)
     return {"mode": "trajectory" if trajectory is not None else f"held ({pose})",
             "trajectory_task": trajectory.meta.get("task") if trajectory is not None else None,
@@ -179,6 +108,132 @@ def run_push_test(trajectory=None, *, frame: str | None = None, directions: int 
                            "ee_m": ee_threshold},
             "results": [asdict(r) for r in results], "worst": asdict(worst),
             "worst_force_n": worst.survived_n}
+
+
+def _initial_q(robot, trajectory, pose: str) -> np.ndarray:
+    """The start configuration: the trajectory's first knot, else the standing pose (arm parked if
+    `pose` is 'parked')."""
+    if trajectory is not None:
+        return trajectory.q[0]
+    q0 = robot.q_standing.copy()
+    if pose == "parked":
+        q0[7:] = robot.q_arm_parked
+    elif pose != "standing":
+        raise ValueError("pose must be 'standing' or 'parked'")
+    return q0
+
+
+def _advance_to_push(sim: Simulator, trajectory, push_start: float | None,
+                     settle: float) -> tuple[TrajectoryStreamer | None, float, dict[int, np.ndarray]]:
+    """Run `sim` up to the push start: `settle` [s] for a held pose, else stream `trajectory` up to
+    `push_start` [s] after its start (default its `reach_time`) and record an unpushed reference run of
+    the end effector to the end (+0.25 s), then rewind. Returns (streamer or None, stop time [s] (inf when
+    held), end-effector position [m, world] per control tick of the reference run)."""
+    nominal_ee: dict[int, np.ndarray] = {}
+    if trajectory is None:
+        sim.run(settle)
+        return None, math.inf, nominal_ee
+    streamer = TrajectoryStreamer(trajectory, sim)
+    sim.pre_tick_hooks.append(streamer)
+    tp = trajectory.meta.get("task_params") or {}
+    t_push = streamer.t_start + (float(tp.get("reach_time", 0.0)) if push_start is None else float(push_start))
+    t_stop = streamer.t_start + trajectory.duration + 0.25
+    sim.run(max(0.0, t_push - sim.t))
+
+    def record(s: Simulator) -> None:
+        nominal_ee[s.ticks] = _point_of(s, sim.robot.ee_frame)
+
+    sim.tick_hooks.append(record)
+    snap = sim.snapshot()
+    last = streamer.last
+    sim.run(t_stop - sim.t)                # the unpushed reference run
+    sim.tick_hooks.remove(record)
+    sim.restore(snap)
+    streamer.last = last
+    return streamer, t_stop, nominal_ee
+
+
+@dataclass
+class _Criteria:
+    """Failure thresholds and the state at the push start they are measured from (world frame)."""
+
+    slip_threshold: float           # [m] foot sliding
+    lift_time: float                # [s] a foot out of contact
+    tilt_threshold_deg: float       # [deg] base tilt change
+    ee_threshold: float             # [m] end-effector deviation
+    ee0: np.ndarray                 # end effector at the push start [m]
+    tilt0: float                    # base tilt at the push start [rad]
+    feet0: np.ndarray               # feet at the push start [m], one row per foot
+    nominal_ee: dict[int, np.ndarray] | None   # trajectory: unpushed end effector per tick; held: None
+
+
+class _RampCheck:
+    """Tick hook of one direction: checks the failures, keeps the force survived and sets the next push,
+    F = rate * (t - t0) [N] along unit `d` (world), capped at `max_force`, at `target`."""
+
+    def __init__(self, sim: Simulator, d: np.ndarray, target: str, rate: float, max_force: float,
+                 crit: _Criteria):
+        self.d, self.target, self.rate, self.max_force, self.crit = d, target, rate, max_force, crit
+        self.fail: str | None = None
+        self.survived = 0.0
+        self.t: float | None = None
+        self.detail = ""
+        self.off = np.zeros(4)       # time [s] each foot has been out of contact
+        self.t0 = sim.t
+        self.prev_dt = sim.control_dt
+
+    def __call__(self, s: Simulator) -> None:
+        if self.fail is not None:
+            return
+        F = self.rate * (s.t - self.t0)
+        failure = self._failure(s)
+        if failure is None:
+            self.survived = F
+        else:
+            self.fail, self.detail = failure
+            self.t = s.t - self.t0
+        s.set_push(self.target, min(F + self.rate * s.control_dt, self.max_force) * self.d)
+
+    def _failure(self, s: Simulator) -> tuple[str, str] | None:
+        """(failure, detail) of the first criterion violated at this tick, or None."""
+        c = self.crit
+        q = s.q_measured
+        contact = s.feet_in_contact()
+        self.off = np.where(contact, 0.0, self.off + self.prev_dt)
+        feet = s.foot_positions()
+        if s.foot_slip() > c.slip_threshold:
+            return "slip", f"foot slid {s.foot_slip() * 100:.1f} cm"
+        if np.max(self.off) > c.lift_time or np.max(feet[:, 2] - c.feet0[:, 2]) > 0.01:
+            i = int(np.argmax(np.maximum(self.off, feet[:, 2] - c.feet0[:, 2])))
+            return "lift", f"{s.robot.legs[i]} foot lifted"
+        if math.degrees(abs(tilt_of(q) - c.tilt0)) > c.tilt_threshold_deg:
+            return "tilt", f"base tilted {math.degrees(tilt_of(q)):.1f} deg"
+        ref = c.ee0 if c.nominal_ee is None else c.nominal_ee.get(s.ticks, None)
+        if ref is not None:
+            dev = float(np.linalg.norm(_point_of(s, s.robot.ee_frame) - ref))
+            if dev > c.ee_threshold:
+                return "ee", f"end effector {dev * 100:.1f} cm off"
+        return None
+
+
+def _push_direction(sim: Simulator, d: np.ndarray, target: str, rate: float, max_force: float,
+                    t_stop: float, crit: _Criteria) -> PushResult:
+    """One trial from the current state: ramp the push along `d` until a failure, `max_force` [N] or
+    `t_stop` [s]."""
+    sim.mark_feet()
+    check = _RampCheck(sim, d, target, rate, max_force, crit)
+    t0 = sim.t
+    sim.tick_hooks.append(check)
+    sim.set_push(target, 0.0 * d)
+    t_end = min(t0 + max_force / rate + 0.05, t_stop)
+    sim.run(t_end - sim.t, until=lambda s: check.fail is not None)
+    sim.tick_hooks.remove(check)
+    sim.set_push(None, None)
+    az = math.degrees(math.atan2(d[1], d[0]))
+    el = math.degrees(math.asin(max(-1.0, min(1.0, d[2]))))
+    return PushResult([float(x) for x in d], round(az, 1), round(el, 1), round(float(check.survived), 2),
+                      check.fail or "none", check.t,
+                      check.detail or ("reached max force" if t_end < t_stop else "trajectory ended"))
 
 
 def format_table(report: dict) -> str:
