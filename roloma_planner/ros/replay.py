@@ -230,11 +230,37 @@ def analyze(log: Path, out: Path) -> dict:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from roloma_msgs_py.convert import trajectory_from_msg
     from roloma_planner.model.robot import load_robot
-    from roloma_planner.nlp.robustness import suf_profile
 
     robot = load_robot()
+    refs, js, modes, sufs, plans = _analysis_messages(log, robot)
+    clock_wall, clock_sim = clock = sim_clock(log)
+    timing, stamps, leads = stream_timing(log, clock)
+    pace = sim_pace(log, clock=clock)
+    report = {"n_references": len(refs), "modes": [m for _, m in modes], "stream_timing": timing,
+              "sim_real_time_factor": pace}
+    fig, axes = plt.subplots(4, 1, figsize=(9, 11.5))
+    _plot_tracking_error(axes[1], refs, js, clock_sim, report)
+    report["trajectories"] = _plot_suf(axes[0], robot, plans, sufs)
+    t0 = clock_wall[0] if clock_wall.size else min([t * 1e-9 for t, _ in modes] or [0.0])
+    t_end = clock_wall[-1] if clock_wall.size else t0 + 1.0
+    _plot_modes(axes[2], modes, t0, t_end)
+    _plot_pace(axes[3], clock, t0, pace, timing, leads)
+    for ax in (axes[2], axes[3]):
+        ax.set_xlim(0.0, max(t_end - t0, 1e-3))
+    fig.suptitle(f"roloma replay report: {log.name}")
+    fig.tight_layout()
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out, dpi=110)
+    plt.close(fig)
+    print(f"[replay] report {out}: {report}")
+    return report
+
+
+def _analysis_messages(log: Path, robot) -> tuple[list, list, list, list, list]:
+    """The log's messages for the report: references (stamp [sim s], trajectory id, joint positions),
+    joint states (stamp [sim s], positions in `robot.joint_names` order), modes (log time [ns], mode),
+    recorded SUF profiles and planned trajectories."""
     refs, js, modes, sufs, plans = [], [], [], [], []
     for topic, t, m in read_messages(log, [T.reference, T.joint_states, T.mode,
                                            T.suf, T.whole_body_trajectory]):
@@ -250,12 +276,12 @@ def analyze(log: Path, out: Path) -> dict:
             sufs.append(m)
         else:
             plans.append(m)
-    clock_wall, clock_sim = clock = sim_clock(log)
-    timing, stamps, leads = stream_timing(log, clock)
-    pace = sim_pace(log, clock=clock)
-    report = {"n_references": len(refs), "modes": [m for _, m in modes], "stream_timing": timing,
-              "sim_real_time_factor": pace}
-    fig, axes = plt.subplots(4, 1, figsize=(9, 11.5))
+    return refs, js, modes, sufs, plans
+
+
+def _plot_tracking_error(ax, refs: list, js: list, clock_sim: np.ndarray, report: dict) -> None:
+    """Max joint tracking error [deg] over sim time, one line per trajectory; its max and median [rad]
+    go to `report`."""
     if refs and js:
         # the reference in force at each measured state, matched in sim time (the stamps of both)
         jt = np.array([t for t, _ in js])
@@ -273,10 +299,18 @@ def analyze(log: Path, out: Path) -> dict:
         sim0 = clock_sim[0] if clock_sim.size else 0.0
         tr = np.array(err_t) - sim0
         for tid in dict.fromkeys(tids):                # one line per trajectory, none across the pause
-            axes[1].plot(tr[tids == tid], np.degrees(err[tids == tid]), lw=0.8)
-    axes[1].set_ylabel("max joint tracking error [deg]")
-    axes[1].set_xlabel("sim time [s]")
-    report["trajectories"] = []
+            ax.plot(tr[tids == tid], np.degrees(err[tids == tid]), lw=0.8)
+    ax.set_ylabel("max joint tracking error [deg]")
+    ax.set_xlabel("sim time [s]")
+
+
+def _plot_suf(ax, robot, plans: list, sufs: list) -> list[dict]:
+    """The SUF [N] of each planned trajectory, recomputed and (dashed) as recorded; returns one entry
+    per trajectory (min / mean SUF, max difference to the recorded profile)."""
+    from roloma_msgs_py.convert import trajectory_from_msg
+    from roloma_planner.nlp.robustness import suf_profile
+
+    entries = []
     for m in plans:
         traj = trajectory_from_msg(m)
         s = suf_profile(robot, traj)
@@ -284,44 +318,44 @@ def analyze(log: Path, out: Path) -> dict:
         entry = {"trajectory_id": m.trajectory_id, "task": m.task, "suf_min": s.suf_min, "suf_mean": s.suf_mean}
         if rec is not None:
             entry["recorded_suf_max_diff"] = float(np.abs(np.array(rec.suf) - s.suf).max())
-        report["trajectories"].append(entry)
-        axes[0].plot(s.t, s.suf, label=f"{m.task} {m.trajectory_id} (recomputed)")
+        entries.append(entry)
+        ax.plot(s.t, s.suf, label=f"{m.task} {m.trajectory_id} (recomputed)")
         if rec is not None:
-            axes[0].plot(rec.time, rec.suf, "--", label=f"{m.task} (recorded)")
-    axes[0].set_ylabel("SUF [N]")
-    axes[0].set_xlabel("time in trajectory [s]")
+            ax.plot(rec.time, rec.suf, "--", label=f"{m.task} (recorded)")
+    ax.set_ylabel("SUF [N]")
+    ax.set_xlabel("time in trajectory [s]")
     if plans:
-        axes[0].legend(fontsize=8)
-    t0 = clock_wall[0] if clock_wall.size else min([t * 1e-9 for t, _ in modes] or [0.0])
-    t_end = clock_wall[-1] if clock_wall.size else t0 + 1.0
+        ax.legend(fontsize=8)
+    return entries
+
+
+def _plot_modes(ax, modes: list, t0: float, t_end: float) -> None:
+    """Teleop / autonomous over log time [s] from `t0`; the last mode holds to `t_end`."""
     if modes:
         tm = [t * 1e-9 - t0 for t, _ in modes] + [t_end - t0]     # the last mode holds to the end
         level = [1 if m == "autonomous" else 0 for _, m in modes]
-        axes[2].step(tm, level + level[-1:], where="post")
-    axes[2].set_yticks([0, 1], ["teleop", "autonomous"])
-    axes[2].set_xlabel("log time [s]")
-    # how fast the simulator ran (1 s windows), and each reference's lead over the sim clock at the recorder
+        ax.step(tm, level + level[-1:], where="post")
+    ax.set_yticks([0, 1], ["teleop", "autonomous"])
+    ax.set_xlabel("log time [s]")
+
+
+def _plot_pace(ax, clock: tuple[np.ndarray, np.ndarray], t0: float, pace: dict, timing: dict,
+               leads: dict) -> None:
+    """How fast the simulator ran (1 s windows of log time), and each reference's lead [sim s] over the
+    sim clock at the recorder."""
+    clock_wall, clock_sim = clock
     if clock_wall.size > 2:
         edges = np.arange(clock_wall[0], clock_wall[-1], 1.0)
         rtf = [(np.interp(e + 1.0, clock_wall, clock_sim) - np.interp(e, clock_wall, clock_sim)) for e in edges]
-        axes[3].step(edges - t0, rtf, where="post", color="k", lw=0.8,
-                     label=f"simulated s per wall s (overall {pace['overall']:.2f})")
+        ax.step(edges - t0, rtf, where="post", color="k", lw=0.8,
+                label=f"simulated s per wall s (overall {pace['overall']:.2f})")
     for tid, (rec, lead) in leads.items():
-        axes[3].plot(rec - t0, lead, ".", ms=2, label=f"{tid}: lead of the samples [sim s], min "
-                                                       f"{timing[tid]['lead_min_s'] * 1e3:.0f} ms")
-    axes[3].axhline(0.0, color="tab:red", lw=0.6, ls="--")
-    axes[3].set_ylabel("real-time factor / lead [s]")
-    axes[3].set_xlabel("log time [s]")
-    axes[3].legend(fontsize=8)
-    for ax in (axes[2], axes[3]):
-        ax.set_xlim(0.0, max(t_end - t0, 1e-3))
-    fig.suptitle(f"roloma replay report: {log.name}")
-    fig.tight_layout()
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out, dpi=110)
-    plt.close(fig)
-    print(f"[replay] report {out}: {report}")
-    return report
+        ax.plot(rec - t0, lead, ".", ms=2, label=f"{tid}: lead of the samples [sim s], min "
+                                                f"{timing[tid]['lead_min_s'] * 1e3:.0f} ms")
+    ax.axhline(0.0, color="tab:red", lw=0.6, ls="--")
+    ax.set_ylabel("real-time factor / lead [s]")
+    ax.set_xlabel("log time [s]")
+    ax.legend(fontsize=8)
 
 
 def main(args) -> int:
