@@ -36,87 +36,105 @@ def call_task(task: str, target=None, objective: str = "baseline", execute: bool
     rclpy, ctx = _init(domain)
     from rclpy.executors import SingleThreadedExecutor
     from roloma_msgs.srv import TaskRequest as Srv
-    from std_msgs.msg import String
 
-    from roloma_msgs_py.convert import task_request_to_msg, task_result_from_msg
-
-    from roloma_planner.ros.qos import LATCHED, LATCHED_OUTCOMES
     from roloma_planner.requests import TaskRequest
 
     cfg = load_system_settings()
     node = rclpy.create_node("roloma_call", context=ctx)
     ex = SingleThreadedExecutor(context=ctx)
     ex.add_node(node)
-    outcomes: dict = {}
-
-    def on_outcome(m):
-        try:
-            o = json.loads(m.data)
-            outcomes[o["trajectory_id"]] = o
-        except (ValueError, KeyError, TypeError):
-            pass
-
-    node.create_subscription(String, cfg.topics.task_outcome, on_outcome,
-                             LATCHED_OUTCOMES)
-    boots: list[str] = []             # the planner process ids seen on its latched status
-
-    def on_status(m):
-        try:
-            b = json.loads(m.data).get("boot")
-        except (ValueError, AttributeError):
-            return
-        if b and (not boots or boots[-1] != b):
-            boots.append(b)
-
-    node.create_subscription(String, cfg.topics.planner_status, on_status,
-                             LATCHED)
+    watch = _PlannerWatch(node, cfg)
     try:
         client = node.create_client(Srv, cfg.services.task.format(task=task))
         if not client.wait_for_service(timeout_sec=30.0):
             return {"success": False, "reason": f"service for task '{task}' not available (is the system running?)"}
         req = TaskRequest(task, target, duration, rate_hz, objective, execute, params or {})
         t_wait = time.monotonic() + 2.0             # the latched status tells which planner answers
-        while not boots and time.monotonic() < t_wait:
+        while not watch.boots and time.monotonic() < t_wait:
             ex.spin_once(timeout_sec=0.05)
-        gone_since = [None]
-
-        def planner_gone() -> str:
-            """Why the planner will never answer ("" while it may): it restarted, or its service is gone."""
-            if len(boots) > 1:
-                return "the planner went away (it was restarted) before it answered"
-            gone_since[0] = None if client.service_is_ready() else (gone_since[0] or time.monotonic())
-            if gone_since[0] is not None and time.monotonic() - gone_since[0] > PLANNER_GONE_S:
-                return (f"the planner went away (no {client.service_name} service for {PLANNER_GONE_S:.0f} s) "
-                        "before it answered")
-            return ""
-
-        fut = client.call_async(task_request_to_msg(req))
-        deadline = time.monotonic() + timeout
-        while not fut.done() and time.monotonic() < deadline:
-            ex.spin_once(timeout_sec=0.1)
-            why = planner_gone()
-            if why:
-                return {"success": False, "reason": why}
-        if not fut.done():
-            return {"success": False, "reason": f"no response within {timeout} s"}
-        res = task_result_from_msg(fut.result()).__dict__
+        res, deadline = _await_response(ex, client, req, timeout, watch)
         if wait and res["success"] and execute:
-            # the planner answers every execution with an outcome (it waits in simulated time); this wall
-            # bound only covers a planner that died
-            tid = res["trajectory_id"]
-            why = ""
-            while tid not in outcomes and time.monotonic() < deadline and not why:
-                ex.spin_once(timeout_sec=0.05)
-                why = planner_gone()
-            o = outcomes.get(tid)
-            res["outcome"] = o if o is not None else {
-                "done": False, "why_not": [f"no outcome received: {why or f'none within {timeout} s'}"]}
-            res["executed"] = bool(res["outcome"].get("done"))
+            _await_outcome(ex, client, res, deadline, timeout, watch)
         return res
     finally:
         ex.shutdown()
         node.destroy_node()
         ctx.try_shutdown()
+
+
+class _PlannerWatch:
+    """What `call_task` hears from the planner: its process ids (`boots`, from its latched status) and the
+    task outcomes (by trajectory id); `planner_gone` tells when it will never answer."""
+
+    def __init__(self, node, cfg):
+        from std_msgs.msg import String
+
+        from roloma_planner.ros.qos import LATCHED, LATCHED_OUTCOMES
+
+        self.outcomes: dict = {}
+        self.boots: list[str] = []             # the planner process ids seen on its latched status
+        self._gone_since: float | None = None
+        node.create_subscription(String, cfg.topics.task_outcome, self._on_outcome,
+                                 LATCHED_OUTCOMES)
+        node.create_subscription(String, cfg.topics.planner_status, self._on_status,
+                                 LATCHED)
+
+    def _on_outcome(self, m) -> None:
+        try:
+            o = json.loads(m.data)
+            self.outcomes[o["trajectory_id"]] = o
+        except (ValueError, KeyError, TypeError):
+            pass
+
+    def _on_status(self, m) -> None:
+        try:
+            b = json.loads(m.data).get("boot")
+        except (ValueError, AttributeError):
+            return
+        if b and (not self.boots or self.boots[-1] != b):
+            self.boots.append(b)
+
+    def planner_gone(self, client) -> str:
+        """Why the planner will never answer ("" while it may): it restarted, or its service is gone."""
+        if len(self.boots) > 1:
+            return "the planner went away (it was restarted) before it answered"
+        self._gone_since = None if client.service_is_ready() else (self._gone_since or time.monotonic())
+        if self._gone_since is not None and time.monotonic() - self._gone_since > PLANNER_GONE_S:
+            return (f"the planner went away (no {client.service_name} service for {PLANNER_GONE_S:.0f} s) "
+                    "before it answered")
+        return ""
+
+
+def _await_response(ex, client, req, timeout: float, watch: _PlannerWatch) -> tuple[dict, float]:
+    """Send `req` and spin until the answer, `timeout` [s] or the planner is gone: (the response as a
+    dict, or a failure with its reason; the wall-clock deadline [monotonic s])."""
+    from roloma_msgs_py.convert import task_request_to_msg, task_result_from_msg
+
+    fut = client.call_async(task_request_to_msg(req))
+    deadline = time.monotonic() + timeout
+    while not fut.done() and time.monotonic() < deadline:
+        ex.spin_once(timeout_sec=0.1)
+        why = watch.planner_gone(client)
+        if why:
+            return {"success": False, "reason": why}, deadline
+    if not fut.done():
+        return {"success": False, "reason": f"no response within {timeout} s"}, deadline
+    return task_result_from_msg(fut.result()).__dict__, deadline
+
+
+def _await_outcome(ex, client, res: dict, deadline: float, timeout: float, watch: _PlannerWatch) -> None:
+    """Wait for the outcome of the executed trajectory; sets `res["outcome"]` and `res["executed"]`."""
+    # the planner answers every execution with an outcome (it waits in simulated time); this wall
+    # bound only covers a planner that died
+    tid = res["trajectory_id"]
+    why = ""
+    while tid not in watch.outcomes and time.monotonic() < deadline and not why:
+        ex.spin_once(timeout_sec=0.05)
+        why = watch.planner_gone(client)
+    o = watch.outcomes.get(tid)
+    res["outcome"] = o if o is not None else {
+        "done": False, "why_not": [f"no outcome received: {why or f'none within {timeout} s'}"]}
+    res["executed"] = bool(res["outcome"].get("done"))
 
 
 def parse_joy_script(script: str, axes_cfg: dict | None = None) -> list[tuple[dict, float]]:
