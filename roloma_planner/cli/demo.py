@@ -28,8 +28,6 @@ T = names.topics()            # topic names: config/system.yaml
 
 def run_demo(out: str | Path = "out", objective_wheel: str = "robust", objective_lever: str = "baseline",
              sim_rtf: float | None = None) -> int:
-    from roloma_planner.system.processes import ProcessGroup, isolated_ros_env
-    from roloma_planner.ros.client import call_task
     from roloma_planner.ros.launch import system_domain
 
     out = Path(out)
@@ -40,17 +38,32 @@ def run_demo(out: str | Path = "out", objective_wheel: str = "robust", objective
         shutil.rmtree(bag)
     out.mkdir(parents=True, exist_ok=True)
     domain = system_domain()
-    env = isolated_ros_env(domain)
-    group = ProcessGroup(env, echo=sys.stdout)
     summary: dict = {"domain": domain}
     t0 = time.perf_counter()
+    tasks = (("turn_wheel", objective_wheel), ("pull_lever", objective_lever))
+    if not _run_system(bag, domain, tasks, sim_rtf, summary):
+        return 1
+    if not (bag / "metadata.yaml").is_file():
+        print("[demo] no recording was written", file=sys.stderr)
+        return 1
+    _report_recording(bag, out, summary, t0)
+    return _verdict(summary)
+
+
+def _run_system(bag: Path, domain: int, tasks, sim_rtf: float | None, summary: dict) -> bool:
+    """Launch the system recording to `bag`, ask for each (task, objective) and wait for its outcome
+    (responses into `summary`), then stop it; False if it did not start."""
+    from roloma_planner.system.processes import ProcessGroup, isolated_ros_env
+    from roloma_planner.ros.client import call_task
+
+    group = ProcessGroup(isolated_ros_env(domain), echo=sys.stdout)
     try:
         argv = [sys.executable, "-m", "roloma_planner.cli.main", "launch", "--headless", "--record", str(bag)]
         launcher = group.start("launch", argv + (["--sim-rtf", str(sim_rtf)] if sim_rtf else []))
         if not group.wait_for_line(launcher, "system ready", 300):
             print("[demo] the system did not start", file=sys.stderr)
-            return 1
-        for task, objective in (("turn_wheel", objective_wheel), ("pull_lever", objective_lever)):
+            return False
+        for task, objective in tasks:
             print(f"[demo] operator: {task} ({objective})", flush=True)
             res = call_task(task, objective=objective, wait=True, timeout=900, domain=domain)
             print(f"[demo] {task}: {json.dumps(res)}", flush=True)
@@ -59,9 +72,12 @@ def run_demo(out: str | Path = "out", objective_wheel: str = "robust", objective
         launcher.popen.wait(60)
     finally:
         group.stop(timeout=10.0)
-    if not (bag / "metadata.yaml").is_file():
-        print("[demo] no recording was written", file=sys.stderr)
-        return 1
+    return True
+
+
+def _report_recording(bag: Path, out: Path, summary: dict, t0: float) -> None:
+    """From the recording alone: outcomes, replay report, SUF plot and MP4 in `out`, and summary.json
+    (`t0`: perf_counter at the start [s])."""
     from roloma_planner.ros.replay import analyze, render
 
     summary["outcomes"] = recorded_outcomes(bag)
@@ -75,6 +91,10 @@ def run_demo(out: str | Path = "out", objective_wheel: str = "robust", objective
     pace = summary["sim_real_time_factor"]
     print(f"[demo] simulator pace: {pace.get('overall') or 0:.2f}x real time overall, "
           f"{pace.get('during_solves') or 0:.2f}x while the planner solved", flush=True)
+
+
+def _verdict(summary: dict) -> int:
+    """Print whether each task was done (as recorded); exit code 0 if all were, else 1."""
     failed = []
     for task in ("turn_wheel", "pull_lever"):
         res = summary.get(task, {})
