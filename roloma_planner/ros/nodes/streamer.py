@@ -145,11 +145,7 @@ class Streamer(GuardedNode):
     def _stream(self, traj, tid: str, task: str) -> None:
         sched = realtime(10)           # above this process's DDS threads (5); back to 5 afterwards
         schedule = ReferenceSchedule(traj, self.rate, tid)
-        n = schedule.count
-        ref = schedule.ref
-        msgs = [JointReference(name=schedule.names, position=ref["q_joints"][i].tolist(),
-                               velocity=ref["v_joints"][i].tolist(), effort=ref["tau"][i].tolist(), index=i,
-                               count=n, trajectory_id=tid) for i in range(n)]
+        msgs = _reference_msgs(schedule, tid)
         ok, why = self._request_autonomous()
         if ok:
             ok, why = self._wait_for_clock()
@@ -160,53 +156,64 @@ class Streamer(GuardedNode):
             return
         schedule.start(self.sim_time + self.start_delay)
         steps = GraspSteps(schedule.spec, schedule.t_start, schedule.t_end)
-        self._status("streaming", trajectory_id=tid, samples=n, sim_time_start=schedule.t_start)
-        grasp_fut, grasp_asked = None, 0.0
-        lead_min = float("inf")        # [s, sim] smallest margin between a sample's send and its time
-        late = 0
-        reason = ""
+        self._status("streaming", trajectory_id=tid, samples=schedule.count, sim_time_start=schedule.t_start)
+        stats = _StreamStats()
         try:
-            while not (schedule.done and steps.finished and self.sim_time >= schedule.t_end):
-                if self.stop.is_set() or not rclpy.ok(context=self.context):
-                    reason = "stop requested"
-                    break
-                if time.monotonic() - self.sim_time_wall > CLOCK_TIMEOUT_S:
-                    reason = f"no simulator clock for {CLOCK_TIMEOUT_S:.0f} s"
-                    break
-                now = self.sim_time
-                for k in schedule.due(now, self.lookahead):
-                    st = schedule.stamp(k)
-                    lead_min = min(lead_min, st - now)
-                    late += st < now
-                    msgs[k].header.stamp = time_to_msg(st)
-                    self.pub_ref.publish(msgs[k])
-                if grasp_fut is not None and (grasp_fut.done() or time.monotonic() - grasp_asked > 2.0):
-                    r = grasp_fut.result() if grasp_fut.done() else None    # (unanswered for 2 s: failed)
-                    steps.grasp_result(bool(r is not None and r.success))
-                    grasp_fut = None
-                action = steps.poll(now)
-                if action == "grasp":
-                    grasp_fut = self.cli_grasp.call_async(Trigger.Request())
-                    grasp_asked = time.monotonic()
-                elif action == "release":
-                    self.cli_release.call_async(Trigger.Request())
-                try:       # /clock (100 Hz of sim time), service answers, the stop service
-                    self.executor.spin_once(timeout_sec=0.005)
-                except ExternalShutdownException:
-                    reason = "shutdown"
-                    break
+            self._stream_loop(schedule, steps, msgs, stats)
         finally:
             realtime(5)
             if steps.grasped and not steps.released:
                 self.cli_release.call_async(Trigger.Request())
-            sent = schedule.next
-            state = "done" if sent == n and not reason else "aborted"
-            self._status(state, trajectory_id=tid, samples=sent, reason=reason, lead_min_s=lead_min,
-                         late_samples=late, scheduling=sched,
-                         grasped=steps.grasped if schedule.spec.grasp else None, grasp_attempts=steps.attempts)
-            self.get_logger().info(f"{state} {tid}: {sent}/{n} samples at {self.rate:.0f} per simulated second, "
-                                   f"smallest lead {lead_min:.3f} s, {late} late, grasped {steps.grasped} "
-                                   f"({sched}){': ' + reason if reason else ''}")
+            self._report_stream(tid, schedule, steps, stats, sched)
+
+    def _stream_loop(self, schedule: ReferenceSchedule, steps: GraspSteps, msgs: list, stats: "_StreamStats") -> None:
+        """Publish each sample `lookahead` [s, sim] before its time, and ask for the grasp / release at
+        their times, until the schedule and the grasp steps are done (or a stop, no clock, shutdown:
+        `stats.reason`)."""
+        grasp_fut, grasp_asked = None, 0.0
+        while not (schedule.done and steps.finished and self.sim_time >= schedule.t_end):
+            if self.stop.is_set() or not rclpy.ok(context=self.context):
+                stats.reason = "stop requested"
+                break
+            if time.monotonic() - self.sim_time_wall > CLOCK_TIMEOUT_S:
+                stats.reason = f"no simulator clock for {CLOCK_TIMEOUT_S:.0f} s"
+                break
+            now = self.sim_time
+            for k in schedule.due(now, self.lookahead):
+                st = schedule.stamp(k)
+                stats.lead_min = min(stats.lead_min, st - now)
+                stats.late += st < now
+                msgs[k].header.stamp = time_to_msg(st)
+                self.pub_ref.publish(msgs[k])
+            if grasp_fut is not None and (grasp_fut.done() or time.monotonic() - grasp_asked > 2.0):
+                r = grasp_fut.result() if grasp_fut.done() else None    # (unanswered for 2 s: failed)
+                steps.grasp_result(bool(r is not None and r.success))
+                grasp_fut = None
+            action = steps.poll(now)
+            if action == "grasp":
+                grasp_fut = self.cli_grasp.call_async(Trigger.Request())
+                grasp_asked = time.monotonic()
+            elif action == "release":
+                self.cli_release.call_async(Trigger.Request())
+            try:       # /clock (100 Hz of sim time), service answers, the stop service
+                self.executor.spin_once(timeout_sec=0.005)
+            except ExternalShutdownException:
+                stats.reason = "shutdown"
+                break
+
+    def _report_stream(self, tid: str, schedule: ReferenceSchedule, steps: GraspSteps, stats: "_StreamStats",
+                       sched: str) -> None:
+        """The final status (done / aborted) of trajectory `tid` and its log line."""
+        n = schedule.count
+        sent = schedule.next
+        state = "done" if sent == n and not stats.reason else "aborted"
+        lead_min, late, reason = stats.lead_min, stats.late, stats.reason
+        self._status(state, trajectory_id=tid, samples=sent, reason=reason, lead_min_s=lead_min,
+                     late_samples=late, scheduling=sched,
+                     grasped=steps.grasped if schedule.spec.grasp else None, grasp_attempts=steps.attempts)
+        self.get_logger().info(f"{state} {tid}: {sent}/{n} samples at {self.rate:.0f} per simulated second, "
+                               f"smallest lead {lead_min:.3f} s, {late} late, grasped {steps.grasped} "
+                               f"({sched}){': ' + reason if reason else ''}")
 
     def _wait_for_clock(self, timeout: float = CLOCK_TIMEOUT_S) -> tuple[bool, str]:
         """A fresh /clock (received after this call): the start time is then based on the current sim time."""
@@ -216,6 +223,26 @@ class Streamer(GuardedNode):
                 return True, ""
             self.executor.spin_once(timeout_sec=0.01)
         return False, f"no simulator clock (/clock) for {timeout:.0f} s"
+
+
+
+class _StreamStats:
+    """What one stream measured: the smallest lead [s, sim] between a sample's send and its time, the
+    samples sent late, and why it stopped early ("" if it did not)."""
+
+    def __init__(self):
+        self.lead_min = float("inf")
+        self.late = 0
+        self.reason = ""
+
+
+def _reference_msgs(schedule: ReferenceSchedule, tid: str) -> list[JointReference]:
+    """One JointReference per sample of `schedule` (header stamps set when sent)."""
+    n = schedule.count
+    ref = schedule.ref
+    return [JointReference(name=schedule.names, position=ref["q_joints"][i].tolist(),
+                           velocity=ref["v_joints"][i].tolist(), effort=ref["tau"][i].tolist(), index=i,
+                           count=n, trajectory_id=tid) for i in range(n)]
 
 
 def main(argv: list[str] | None = None) -> int:
