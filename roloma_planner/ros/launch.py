@@ -165,11 +165,7 @@ def launch(headless: bool = True, record: str | None = None, config: str = "syst
     if record and Path(record).exists():
         print(f"[launch] error: {record} exists", file=sys.stderr)
         return 2
-    env = isolated_ros_env(system_domain(cfg))
-    if headless:
-        env.setdefault("MUJOCO_GL", "egl")
-    # single-threaded BLAS in IPOPT/MUMPS: on two shared cores a second thread only doubles the CPU time
-    env.setdefault("OPENBLAS_NUM_THREADS", "1")
+    env = _launch_env(cfg, headless)
     sup = Supervisor(ProcessGroup(env, echo=sys.stdout))
     flags = {"flag": False, "restart_sim": False}
 
@@ -182,32 +178,8 @@ def launch(headless: bool = True, record: str | None = None, config: str = "syst
     old = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM, signal.SIGUSR1)}
     print(f"[launch] ROS_DOMAIN_ID={env['ROS_DOMAIN_ID']} (localhost only); config {config}", flush=True)
     try:
-        for m in _members(cfg, config, record, rtf, sim_args):
-            p = sup.start(m)
-            if m.name in ("recorder", "host") and not sup.group.wait_for_line(p, m.ready, 30):
-                raise RuntimeError(f"{m.name} did not start:\n" + "\n".join(p.lines[-20:]))
-        for m in reversed(sup.members):
-            if m.name not in ("recorder", "host") and not sup.group.wait_for_line(m.proc, m.ready, ready_timeout):
-                raise RuntimeError(f"{m.name} did not become ready:\n" + "\n".join(m.proc.lines[-20:]))
-        if record:
-            _wait_for_recorder(cfg, sup.members[0].proc, flags)
-        print(f"[launch] system ready (simulator at {rtf:g}x real time)", flush=True)
-        if rtf < 1.0:
-            print(f"[launch] warning: the simulator is paced below real time on purpose ({rtf:g}x, --sim-rtf or "
-                  f"simulator.real_time_factor): every motion takes {1.0 / rtf:.3g}x its duration in wall time",
-                  flush=True)
-        sim = next(m for m in sup.members if m.name == "sim")
-        scanned = len(sim.proc.lines)
-        while not flags["flag"]:
-            scanned = _slow_warnings(sim.proc, scanned) if sim.proc is not None else scanned
-            if flags["restart_sim"]:
-                flags["restart_sim"] = False
-                sup.revive("sim")
-                scanned = 0
-            sup.check()
-            if until is not None and until():
-                break
-            time.sleep(0.1)
+        _start_members(sup, cfg, config, record, rtf, sim_args, ready_timeout, flags)
+        _supervise(sup, flags, until)
     except RuntimeError as e:
         print(f"[launch] error: {e}", file=sys.stderr)
         return 1
@@ -218,3 +190,51 @@ def launch(headless: bool = True, record: str | None = None, config: str = "syst
             signal.signal(s, h)
         print("[launch] stopped", flush=True)
     return 0
+
+
+def _launch_env(cfg, headless: bool) -> dict:
+    """The members' environment: the system's isolated ROS domain (localhost only), EGL when headless,
+    single-threaded BLAS."""
+    env = isolated_ros_env(system_domain(cfg))
+    if headless:
+        env.setdefault("MUJOCO_GL", "egl")
+    # single-threaded BLAS in IPOPT/MUMPS: on two shared cores a second thread only doubles the CPU time
+    env.setdefault("OPENBLAS_NUM_THREADS", "1")
+    return env
+
+
+def _start_members(sup: Supervisor, cfg, config: str, record: str | None, rtf: float, sim_args,
+                   ready_timeout: float, flags: dict) -> None:
+    """Start every member and wait until each is ready (recorder and host monitor within 30 s, the others
+    within `ready_timeout` [s]); RuntimeError with the member's last lines if one is not."""
+    for m in _members(cfg, config, record, rtf, sim_args):
+        p = sup.start(m)
+        if m.name in ("recorder", "host") and not sup.group.wait_for_line(p, m.ready, 30):
+            raise RuntimeError(f"{m.name} did not start:\n" + "\n".join(p.lines[-20:]))
+    for m in reversed(sup.members):
+        if m.name not in ("recorder", "host") and not sup.group.wait_for_line(m.proc, m.ready, ready_timeout):
+            raise RuntimeError(f"{m.name} did not become ready:\n" + "\n".join(m.proc.lines[-20:]))
+    if record:
+        _wait_for_recorder(cfg, sup.members[0].proc, flags)
+    print(f"[launch] system ready (simulator at {rtf:g}x real time)", flush=True)
+    if rtf < 1.0:
+        print(f"[launch] warning: the simulator is paced below real time on purpose ({rtf:g}x, --sim-rtf or "
+              f"simulator.real_time_factor): every motion takes {1.0 / rtf:.3g}x its duration in wall time",
+              flush=True)
+
+
+def _supervise(sup: Supervisor, flags: dict, until) -> None:
+    """Until a stop signal (`flags["flag"]`) or `until()`: revive the simulator on SIGUSR1 (if it is left
+    down), restart members that died (`sup.check`), repeat the simulator's slow warnings."""
+    sim = next(m for m in sup.members if m.name == "sim")
+    scanned = len(sim.proc.lines)
+    while not flags["flag"]:
+        scanned = _slow_warnings(sim.proc, scanned) if sim.proc is not None else scanned
+        if flags["restart_sim"]:
+            flags["restart_sim"] = False
+            sup.revive("sim")
+            scanned = 0
+        sup.check()
+        if until is not None and until():
+            break
+        time.sleep(0.1)
