@@ -11,6 +11,7 @@ Conventions (used everywhere in roloma):
 """
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 from functools import lru_cache
 from pathlib import Path
@@ -18,7 +19,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from roloma_planner.config import load_config
+from roloma_planner.schema import load_settings
 
 
 def _cmeel_share(package: str) -> Path:
@@ -147,58 +148,111 @@ class RobotDescription:
         return q
 
 
-def _resolve(model: pin.Model, cfg: dict) -> RobotDescription:
-    leg_cfg = cfg["legs"]
-    legs = tuple(leg_cfg.keys())
+# ---- config/robot.yaml: its schema (the YAML holds every value) ------------------------------------------
+@dataclass(frozen=True)
+class UrdfSource:
+    package: str                   # resolved under <site-packages>/cmeel.prefix/share/
+    path: str                      # the URDF, relative to the package's share folder
+    srdf: str
+    reference_configuration: str   # an SRDF group state: the standing pose
+
+
+@dataclass(frozen=True)
+class LegSettings:
+    foot: str                      # the foot's frame
+    joints: list[str]              # hip abduction, hip flexion, knee (URDF names)
+
+
+@dataclass(frozen=True)
+class ArmSettings:
+    joints: list[str]
+    end_effector: str              # the gripper frame
+
+
+@dataclass(frozen=True)
+class Armature:
+    legs: float                    # [kg m^2] every leg joint
+    arm: list[float]               # [kg m^2] per arm joint
+
+
+@dataclass(frozen=True)
+class Planning:
+    base_height: list[float]       # [m] bounds of the base height above the ground in plans
+
+
+@dataclass(frozen=True)
+class ContactSettings:
+    foot_radius: float             # [m] MuJoCo's foot sphere, centred on the foot frame
+    mu: float                      # default friction coefficient of the ground
+
+
+@dataclass(frozen=True)
+class RobotSettings:
+    """config/robot.yaml."""
+
+    urdf: UrdfSource
+    legs: dict[str, LegSettings]   # in the order used for feet, forces and stance arrays
+    arm: ArmSettings
+    armature: Armature
+    leg_limits: dict[str, dict[str, list[float]]]   # front / hind: joint suffix -> [lower, upper] [rad]
+    planning: Planning
+    arm_parked: list[float]        # [rad] arm joints of the teleop (walking) pose
+    contact: ContactSettings
+
+
+
+def _resolve(model: pin.Model, st: RobotSettings, cfg: dict) -> RobotDescription:
+    """The description of `model` with the joints, frames, limits and armature of robot.yaml (`st`)."""
+    legs = tuple(st.legs)
     joint_names = tuple(model.names[i] for i in range(2, model.njoints))  # skip universe, root_joint
-    expected = [j for leg in legs for j in leg_cfg[leg]["joints"]] + list(cfg["arm"]["joints"])
+    expected = [j for leg in legs for j in st.legs[leg].joints] + list(st.arm.joints)
     if sorted(expected) != sorted(joint_names):
         raise ValueError(f"config/robot.yaml joints {expected} do not match the URDF's {joint_names}")
     idx_v = [model.joints[model.getJointId(n)].idx_v for n in joint_names]
     idx_q = [model.joints[model.getJointId(n)].idx_q for n in joint_names]
     for leg in legs:
-        side = cfg.get("leg_limits", {}).get("front" if leg.endswith("F") else "hind", {})
-        for j in leg_cfg[leg]["joints"]:
+        side = st.leg_limits.get("front" if leg.endswith("F") else "hind", {})
+        for j in st.legs[leg].joints:
             lim = side.get(j.split("_")[-1])
             if lim is not None:
                 iq = model.joints[model.getJointId(j)].idx_q
                 model.lowerPositionLimit[iq], model.upperPositionLimit[iq] = float(lim[0]), float(lim[1])
-    arm = cfg["armature"]
     armature = np.zeros(len(joint_names))
     for leg in legs:
-        for j in leg_cfg[leg]["joints"]:
-            armature[joint_names.index(j)] = float(arm["legs"])
-    for j, a in zip(cfg["arm"]["joints"], arm["arm"]):
+        for j in st.legs[leg].joints:
+            armature[joint_names.index(j)] = st.armature.legs
+    for j, a in zip(st.arm.joints, st.armature.arm):
         armature[joint_names.index(j)] = float(a)
     model.armature[np.array(idx_v)] = armature
     return RobotDescription(
         model=model, urdf_path=Path(), srdf_path=Path(), legs=legs,
-        foot_frames=tuple(leg_cfg[leg]["foot"] for leg in legs),
-        leg_joints={leg: tuple(leg_cfg[leg]["joints"]) for leg in legs},
-        arm_joints=tuple(cfg["arm"]["joints"]), ee_frame=cfg["arm"]["end_effector"],
+        foot_frames=tuple(st.legs[leg].foot for leg in legs),
+        leg_joints={leg: tuple(st.legs[leg].joints) for leg in legs},
+        arm_joints=tuple(st.arm.joints), ee_frame=st.arm.end_effector,
         joint_names=joint_names,
         q_lower=model.lowerPositionLimit[idx_q].copy(), q_upper=model.upperPositionLimit[idx_q].copy(),
         v_max=model.velocityLimit[idx_v].copy(), tau_max=model.effortLimit[idx_v].copy(),
         armature=armature, q_standing=np.zeros(model.nq), q_arm_parked=np.zeros(len(joint_names)),
-        foot_radius=float(cfg["contact"]["foot_radius"]), mu=float(cfg["contact"]["mu"]), config=cfg,
+        foot_radius=st.contact.foot_radius, mu=st.contact.mu, config=cfg,
     )
 
 
 @lru_cache(maxsize=4)
 def load_robot(config: str = "robot") -> RobotDescription:
     """Build the robot description from `config/<config>.yaml` (cached; treat as read-only)."""
-    cfg = load_config(config)
-    share = _cmeel_share(cfg["urdf"]["package"])
-    urdf = share / cfg["urdf"]["path"]
-    srdf = share / cfg["urdf"]["srdf"]
+    st = load_settings(RobotSettings, config)
+    cfg = dataclasses.asdict(st)          # (also kept on the description as `config`)
+    share = _cmeel_share(st.urdf.package)
+    urdf = share / st.urdf.path
+    srdf = share / st.urdf.srdf
     model = pin.buildModelFromUrdf(str(urdf), pin.JointModelFreeFlyer())
-    rd = _resolve(model, cfg)
+    rd = _resolve(model, st, cfg)
     rd.urdf_path, rd.srdf_path = urdf, srdf
     pin.loadReferenceConfigurations(model, str(srdf), False)
-    q = model.referenceConfigurations[cfg["urdf"]["reference_configuration"]].copy()
+    q = model.referenceConfigurations[st.urdf.reference_configuration].copy()
     q[2] -= rd.foot_positions(q)[:, 2].mean()      # feet on the planner ground z = 0
     rd.q_standing = q
     parked = q[7:].copy()
-    parked[rd.arm_joint_indices] = np.asarray(cfg["arm_parked"], dtype=float)
+    parked[rd.arm_joint_indices] = np.asarray(st.arm_parked, dtype=float)
     rd.q_arm_parked = parked
     return rd

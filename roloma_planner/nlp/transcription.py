@@ -41,7 +41,7 @@ import numpy as np
 
 from roloma_planner.model import mrp
 from roloma_planner.nlp.codegen import compile_function
-from roloma_planner.config import load_config
+from roloma_planner.nlp.solver_settings import load_solver_settings
 from roloma_planner.model.contacts import PYRAMID_ROWS, ContactSchedule, friction_pyramid
 from roloma_planner.model.dynamics import SymbolicDynamics
 from roloma_planner.model.robot import RobotDescription
@@ -377,7 +377,7 @@ class Transcription:
         x0 = mrp.pin_q_to_xq(pb.q_start)
         # base position: generous box; MRP: |σ_i| <= 1.5 keeps away from the 360° singularity
         ground = float(np.mean([p.foothold[2] for p in pb.schedule.phases])) if pb.schedule.phases else 0.0
-        zmin, zmax = rb.config.get("planning", {}).get("base_height", [0.0, 2.0])
+        zmin, zmax = rb.config["planning"]["base_height"]
         lo_x = np.concatenate([x0[:2] - 2.0, [ground + zmin], -1.5 * np.ones(3), rb.q_lower])
         hi_x = np.concatenate([x0[:2] + 2.0, [ground + zmax], 1.5 * np.ones(3), rb.q_upper])
         lb[self.ix] = lo_x
@@ -668,18 +668,18 @@ class Transcription:
         """(w, c): the objective is Σ w_i ξ_i² + Σ c_i ξ_i over the scaled variables ξ."""
         w = np.zeros(self.n_decision)
         c = np.zeros(self.n_decision)
-        cfg = load_config("solver")
+        cfg = load_solver_settings()
         h = self.h
         scale_lam = (self.kernels.lam_scale / self.robot.weight) ** 2
         if self.pb.objective == "baseline":
-            wt = cfg["nlp1"]["weights"]
-            w[self.itau] = wt["tau"] * h                       # |τ / τ_max|²
-            w[self.ilam] = wt["lam"] * h * scale_lam           # |λ / (m g)|²
+            wt = cfg.nlp1.weights
+            w[self.itau] = wt.tau * h                          # |τ / τ_max|²
+            w[self.ilam] = wt.lam * h * scale_lam              # |λ / (m g)|²
         elif self.pb.objective == "robust":
-            wt = cfg["nlp3"]["weights"]
-            c[self.irho] = -wt["rho"] / self.N                 # maximise the mean SUF (units of 100 N)
-            w[self.itau] = wt.get("tau", 0.0) * h
-            w[self.ilam] = wt.get("lam", 0.0) * h * scale_lam
+            wt = cfg.nlp3.weights
+            c[self.irho] = -wt.rho / self.N                    # maximise the mean SUF (units of 100 N)
+            w[self.itau] = wt.tau * h
+            w[self.ilam] = wt.lam * h * scale_lam
         elif self.pb.objective != "none":
             raise PlanningError(f"objective must be 'baseline', 'none' or 'robust', not '{self.pb.objective}'")
         return w, c
@@ -834,8 +834,8 @@ def print_progress(it: int, f: float, viol: float, elapsed: float) -> None:
 
 def solver_options(name: str = "ipopt", overrides: dict | None = None, section: str = "nlp1") -> dict:
     """Solver options from config/solver.yaml (`<section>.<solver>`), with overrides."""
-    cfg = load_config("solver")[section]
-    opts = dict(cfg.get(name, {}) or {})
+    cfg = getattr(load_solver_settings(), section)
+    opts = dict(getattr(cfg, name, None) or {})
     opts.update(overrides or {})
     return opts
 
@@ -855,7 +855,7 @@ def solve(problem: Problem, guess: Trajectory | None = None, solver: str | None 
     nlp, jac_g, hess_lag = tr.build()
     lbg, ubg = tr.bounds_g()
     section = "nlp3" if tr.robust else "nlp1"
-    name = solver or load_config("solver")[section].get("solver", "ipopt")
+    name = solver or getattr(load_solver_settings(), section).solver
     if name != "ipopt":
         raise PlanningError(f"solver '{name}' is not supported: roloma hands the NLP solver exact assembled "
                             "derivatives (jac_g, hess_lag), which only the CasADi 'ipopt' plugin accepts")

@@ -92,3 +92,10 @@ def recover(bag: str | Path, out: str | Path | None = None) -> Path:
             if m.channel_id in conns:
                 w.write(conns[m.channel_id], m.log_time, m.data)
     return out
+
+
+def message_class(msgtype: str):
+    """The rclpy message class of a type name 'pkg/msg/Name' (as recorded in a bag)."""
+    pkg, kind, name = msgtype.split("/")
+    mod = __import__(f"{pkg}.{kind}", fromlist=[name])
+    return getattr(mod, name)

@@ -10,7 +10,8 @@ from roloma_sim.control.settings import load_controller_settings
 from roloma_planner.system.processes import isolated_ros_env
 
 
-def _init(domain: int | None):
+def init_context(domain: int | None):
+    """(rclpy, an initialised Context) on `domain` (default: the system's, `system_domain()`)."""
     import rclpy
 
     from roloma_planner.ros.launch import system_domain
@@ -33,7 +34,7 @@ def call_task(task: str, target=None, objective: str = "baseline", execute: bool
     import os
 
     os.environ.update({k: v for k, v in isolated_ros_env(0).items() if k == "ROS_AUTOMATIC_DISCOVERY_RANGE"})
-    rclpy, ctx = _init(domain)
+    rclpy, ctx = init_context(domain)
     from rclpy.executors import SingleThreadedExecutor
     from roloma_msgs.srv import TaskRequest as Srv
 
@@ -169,7 +170,7 @@ def joy(script: str | None, rate_hz: float = 20.0, domain: int | None = None) ->
     """Publish sensor_msgs/Joy. `script`: 'vx=0.5,yaw=0:2.0;vx=0:1' — axis values (-1..1, names from
     config/controller.yaml joystick.axes) held for the given seconds. Without a script, read keys from
     stdin: w/s forward/back, a/d left/right, q/e turn, space stop, x quit."""
-    rclpy, ctx = _init(domain)
+    rclpy, ctx = init_context(domain)
     from sensor_msgs.msg import Joy
 
     cfg = load_system_settings()

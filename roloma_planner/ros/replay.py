@@ -36,11 +36,10 @@ def republish(log: Path, rate: float = 1.0, topics: list[str] | None = None, dom
     """Publish every recorded message again with the recorded inter-message timing / rate."""
     from rosbags.highlevel import AnyReader
 
-    from roloma_planner.ros.bag import typestore
-    from roloma_planner.ros.client import _init
-    from roloma_planner.ros.nodes.recorder import _msg_class
+    from roloma_planner.ros.bag import message_class, typestore
+    from roloma_planner.ros.client import init_context
 
-    rclpy, ctx = _init(domain)
+    rclpy, ctx = init_context(domain)
     node = rclpy.create_node("roloma_replay", context=ctx)
     from rclpy.qos import DurabilityPolicy, QoSProfile
 
@@ -54,7 +53,7 @@ def republish(log: Path, rate: float = 1.0, topics: list[str] | None = None, dom
             for c in conns:
                 qos = QoSProfile(depth=100, durability=DurabilityPolicy.TRANSIENT_LOCAL if c.topic in latched
                                  else DurabilityPolicy.VOLATILE)
-                pubs[c.topic] = node.create_publisher(_msg_class(c.msgtype), c.topic, qos)
+                pubs[c.topic] = node.create_publisher(message_class(c.msgtype), c.topic, qos)
             deadline = time.monotonic() + 5.0          # discovery: wait for subscribers (recorders, nodes)
             while time.monotonic() < deadline and any(p.get_subscription_count() == 0 for p in pubs.values()):
                 time.sleep(0.05)

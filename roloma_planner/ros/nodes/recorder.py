@@ -24,7 +24,7 @@ from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.rosbag2.enums import CompressionFormat, CompressionMode
 
 from roloma_planner.system.processes import background, realtime_children
-from roloma_planner.ros.bag import typestore
+from roloma_planner.ros.bag import message_class, typestore
 
 
 DRAIN = 100      # messages taken directly per executor callback (rclpy's dispatch costs ~0.1 ms each)
@@ -66,7 +66,7 @@ class Recorder(GuardedNode):
                              durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE)
             conn = self.writer.add_connection(topic, msgtype, typestore=self.ts)
             self.conns[topic] = conn
-            cls = _msg_class(msgtype)
+            cls = message_class(msgtype)
             holder = []
             sub = self.create_subscription(cls, topic, lambda raw, c=conn, h=holder: self._write(c, raw, h[0]), qos,
                                            raw=True)
@@ -104,12 +104,6 @@ class Recorder(GuardedNode):
 
     def close(self) -> None:
         self.writer.close()
-
-
-def _msg_class(msgtype: str):
-    pkg, kind, name = msgtype.split("/")
-    mod = __import__(f"{pkg}.{kind}", fromlist=[name])
-    return getattr(mod, name)
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -1,0 +1,54 @@
+"""The schema of config/solver.yaml: the NLP solver of NLP 1 (baseline) and NLP 3 (robust), the
+objective weights, and the solver's own options (passed to CasADi's nlpsol plugin as they are; IPOPT
+checks their names and values, and `roloma_planner.validation` the overrides a request may set).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+from roloma_planner.schema import load_settings
+
+
+@dataclass(frozen=True)
+class Nlp1Weights:
+    """Baseline objective: h Σ_k w_tau |τ/τ_max|² + w_lam |λ/(m g)|²."""
+
+    tau: float
+    lam: float
+
+
+@dataclass(frozen=True)
+class Nlp3Weights:
+    """Robust objective: -rho mean(SUF / 100 N) + the baseline terms with these weights."""
+
+    rho: float
+    tau: float
+    lam: float
+
+
+@dataclass(frozen=True)
+class Nlp1:
+    solver: str                # the CasADi nlpsol plugin (only ipopt accepts the exact derivatives)
+    weights: Nlp1Weights
+    ipopt: dict[str, Any]      # the plugin's options
+
+
+@dataclass(frozen=True)
+class Nlp3:
+    solver: str
+    weights: Nlp3Weights
+    ipopt: dict[str, Any]
+
+
+@dataclass(frozen=True)
+class SolverSettings:
+    """config/solver.yaml."""
+
+    nlp1: Nlp1
+    nlp3: Nlp3
+
+
+def load_solver_settings(config: str | dict = "solver") -> SolverSettings:
+    """config/solver.yaml (a name, a path or a loaded dict), checked against the schema."""
+    return load_settings(SolverSettings, config)
