@@ -1,4 +1,9 @@
-"""Conversions between `roloma_msgs` messages and `roloma_planner.requests` data classes."""
+"""Conversions between ROS messages and roloma's types: the one home of message <-> type code.
+
+`roloma_msgs` messages <-> `roloma_planner.requests` data classes, timed reference samples, whole-body
+trajectories; and the standard messages the system publishes from them: `trajectory_msgs/JointTrajectory`,
+the SUF spheres (`visualization_msgs/MarkerArray`), `tf2_msgs/TFMessage`. Stamps are sim time [s].
+"""
 from __future__ import annotations
 
 import json
@@ -161,3 +166,63 @@ def trajectory_from_msg(m):
     return Trajectory(t, np.asarray(m.q, float).reshape(M, 25), np.asarray(m.v, float).reshape(M, 24),
                       np.asarray(m.tau, float).reshape(N, 18), np.asarray(m.lam, float).reshape(N, 4, 3),
                       np.asarray(m.stance, bool).reshape(N, 4), json.loads(m.meta_json) if m.meta_json else {})
+
+
+def joint_trajectory_to_msg(traj, joint_names, stamp):
+    """trajectory_msgs/JointTrajectory of a Trajectory: joint positions [rad], velocities [rad/s] and the
+    interval's torques [N m] per knot, times from start [s]; `stamp` a builtin_interfaces/Time."""
+    from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+
+    jt = JointTrajectory(joint_names=list(joint_names))
+    jt.header.stamp = stamp
+    for k, t in enumerate(traj.t):
+        pt = JointTrajectoryPoint(positions=traj.q[k, 7:].tolist(), velocities=traj.v[k, 6:].tolist(),
+                                  effort=traj.tau[min(k, traj.n_intervals - 1)].tolist())
+        pt.time_from_start = time_to_msg(float(t))
+        jt.points.append(pt)
+    return jt
+
+
+def suf_markers_to_msg(points, suf, every: int, frame_id: str = "world"):
+    """visualization_msgs/MarkerArray: a sphere at every `every`-th point [m] (frame `frame_id`) with a
+    diameter of SUF / 500 N m (100 N -> 0.2 m), red (0 N) to green (>= 100 N)."""
+    from visualization_msgs.msg import Marker, MarkerArray
+
+    ma = MarkerArray()
+    for i, k in enumerate(range(0, len(points), every)):
+        mk = Marker(ns="suf", id=i, type=Marker.SPHERE, action=Marker.ADD)
+        mk.header.frame_id = frame_id
+        mk.pose.position.x, mk.pose.position.y, mk.pose.position.z = (float(x) for x in points[k])
+        mk.pose.orientation.w = 1.0
+        d = float(suf[k]) / 500.0            # sphere diameter [m]: 100 N -> 0.2 m
+        mk.scale.x = mk.scale.y = mk.scale.z = max(d, 1e-3)
+        mk.color.r, mk.color.g, mk.color.b, mk.color.a = 1.0 - min(suf[k] / 100, 1.0), min(suf[k] / 100, 1.0), 0.2, 0.5
+        ma.markers.append(mk)
+    return ma
+
+
+def transforms_to_msg(transforms, stamp):
+    """tf2_msgs/TFMessage of `roloma_planner.ros.tf_tree.Transform`s (parent, child, translation [m],
+    quaternion (x, y, z, w)); `stamp` a builtin_interfaces/Time."""
+    from geometry_msgs.msg import TransformStamped
+    from tf2_msgs.msg import TFMessage
+
+    msg = TFMessage()
+    for tr in transforms:
+        ts = TransformStamped()
+        ts.header.stamp = stamp
+        ts.header.frame_id, ts.child_frame_id = tr.parent, tr.child
+        t, r = ts.transform.translation, ts.transform.rotation
+        t.x, t.y, t.z = (float(x) for x in tr.translation)
+        r.x, r.y, r.z, r.w = (float(x) for x in tr.quaternion)
+        msg.transforms.append(ts)
+    return msg
+
+
+def reference_schedule_to_msgs(schedule, trajectory_id: str) -> list:
+    """One roloma_msgs/JointReference per sample of a `ReferenceSchedule` (header stamps set when sent)."""
+    n = schedule.count
+    ref = schedule.ref
+    return [JointReference(name=schedule.names, position=ref["q_joints"][i].tolist(),
+                           velocity=ref["v_joints"][i].tolist(), effort=ref["tau"][i].tolist(), index=i,
+                           count=n, trajectory_id=trajectory_id) for i in range(n)]

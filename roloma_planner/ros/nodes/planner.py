@@ -377,13 +377,7 @@ class PlannerNode(GuardedNode):
         from roloma_planner.nlp.robustness import suf_profile
         from roloma_planner.nlp.verify import frame_positions
 
-        jt = JointTrajectory(joint_names=list(self.robot.joint_names))
-        jt.header.stamp = self.get_clock().now().to_msg()
-        for k, t in enumerate(traj.t):
-            pt = JointTrajectoryPoint(positions=traj.q[k, 7:].tolist(), velocities=traj.v[k, 6:].tolist(),
-                                      effort=traj.tau[min(k, traj.n_intervals - 1)].tolist())
-            pt.time_from_start = time_to_msg(float(t))
-            jt.points.append(pt)
+        jt = joint_trajectory_to_msg(traj, self.robot.joint_names, self.get_clock().now().to_msg())
         self.pub_traj.publish(jt)
         try:
             s = suf_profile(self.robot, traj)
@@ -394,17 +388,7 @@ class PlannerNode(GuardedNode):
         prof = s.to_profile(tid)
         self.pub_suf.publish(suf_profile_to_msg(prof, time.time()))
         ee = frame_positions(self.robot, traj, self.robot.ee_frame)
-        ma = MarkerArray()
-        step = max(1, len(traj.t) // 20)
-        for i, k in enumerate(range(0, len(traj.t), step)):
-            mk = Marker(ns="suf", id=i, type=Marker.SPHERE, action=Marker.ADD)
-            mk.header.frame_id = "world"
-            mk.pose.position.x, mk.pose.position.y, mk.pose.position.z = (float(x) for x in ee[k])
-            mk.pose.orientation.w = 1.0
-            d = float(s.suf[k]) / 500.0            # sphere diameter [m]: 100 N -> 0.2 m
-            mk.scale.x = mk.scale.y = mk.scale.z = max(d, 1e-3)
-            mk.color.r, mk.color.g, mk.color.b, mk.color.a = 1.0 - min(s.suf[k] / 100, 1.0), min(s.suf[k] / 100, 1.0), 0.2, 0.5
-            ma.markers.append(mk)
+        ma = suf_markers_to_msg(ee, s.suf, max(1, len(traj.t) // 20))
         self.pub_markers.publish(ma)
         traj.meta["suf"] = s.suf.tolist()
         self.pub_wbt.publish(trajectory_to_msg(traj, tid, time.time()))

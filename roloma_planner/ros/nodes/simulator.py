@@ -162,7 +162,7 @@ class SimNode(GuardedNode):
         self.pub_tf_static = self.create_publisher(TFMessage, T.tf_static, LATCHED)
         self.pub_description = self.create_publisher(String, T.robot_description, LATCHED)
         self.pub_description.publish(String(data=sim.robot.urdf_path.read_text()))
-        self.pub_tf_static.publish(self._tf_message(self.tf_tree.static(), time_to_msg(sim.t)))
+        self.pub_tf_static.publish(transforms_to_msg(self.tf_tree.static(), time_to_msg(sim.t)))
         self.pub_mocap = {}                      # prop -> ((publisher, its preallocated message) world, base)
 
         def posed(frame: str) -> PoseStamped:
@@ -315,7 +315,7 @@ class SimNode(GuardedNode):
         if self.publish_clock and n % self.clock_every == 0:
             self.pub_clock.publish(Clock(clock=stamp))
         if n % self.tf_every == 0:
-            self.pub_tf.publish(self._tf_message(self.tf_tree.moving(sim.q_measured), stamp))
+            self.pub_tf.publish(transforms_to_msg(self.tf_tree.moving(sim.q_measured), stamp))
         if n % self.mocap_every == 0:
             for name, mp in sim.mocap().items():
                 for (pub, m), pos, quat in zip(self.pub_mocap[name], (mp.position, mp.base_position),
@@ -336,19 +336,6 @@ class SimNode(GuardedNode):
         if n % self.status_every == 0:
             self._publish_status()
         self._flush_events()
-
-    @staticmethod
-    def _tf_message(transforms, stamp) -> TFMessage:
-        msg = TFMessage()
-        for tr in transforms:
-            ts = TransformStamped()
-            ts.header.stamp = stamp
-            ts.header.frame_id, ts.child_frame_id = tr.parent, tr.child
-            t, r = ts.transform.translation, ts.transform.rotation
-            t.x, t.y, t.z = (float(x) for x in tr.translation)
-            r.x, r.y, r.z, r.w = (float(x) for x in tr.quaternion)
-            msg.transforms.append(ts)
-        return msg
 
     def _publish_mode(self) -> None:
         self._last_mode = self.sim.mode

@@ -145,7 +145,7 @@ class Streamer(GuardedNode):
     def _stream(self, traj, tid: str, task: str) -> None:
         sched = realtime(10)           # above this process's DDS threads (5); back to 5 afterwards
         schedule = ReferenceSchedule(traj, self.rate, tid)
-        msgs = _reference_msgs(schedule, tid)
+        msgs = reference_schedule_to_msgs(schedule, tid)
         ok, why = self._request_autonomous()
         if ok:
             ok, why = self._wait_for_clock()
@@ -234,15 +234,6 @@ class _StreamStats:
         self.lead_min = float("inf")
         self.late = 0
         self.reason = ""
-
-
-def _reference_msgs(schedule: ReferenceSchedule, tid: str) -> list[JointReference]:
-    """One JointReference per sample of `schedule` (header stamps set when sent)."""
-    n = schedule.count
-    ref = schedule.ref
-    return [JointReference(name=schedule.names, position=ref["q_joints"][i].tolist(),
-                           velocity=ref["v_joints"][i].tolist(), effort=ref["tau"][i].tolist(), index=i,
-                           count=n, trajectory_id=tid) for i in range(n)]
 
 
 def main(argv: list[str] | None = None) -> int:
