@@ -13,7 +13,7 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 import numpy as np  # noqa: E402
 import pytest  # noqa: E402
 
-from roloma_planner.cli.main import experiments as ex# noqa: E402
+from roloma_planner.cli import experiments as ex  # noqa: E402
 from roloma_planner.model.robot import load_robot  # noqa: E402
 from roloma_planner.nlp.robustness import suf_profile  # noqa: E402
 from roloma_planner.trajectory import Trajectory  # noqa: E402
