@@ -1,9 +1,13 @@
 """Shared test fixtures: an isolated ROS 2 domain and process groups that are always cleaned up."""
 import os
+from pathlib import Path
 
 import pytest
 
 from roloma_planner.system.processes import ProcessGroup, free_domain_id, isolated_ros_env
+
+# The checkout under test: subprocesses run from here so that they import its packages.
+REPO_ROOT = Path(__file__).resolve().parent.parent
 
 # Every ROS participant of the test session (this process and its children) stays on the machine
 # and on a private domain, whatever the environment CI or a developer runs us in.

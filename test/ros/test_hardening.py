@@ -1,5 +1,5 @@
 """One bad request must never take the system down. Against `roloma launch --headless --record`:
-- the adversary (test/ros_nodes/adversary.py): every task parameter of every task as null, a string,
+- the adversary (test/ros/nodes/adversary.py): every task parameter of every task as null, a string,
   NaN, Infinity, [] and an object, bad solver options, sizes over the limits, malformed files for
   /roloma/analyze: each answered with a reason that names the field, never an internal error; the
   oversized request refused at once; every node still serving;
@@ -41,8 +41,8 @@ def hardened(tmp_path_factory):
     from roloma_planner.system.processes import ProcessGroup, isolated_ros_env
     from roloma_planner.ros.client import call_task
     from test.conftest import DOMAIN_ID
-    from test.ros_nodes.adversary import run as adversary
-    from test.test_system import PlannerStateWatch
+    from test.ros.nodes.adversary import run as adversary
+    from test.ros.test_system import PlannerStateWatch
 
     bag = tmp_path_factory.mktemp("hardening") / "bag"
     group = ProcessGroup(isolated_ros_env(DOMAIN_ID))

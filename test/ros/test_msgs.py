@@ -9,7 +9,7 @@ import pytest
 
 pytestmark = [pytest.mark.ros, pytest.mark.timeout(90)]
 
-ECHO = str(Path(__file__).parent / "ros_nodes" / "echo_server.py")
+ECHO = str(Path(__file__).parent / "nodes" / "echo_server.py")
 
 
 @pytest.fixture

@@ -8,7 +8,7 @@ from pathlib import Path
 import pytest
 
 pytestmark = [pytest.mark.ros, pytest.mark.timeout(120)]
-NODES = Path(__file__).parent / "ros_nodes"
+NODES = Path(__file__).parent / "nodes"
 
 
 def _record(processes, out, seconds):

@@ -3,9 +3,9 @@ NaN, Infinity, an empty list and an object; bad solver options; sizes over the l
 files for /roloma/analyze. Every answer must be success = false with a reason that names the field,
 never an "unexpected error" / "internal error". Nothing is executed (execute = false).
 
-    python test/ros_nodes/adversary.py --domain 42 [--json]     # against `roloma launch`
+    python test/ros/nodes/adversary.py --domain 42 [--json]     # against `roloma launch`
 
-Used by test/test_hardening.py; prints the numbers for a run against any launched system.
+Used by test/ros/test_hardening.py; prints the numbers for a run against any launched system.
 """
 from __future__ import annotations
 

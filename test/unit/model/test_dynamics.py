@@ -14,6 +14,7 @@ from roloma_planner.nlp import codegen
 from roloma_planner.model.dynamics import SymbolicDynamics
 from roloma_planner.model.mrp import integrate_xq, pin_q_to_xq
 from roloma_planner.model.robot import load_robot
+from test.conftest import REPO_ROOT
 
 N_STATES = 25
 TOL = 1e-9
@@ -292,7 +293,7 @@ def test_codegen_concurrent_processes(tmp_path):
     env = dict(os.environ, ROLOMA_CACHE_DIR=str(tmp_path))
     env.pop("ROLOMA_NO_CODEGEN", None)
     procs = [subprocess.Popen([sys.executable, "-c", script], env=env, stdout=subprocess.PIPE, text=True,
-                              cwd=os.path.dirname(os.path.dirname(__file__))) for _ in range(2)]
+                              cwd=REPO_ROOT) for _ in range(2)]
     outs = [json.loads(p.communicate(timeout=120)[0].strip().splitlines()[-1]) for p in procs]
     assert all(p.returncode == 0 for p in procs)
     assert sum(o["stats"]["compiled"] for o in outs) == 1

@@ -8,7 +8,7 @@ import sys
 import textwrap
 import time
 
-ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+from test.conftest import REPO_ROOT as ROOT
 
 
 def _python(code: str, timeout: float = 30.0) -> str:
