@@ -1,4 +1,5 @@
-"""Shared test fixtures: an isolated ROS 2 domain and process groups that are always cleaned up."""
+"""Shared test fixtures: an isolated ROS 2 domain, process groups that are always cleaned up, and the
+robot and planned trajectories that several test files use (session-scoped: built once)."""
 import os
 from pathlib import Path
 
@@ -44,3 +45,74 @@ def rclpy_context():
         yield ctx
     finally:
         ctx.try_shutdown()
+
+
+# ---- the robot and the planned trajectories several tests use: built once per session ------------------
+# Each plan fixture is solved with exactly the arguments its tests were written for (task, rate, objective)
+# and its name says which; a test that needs another plan adds a fixture here rather than solving in its module.
+
+@pytest.fixture(scope="session")
+def robot():
+    """`load_robot()`: the robot description (cached by the loader too; treat as read-only)."""
+    from roloma_planner.model.robot import load_robot
+
+    return load_robot()
+
+
+def _plan(task: str, **kwargs):
+    from roloma_planner.planner import plan
+
+    res = plan(task, progress=None, **kwargs)
+    assert res.success, res.reason
+    return res.trajectory
+
+
+@pytest.fixture(scope="session")
+def wheel_25hz():
+    """turn_wheel, NLP 1 (baseline objective) at 25 Hz from standing: 100 intervals over 4 s."""
+    return _plan("turn_wheel", params={"rate_hz": 25.0})
+
+
+@pytest.fixture(scope="session")
+def lever_25hz():
+    """pull_lever, NLP 1 (baseline objective) at 25 Hz from standing."""
+    return _plan("pull_lever", params={"rate_hz": 25.0})
+
+
+@pytest.fixture(scope="session")
+def wheel_10hz():
+    """turn_wheel, NLP 1 (baseline objective) at 10 Hz from standing."""
+    return _plan("turn_wheel", params={"rate_hz": 10})
+
+
+def _planner_key() -> str:
+    """Hash of everything a default turn_wheel plan depends on (planner sources and configs)."""
+    import hashlib
+
+    from roloma_planner.config import config_dir, repo_root
+
+    h = hashlib.sha256()
+    files = sorted((repo_root() / "roloma_planner").rglob("*.py"))
+    files += [config_dir() / f for f in ("robot.yaml", "solver.yaml", "tasks/turn_wheel.yaml")]
+    for f in files:
+        if f.is_file():
+            h.update(str(f.name).encode())
+            h.update(f.read_bytes())
+    return h.hexdigest()[:16]
+
+
+@pytest.fixture(scope="session")
+def wheel_default_rate():
+    """turn_wheel planned with `plan("turn_wheel")` (the task's default rate; ~8 s on an idle machine),
+    cached under the roloma cache, keyed by a hash of the planner's sources and configs."""
+    from roloma_planner.config import cache_dir
+    from roloma_planner.trajectory import Trajectory
+
+    path = cache_dir() / "test_sim" / f"turn_wheel-{_planner_key()}.npz"
+    if path.is_file():
+        try:
+            return Trajectory.load(path)
+        except ValueError:
+            path.unlink()
+    _plan("turn_wheel").save(path)
+    return Trajectory.load(path)

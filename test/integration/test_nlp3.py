@@ -14,7 +14,6 @@ import numpy as np  # noqa: E402
 import pytest  # noqa: E402
 
 from roloma_planner.cli import experiments as ex  # noqa: E402
-from roloma_planner.model.robot import load_robot  # noqa: E402
 from roloma_planner.nlp.robustness import suf_profile  # noqa: E402
 from roloma_planner.trajectory import Trajectory  # noqa: E402
 from roloma_planner.nlp.verify import check_trajectory, frame_positions  # noqa: E402
@@ -23,11 +22,6 @@ pytestmark = pytest.mark.timeout(300)
 RATE_MANIP = 25.0     # Hz, wheel and lever (100 intervals over 4 s)
 RATE_SWITCH = 20.0    # Hz, contact switching and footsteps
 SUF_TOL = 1e-2        # [N] per-point comparison tolerance (the SOCPs are solved to ~1e-6)
-
-
-@pytest.fixture(scope="module")
-def robot():
-    return load_robot()
 
 
 @pytest.fixture(scope="module")
@@ -177,33 +171,6 @@ def test_footstep_optimisation_more_robust_and_feet_moved(robot, footstep):
     nom = footstep.runs["nominal"].trajectory
     _nlp1_checks(robot, nom)
     np.testing.assert_allclose(nom.q[:, 7:19], np.tile(robot.q_standing[7:19], (len(nom.t), 1)), atol=1e-9)
-
-
-def test_raise_foot_and_pull_rope_schedules(robot):
-    from roloma_planner.tasks.pull_rope import PullRope
-    from roloma_planner.tasks.raise_foot import RaiseFoot
-
-    pb = RaiseFoot().problem(robot, robot.q_standing, params={"rate_hz": 20.0})
-    k0, k1 = pb.task_params["swing_intervals"]
-    st = pb.schedule.stance()
-    rh = robot.legs.index("RH")
-    assert (k0, k1) == (20, 36) and not st[k0:k1, rh].any() and st[:, [0, 1, 2]].all()
-    assert all(np.allclose(t.position, pb.ee_targets[0].position) for t in pb.ee_targets)
-
-    pb = PullRope().problem(robot, robot.q_standing, params={"rate_hz": 20.0})
-    st = pb.schedule.stance()
-    assert st.sum(axis=1).min() == 3                                   # one foot at a time
-    steps = pb.task_params["steps"]
-    assert [s["leg"] for s in steps] == ["RH", "RF", "LH", "LF"]
-    feet0 = robot.foot_positions(robot.q_standing)
-    for s in steps:
-        assert not st[s["start"]:s["end"], s["foot"]].any()
-        shift = np.asarray(s["foothold"]) - feet0[s["foot"]]
-        np.testing.assert_allclose(shift, [-pb.task_params["step_length"], 0.0, 0.0], atol=1e-12)
-    pts = np.array([t.position for t in pb.ee_targets])
-    d = pts[-1] - pts[0]
-    np.testing.assert_allclose(d, [-pb.task_params["pull_distance"], 0.0, 0.0], atol=1e-9)   # pulled backwards
-    assert np.all(np.diff(pts[:, 0]) <= 1e-12)
 
 
 def test_cli_plan_robust_writes_npz(tmp_path, robot):

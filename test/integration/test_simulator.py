@@ -6,52 +6,10 @@ import math
 import numpy as np
 import pytest
 
-from roloma_planner.model.robot import load_robot
 from roloma_planner.requests import JointReferenceSample
 from roloma_sim.simulator import Simulator, execute_trajectory
 
 pytestmark = pytest.mark.timeout(180)
-
-
-@pytest.fixture(scope="module")
-def robot():
-    return load_robot()
-
-
-def _planner_key() -> str:
-    """Hash of everything a default turn_wheel plan depends on (planner sources and configs)."""
-    import hashlib
-
-    from roloma_planner.config import config_dir, repo_root
-
-    h = hashlib.sha256()
-    files = sorted((repo_root() / "roloma_planner").rglob("*.py"))
-    files += [config_dir() / f for f in ("robot.yaml", "solver.yaml", "tasks/turn_wheel.yaml")]
-    for f in files:
-        if f.is_file():
-            h.update(str(f.name).encode())
-            h.update(f.read_bytes())
-    return h.hexdigest()[:16]
-
-
-@pytest.fixture(scope="module")
-def wheel_traj():
-    """A planned turn_wheel trajectory: planned with `plan("turn_wheel")` (~8 s on an idle machine)
-    and cached under the roloma cache, keyed by a hash of the planner's sources and configs."""
-    from roloma_planner.config import cache_dir
-    from roloma_planner.planner import plan
-    from roloma_planner.trajectory import Trajectory
-
-    path = cache_dir() / "test_sim" / f"turn_wheel-{_planner_key()}.npz"
-    if path.is_file():
-        try:
-            return Trajectory.load(path)
-        except ValueError:
-            path.unlink()
-    res = plan("turn_wheel", progress=None)
-    assert res.success, res.reason
-    res.trajectory.save(path)
-    return Trajectory.load(path)
 
 
 @pytest.mark.parametrize("mode", ["autonomous", "teleop"])
@@ -73,8 +31,8 @@ def test_stands_ten_seconds(robot, mode):
     assert sim.controller.counters["rejected"] == 0
 
 
-def test_planned_wheel_turn_through_reference_stream(robot, wheel_traj):
-    res = execute_trajectory(wheel_traj, robot=robot)
+def test_planned_wheel_turn_through_reference_stream(robot, wheel_default_rate):
+    res = execute_trajectory(wheel_default_rate, robot=robot)
     print({k: res[k] for k in ("prop_angle_change_deg", "ee_tracking_error_max_m", "foot_slip_max_m",
                                "base_tilt_max_deg", "real_time_factor")})
     assert res["grasp"]["ok"], res["grasp"]
@@ -83,7 +41,7 @@ def test_planned_wheel_turn_through_reference_stream(robot, wheel_traj):
     assert not res["fell"] and res["base_tilt_max_deg"] < 5.0
     assert res["ee_tracking_error_max_m"] < 0.02
     assert res["foot_slip_max_m"] < 0.01
-    assert res["references_rejected"] == 0 and res["samples_sent"] == int(wheel_traj.duration * 400) + 1
+    assert res["references_rejected"] == 0 and res["samples_sent"] == int(wheel_default_rate.duration * 400) + 1
 
 
 def test_joystick_moves_robot_in_teleop_only(robot):
@@ -153,7 +111,7 @@ def test_nan_and_misnamed_references_rejected_robot_keeps_standing(robot):
     assert any("reference rejected" in msg for _, msg in sim.log)
 
 
-def test_stream_stopping_mid_motion_leaves_robot_standing(robot, wheel_traj):
+def test_stream_stopping_mid_motion_leaves_robot_standing(robot, wheel_default_rate):
     jumps = []
     last = {}
 
@@ -163,7 +121,7 @@ def test_stream_stopping_mid_motion_leaves_robot_standing(robot, wheel_traj):
             jumps.append(float(np.max(np.abs(q - last["q"]))))
         last["q"] = q.copy()
 
-    res = execute_trajectory(wheel_traj, robot=robot, stop_at=2.0, settle=0.0, after=6.0, hooks=[watch])
+    res = execute_trajectory(wheel_default_rate, robot=robot, stop_at=2.0, settle=0.0, after=6.0, hooks=[watch])
     modes = [m[2] for m in res["modes"]]
     assert "teleop" in modes, res["modes"]             # failure -> back to teleop
     assert any("stream stopped" in m[3] for m in res["modes"])

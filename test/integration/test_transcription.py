@@ -7,7 +7,6 @@ import pytest
 
 from roloma_planner.model.contacts import ContactSchedule
 from roloma_planner.planner import plan
-from roloma_planner.model.robot import load_robot
 from roloma_planner.tasks import UnreachableTarget, get_task
 from roloma_planner.trajectory import Trajectory
 from roloma_planner.nlp.transcription import EndEffectorTarget, PlanningError, Problem, solve
@@ -16,25 +15,6 @@ from roloma_planner.nlp.verify import check_trajectory, frame_positions
 
 pytestmark = pytest.mark.timeout(300)
 RATE = 25.0     # Hz: 100 intervals over the 4 s tasks keeps the suite fast
-
-
-@pytest.fixture(scope="module")
-def robot():
-    return load_robot()
-
-
-@pytest.fixture(scope="module")
-def wheel(robot):
-    res = plan("turn_wheel", params={"rate_hz": RATE}, progress=None)
-    assert res.success, res.reason
-    return res.trajectory
-
-
-@pytest.fixture(scope="module")
-def lever(robot):
-    res = plan("pull_lever", params={"rate_hz": RATE}, progress=None)
-    assert res.success, res.reason
-    return res.trajectory
 
 
 def _common_checks(robot, traj):
@@ -59,13 +39,13 @@ def _target_frame(traj):
     return np.array(p["target_position"]), np.array(p["target_rotation"])
 
 
-def test_wheel_solution_is_physical_and_on_the_rim(robot, wheel):
-    _common_checks(robot, wheel)
-    c, R = _target_frame(wheel)
-    r = wheel.meta["task_params"]["radius"]
-    knots = [t["knot"] for t in wheel.meta["ee_targets"]]
-    assert len(knots) > 0.6 * len(wheel.t)
-    ee = frame_positions(robot, wheel, robot.ee_frame)[knots]
+def test_wheel_solution_is_physical_and_on_the_rim(robot, wheel_25hz):
+    _common_checks(robot, wheel_25hz)
+    c, R = _target_frame(wheel_25hz)
+    r = wheel_25hz.meta["task_params"]["radius"]
+    knots = [t["knot"] for t in wheel_25hz.meta["ee_targets"]]
+    assert len(knots) > 0.6 * len(wheel_25hz.t)
+    ee = frame_positions(robot, wheel_25hz, robot.ee_frame)[knots]
     local = (ee - c) @ R                               # wheel frame coordinates
     assert np.abs(local[:, 2]).max() < 1e-3            # in the wheel plane
     assert np.abs(np.linalg.norm(local[:, :2], axis=1) - r).max() < 1e-3   # on the rim
@@ -75,12 +55,12 @@ def test_wheel_solution_is_physical_and_on_the_rim(robot, wheel):
     assert np.all(np.diff(ang) <= 1e-6)
 
 
-def test_lever_solution_is_physical_and_on_the_arc(robot, lever):
-    _common_checks(robot, lever)
-    c, R = _target_frame(lever)
-    p = lever.meta["task_params"]
-    knots = [t["knot"] for t in lever.meta["ee_targets"]]
-    ee = frame_positions(robot, lever, robot.ee_frame)[knots]
+def test_lever_solution_is_physical_and_on_the_arc(robot, lever_25hz):
+    _common_checks(robot, lever_25hz)
+    c, R = _target_frame(lever_25hz)
+    p = lever_25hz.meta["task_params"]
+    knots = [t["knot"] for t in lever_25hz.meta["ee_targets"]]
+    ee = frame_positions(robot, lever_25hz, robot.ee_frame)[knots]
     local = (ee - c) @ R
     assert np.abs(local[:, 2]).max() < 1e-3
     assert np.abs(np.linalg.norm(local[:, :2], axis=1) - p["length"]).max() < 1e-3
@@ -130,26 +110,26 @@ def test_failed_solve_returns_reason_and_last_iterate(robot):
     assert res.trajectory is not None and res.iterations == 3
 
 
-def test_trajectory_file_roundtrip_and_resampling(robot, wheel, tmp_path):
-    path = wheel.save(tmp_path / "w.npz")
+def test_trajectory_file_roundtrip_and_resampling(robot, wheel_25hz, tmp_path):
+    path = wheel_25hz.save(tmp_path / "w.npz")
     raw = np.load(path)
-    M, N = len(wheel.t), wheel.n_intervals
+    M, N = len(wheel_25hz.t), wheel_25hz.n_intervals
     assert raw["q"].shape == (M, 25) and raw["v"].shape == (M, 24) and raw["tau"].shape == (N, 18)
     assert raw["lam"].shape == (N, 4, 3) and raw["stance"].shape == (N, 4)
     back = Trajectory.load(path)
-    np.testing.assert_array_equal(back.q, wheel.q)
+    np.testing.assert_array_equal(back.q, wheel_25hz.q)
     assert back.meta["task"] == "turn_wheel" and back.meta["rate_hz"] == RATE
     for key in ("mu", "tau_max", "armature", "task_params", "solver"):
         assert key in back.meta
-    ref = wheel.resample(400.0)
-    assert len(ref["t"]) == int(wheel.duration * 400) + 1
+    ref = wheel_25hz.resample(400.0)
+    assert len(ref["t"]) == int(wheel_25hz.duration * 400) + 1
     # at the mesh points the references equal the transcription's states, torques are held
     step = int(400 / RATE)
-    np.testing.assert_allclose(ref["q_joints"][::step], wheel.q[:, 7:], atol=1e-12)
-    np.testing.assert_allclose(ref["tau"][:-1:step], wheel.tau, atol=1e-12)
+    np.testing.assert_allclose(ref["q_joints"][::step], wheel_25hz.q[:, 7:], atol=1e-12)
+    np.testing.assert_allclose(ref["tau"][:-1:step], wheel_25hz.tau, atol=1e-12)
     # in between, positions follow the semi-implicit Euler step q_{k+1} = q_k + h v_{k+1}
     i = 5 * step + step // 2
-    np.testing.assert_allclose(ref["q_joints"][i], wheel.q[5, 7:] + 0.5 * wheel.h * wheel.v[6, 6:], atol=1e-9)
+    np.testing.assert_allclose(ref["q_joints"][i], wheel_25hz.q[5, 7:] + 0.5 * wheel_25hz.h * wheel_25hz.v[6, 6:], atol=1e-9)
     with pytest.raises(ValueError, match="not a roloma trajectory"):
         np.savez(tmp_path / "bad.npz", x=np.zeros(3))
         Trajectory.load(tmp_path / "bad.npz")

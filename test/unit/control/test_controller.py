@@ -6,7 +6,6 @@ import math
 import numpy as np
 import pytest
 
-from roloma_planner.model.robot import load_robot
 from roloma_planner.requests import JointReferenceSample
 from roloma_sim.control.controller import (BLEND_TO_STAND, HOLDING, STAND, TRACKING, TRANSITION, ControllerConfig,
                                    JointController, ReferenceRejected, StandFeedforward, make_controller,
@@ -15,11 +14,6 @@ from roloma_sim.control.gait import Command, TeleopGait, joy_to_command
 from roloma_sim.control.modes import AUTONOMOUS, TELEOP, ModeManager
 
 pytestmark = pytest.mark.timeout(90)
-
-
-@pytest.fixture(scope="module")
-def robot():
-    return load_robot()
 
 
 @pytest.fixture(scope="module")

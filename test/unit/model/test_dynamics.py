@@ -13,54 +13,8 @@ import pytest
 from roloma_planner.nlp import codegen
 from roloma_planner.model.dynamics import SymbolicDynamics
 from roloma_planner.model.mrp import integrate_xq, pin_q_to_xq
-from roloma_planner.model.robot import load_robot
 from test.conftest import REPO_ROOT
-
-N_STATES = 25
-TOL = 1e-9
-
-
-@pytest.fixture(scope="module")
-def robot():
-    return load_robot()
-
-
-@pytest.fixture(scope="module")
-def sd(robot):
-    return SymbolicDynamics(robot)
-
-
-def _states(robot, n=N_STATES, seed=7):
-    """Random (q, x_q, v, vdot, lam): random base orientation, joints, velocities, accelerations, forces."""
-    rng = np.random.default_rng(seed)
-    out = []
-    for _ in range(n):
-        q = robot.random_configuration(rng, joint_spread=1.5)
-        v = rng.normal(size=robot.nv) * 2.0
-        a = rng.normal(size=robot.nv) * 5.0
-        lam = rng.normal(size=3 * len(robot.foot_frames)) * 100.0
-        out.append((q, pin_q_to_xq(q), v, a, lam))
-    return out
-
-
-def _close(a, b, tol=TOL):
-    """max |a − b| / max(1, |b|) (relative for large magnitudes)."""
-    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
-    err = np.abs(a - b).max() / max(1.0, np.abs(b).max())
-    assert err < tol, f"error {err:.3e} >= {tol}"
-    return err
-
-
-def _fext_local(model, data, frames, lam):
-    """World forces at frame origins -> pin.StdVec_Force in each parent joint's LOCAL frame."""
-    fext = pin.StdVec_Force()
-    for _ in range(model.njoints):
-        fext.append(pin.Force.Zero())
-    for k, name in enumerate(frames):
-        fr = model.frames[model.getFrameId(name)]
-        f_loc = data.oMi[fr.parentJoint].rotation.T @ lam[3 * k:3 * k + 3]
-        fext[fr.parentJoint] = fext[fr.parentJoint] + pin.Force(f_loc, np.cross(fr.placement.translation, f_loc))
-    return fext
+from test.unit.model.pinocchio_reference import assert_close, fext_local, random_states
 
 
 def test_inverse_dynamics_matches_rnea(robot, sd):
@@ -71,11 +25,11 @@ def test_inverse_dynamics_matches_rnea(robot, sd):
     assert ID.size1_out(0) == 24
     assert np.any(m.armature != 0.0)            # armature is part of the check
     errs = []
-    for q, x, v, a, lam in _states(robot):
+    for q, x, v, a, lam in random_states(robot):
         pin.forwardKinematics(m, d, q)
-        tau_ref = pin.rnea(m, d, q, v, a, _fext_local(m, d, robot.foot_frames, lam))
+        tau_ref = pin.rnea(m, d, q, v, a, fext_local(m, d, robot.foot_frames, lam))
         tau = np.array(ID(x, v, a, lam)).ravel()
-        errs.append(_close(tau, tau_ref))
+        errs.append(assert_close(tau, tau_ref))
         # same thing via LOCAL_WORLD_ALIGNED foot Jacobians
         pin.computeJointJacobians(m, d, q)
         pin.framesForwardKinematics(m, d, q)
@@ -83,7 +37,7 @@ def test_inverse_dynamics_matches_rnea(robot, sd):
         for k, f in enumerate(robot.foot_frames):
             J = pin.getFrameJacobian(m, d, m.getFrameId(f), pin.LOCAL_WORLD_ALIGNED)[:3]
             tau2 -= J.T @ lam[3 * k:3 * k + 3]
-        errs.append(_close(tau, tau2))
+        errs.append(assert_close(tau, tau2))
     print(f"ID max rel error {max(errs):.2e}")
 
 
@@ -93,23 +47,23 @@ def test_forward_kinematics_and_jacobians(robot, sd):
     frames = list(robot.foot_frames) + [robot.ee_frame, "base", "LF_THIGH", "j2s6s200_link_3", "imu_link",
                                         "root_joint"]
     errs = [0.0, 0.0, 0.0]
-    for q, x, *_ in _states(robot):
+    for q, x, *_ in random_states(robot):
         pin.computeJointJacobians(m, d, q)
         pin.framesForwardKinematics(m, d, q)
         for f in frames:
             fid = m.getFrameId(f)
             p, R = sd.frame_placement(f)(x)
-            errs[0] = max(errs[0], _close(np.array(p).ravel(), d.oMf[fid].translation))
-            errs[1] = max(errs[1], _close(np.array(R), d.oMf[fid].rotation))
-            _close(np.array(sd.frame_position(f)(x)).ravel(), d.oMf[fid].translation)
+            errs[0] = max(errs[0], assert_close(np.array(p).ravel(), d.oMf[fid].translation))
+            errs[1] = max(errs[1], assert_close(np.array(R), d.oMf[fid].rotation))
+            assert_close(np.array(sd.frame_position(f)(x)).ravel(), d.oMf[fid].translation)
             J_ref = pin.getFrameJacobian(m, d, fid, pin.LOCAL_WORLD_ALIGNED)
-            errs[2] = max(errs[2], _close(np.array(sd.frame_jacobian(f)(x)), J_ref))
+            errs[2] = max(errs[2], assert_close(np.array(sd.frame_jacobian(f)(x)), J_ref))
         P = np.array(sd.contact_positions(x))
         Jc = np.array(sd.contact_jacobian(x))
         for k, f in enumerate(robot.foot_frames):
             fid = m.getFrameId(f)
-            _close(P[:, k], d.oMf[fid].translation)
-            _close(Jc[3 * k:3 * k + 3], pin.getFrameJacobian(m, d, fid, pin.LOCAL_WORLD_ALIGNED)[:3])
+            assert_close(P[:, k], d.oMf[fid].translation)
+            assert_close(Jc[3 * k:3 * k + 3], pin.getFrameJacobian(m, d, fid, pin.LOCAL_WORLD_ALIGNED)[:3])
     print(f"FK pos {errs[0]:.2e} rot {errs[1]:.2e} jac {errs[2]:.2e}")
     assert sd.frame_placement(robot.ee_frame) is sd.frame_placement(robot.ee_frame)   # cached
 
@@ -117,18 +71,18 @@ def test_forward_kinematics_and_jacobians(robot, sd):
 def test_mass_matrix_bias_integrate(robot, sd):
     m = robot.model
     d = m.createData()
-    for q, x, v, a, lam in _states(robot, n=10):
+    for q, x, v, a, lam in random_states(robot, n=10):
         M_ref = pin.crba(m, d, q)
         M_ref = np.triu(M_ref) + np.triu(M_ref, 1).T
-        _close(np.array(sd.mass_matrix(x)), M_ref)
-        _close(np.array(sd.bias(x, v)).ravel(), pin.nle(m, d, q, v))
+        assert_close(np.array(sd.mass_matrix(x)), M_ref)
+        assert_close(np.array(sd.bias(x, v)).ravel(), pin.nle(m, d, q, v))
         np.testing.assert_allclose(np.array(sd.integrate(x, v, 0.02)).ravel(), integrate_xq(x, v, 0.02),
                                    atol=1e-15)
 
 
 def test_id_jacobian_matches_finite_differences(robot, sd):
     f = sd.inverse_dynamics_jacobian
-    q, x, v, a, lam = _states(robot, n=1, seed=3)[0]
+    q, x, v, a, lam = random_states(robot, n=1, seed=3)[0]
     tau, J = f(x, v, a, lam)
     J = np.array(J)
     z = np.concatenate([x, v, a, lam])
@@ -140,8 +94,8 @@ def test_id_jacobian_matches_finite_differences(robot, sd):
 
     eps = 1e-6
     Jfd = np.column_stack([(F(z + eps * e) - F(z - eps * e)) / (2 * eps) for e in np.eye(z.size)])
-    _close(J, Jfd, tol=1e-6)
-    _close(np.array(tau).ravel(), F(z), tol=1e-15)
+    assert_close(J, Jfd, tol=1e-6)
+    assert_close(np.array(tau).ravel(), F(z), tol=1e-15)
 
 
 def test_other_contact_set_and_errors(robot):
@@ -151,11 +105,11 @@ def test_other_contact_set_and_errors(robot):
     m = robot.model
     d = m.createData()
     rng = np.random.default_rng(5)
-    for q, x, v, a, _ in _states(robot, n=5):
+    for q, x, v, a, _ in random_states(robot, n=5):
         lam = rng.normal(size=9) * 50
         pin.forwardKinematics(m, d, q)
-        _close(np.array(sd2.inverse_dynamics(x, v, a, lam)).ravel(),
-               pin.rnea(m, d, q, v, a, _fext_local(m, d, frames, lam)))
+        assert_close(np.array(sd2.inverse_dynamics(x, v, a, lam)).ravel(),
+               pin.rnea(m, d, q, v, a, fext_local(m, d, frames, lam)))
     with pytest.raises(ValueError):
         SymbolicDynamics(robot, contact_frames=["NO_SUCH_FOOT"])
     with pytest.raises(ValueError):
@@ -163,7 +117,7 @@ def test_other_contact_set_and_errors(robot):
     with pytest.raises(ValueError):
         sd2.frame_placement("no_such_frame")
     # expression builders: numeric arguments fold to constants, SX inline, MX is refused
-    q, x, v, a, _ = _states(robot, n=1)[0]
+    q, x, v, a, _ = random_states(robot, n=1)[0]
     lam = rng.normal(size=9)
     ref = np.array(sd2.inverse_dynamics(x, v, a, lam)).ravel()
     np.testing.assert_allclose(np.array(ca.evalf(sd2.rnea_expr(x, v, a, lam))).ravel(), ref, rtol=1e-14, atol=1e-12)
@@ -215,14 +169,14 @@ def test_unaligned_and_prismatic_joints():
         v, a, lam = rng.normal(size=m.nv), rng.normal(size=m.nv), rng.normal(size=9) * 10
         pin.computeJointJacobians(m, d, q)
         pin.framesForwardKinematics(m, d, q)
-        _close(np.array(sd.inverse_dynamics(x, v, a, lam)).ravel(),
-               pin.rnea(m, d, q, v, a, _fext_local(m, d, frames[1:4], lam)))
+        assert_close(np.array(sd.inverse_dynamics(x, v, a, lam)).ravel(),
+               pin.rnea(m, d, q, v, a, fext_local(m, d, frames[1:4], lam)))
         for f in frames:
             fid = m.getFrameId(f)
             p, R = sd.frame_placement(f)(x)
-            _close(np.array(p).ravel(), d.oMf[fid].translation)
-            _close(np.array(R), d.oMf[fid].rotation)
-            _close(np.array(sd.frame_jacobian(f)(x)), pin.getFrameJacobian(m, d, fid, pin.LOCAL_WORLD_ALIGNED))
+            assert_close(np.array(p).ravel(), d.oMf[fid].translation)
+            assert_close(np.array(R), d.oMf[fid].rotation)
+            assert_close(np.array(sd.frame_jacobian(f)(x)), pin.getFrameJacobian(m, d, fid, pin.LOCAL_WORLD_ALIGNED))
     with pytest.raises(ValueError):
         SymbolicDynamics(m)                                    # bare model: contact frames required
 
@@ -253,9 +207,9 @@ def test_codegen_matches_and_is_cached(robot, sd, tmp_path, monkeypatch):
     assert len(libs) == 1
     mtime = libs[0].stat().st_mtime_ns
     err = 0.0
-    for q, x, v, a, lam in _states(robot, n=10):
+    for q, x, v, a, lam in random_states(robot, n=10):
         ref = np.array(sd.inverse_dynamics(x, v, a, lam)).ravel()
-        err = max(err, _close(np.array(fc(x, v, a, lam)).ravel(), ref, tol=1e-12))
+        err = max(err, assert_close(np.array(fc(x, v, a, lam)).ravel(), ref, tol=1e-12))
     print(f"codegen vs SX max rel error {err:.2e}")
     # second call: loaded from the cache, no recompilation
     fc2 = codegen.compile_function(sd.inverse_dynamics)
@@ -263,7 +217,7 @@ def test_codegen_matches_and_is_cached(robot, sd, tmp_path, monkeypatch):
     assert codegen.compile_stats["loaded"] == before["loaded"] + 1
     assert libs[0].stat().st_mtime_ns == mtime
     assert list((tmp_path / "codegen").glob("*.so")) == libs
-    x0 = _states(robot, n=1)[0]
+    x0 = random_states(robot, n=1)[0]
     np.testing.assert_array_equal(np.array(fc2(*x0[1:])), np.array(fc(*x0[1:])))
 
 

@@ -8,7 +8,6 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from roloma_planner.model.robot import load_robot
 from roloma_sim import pin_mujoco as cv
 from roloma_sim import meshes
 from roloma_sim.model import COLLISION_GROUP, VISUAL_GROUP, build_robot_spec, robot_map
@@ -16,11 +15,6 @@ from roloma_sim.scene import Scene
 
 N_STATES = 25
 TOL = 1e-9
-
-
-@pytest.fixture(scope="module")
-def robot():
-    return load_robot()
 
 
 @pytest.fixture(scope="module")

@@ -1,7 +1,6 @@
 """Process management without ROS: children die with their parent; scheduling helpers set what they say
 and give the caller its scheduling back. Each case runs in a fresh interpreter so pytest's own
 scheduling is never touched."""
-import os
 import signal
 import subprocess
 import sys
