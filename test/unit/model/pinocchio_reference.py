@@ -22,11 +22,11 @@ def random_states(robot, n=N_STATES, seed=7):
     return out
 
 
-def assert_close(a, b, tol=TOL):
+def assert_close(a, b, tol=TOL, what="error"):
     """max |a − b| / max(1, |b|) (relative for large magnitudes)."""
     a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
     err = np.abs(a - b).max() / max(1.0, np.abs(b).max())
-    assert err < tol, f"error {err:.3e} >= {tol}"
+    assert err < tol, f"{what} {err:.3e} >= {tol}"
     return err
 
 
