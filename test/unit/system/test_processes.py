@@ -1,14 +1,13 @@
 """Process management without ROS: children die with their parent; scheduling helpers set what they say
 and give the caller its scheduling back. Each case runs in a fresh interpreter so pytest's own
 scheduling is never touched."""
-import os
 import signal
 import subprocess
 import sys
 import textwrap
 import time
 
-ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+from test.conftest import REPO_ROOT as ROOT
 
 
 def _python(code: str, timeout: float = 30.0) -> str:

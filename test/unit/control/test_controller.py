@@ -7,7 +7,6 @@ import math
 import numpy as np
 import pytest
 
-from roloma_planner.model.robot import load_robot
 from roloma_sim.control.reference import JointReferenceSample
 from roloma_sim.control.controller import (BLEND_TO_STAND, HOLDING, STAND, TRACKING, TRANSITION, ControllerConfig,
                                    JointController, ReferenceRejected, StandFeedforward, make_controller,
@@ -18,11 +17,6 @@ from roloma_sim.control.settings import Gait, Joystick, load_controller_settings
 from roloma_planner.schema import load_typed
 
 pytestmark = pytest.mark.timeout(90)
-
-
-@pytest.fixture(scope="module")
-def robot():
-    return load_robot()
 
 
 @pytest.fixture(scope="module")
