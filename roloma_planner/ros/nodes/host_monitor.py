@@ -19,7 +19,6 @@ from __future__ import annotations
 import json
 import threading
 
-import rclpy
 from roloma_planner.ros.runtime import GuardedNode
 from std_msgs.msg import String
 

@@ -41,11 +41,11 @@ from roloma_msgs.msg import SolverProgress, SufProfile, WholeBodyTrajectory
 from roloma_msgs.srv import AnalyzeTrajectory, TaskRequest
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
-from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
-from visualization_msgs.msg import Marker, MarkerArray
+from trajectory_msgs.msg import JointTrajectory
+from visualization_msgs.msg import MarkerArray
 
-from roloma_msgs_py.convert import (suf_profile_to_msg, task_request_from_msg, task_result_to_msg,
-                                    time_to_msg, trajectory_to_msg)
+from roloma_msgs_py.convert import (joint_trajectory_to_msg, suf_markers_to_msg, suf_profile_to_msg,
+                                    task_request_from_msg, task_result_to_msg, trajectory_to_msg)
 from roloma_planner.ros.settings import load_system_settings
 from roloma_planner.planner import plan
 from roloma_planner.model.robot import load_robot

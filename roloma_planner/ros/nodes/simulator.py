@@ -59,7 +59,7 @@ import threading
 import time
 
 import rclpy
-from geometry_msgs.msg import PoseStamped, TransformStamped
+from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Odometry
 
 from rclpy.qos import QoSProfile, ReliabilityPolicy
@@ -70,7 +70,7 @@ from std_srvs.srv import SetBool, Trigger
 from tf2_msgs.msg import TFMessage
 
 from roloma_msgs.msg import JointReference
-from roloma_msgs_py.convert import joint_reference_from_msg, time_to_msg
+from roloma_msgs_py.convert import joint_reference_from_msg, time_to_msg, transforms_to_msg
 from roloma_planner.ros import names
 from roloma_planner.ros.qos import LATCHED, LATCHED_OUTCOMES
 from roloma_planner.ros.runtime import GuardedNode

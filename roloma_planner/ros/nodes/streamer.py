@@ -33,7 +33,7 @@ from rosgraph_msgs.msg import Clock
 from std_msgs.msg import String
 from std_srvs.srv import SetBool, Trigger
 
-from roloma_msgs_py.convert import time_to_msg, trajectory_from_msg
+from roloma_msgs_py.convert import reference_schedule_to_msgs, time_to_msg, trajectory_from_msg
 from roloma_planner.ros.settings import load_system_settings
 from roloma_sim.control.settings import load_controller_settings
 from roloma_sim.control.reference import GraspSteps, ReferenceSchedule
