@@ -15,6 +15,7 @@ setup(
         ("share/roloma", ["package.xml"]),
         ("share/roloma/config", glob("config/*.yaml")),
         ("share/roloma/config/tasks", glob("config/tasks/*.yaml")),
+        ("share/roloma/models/props", glob("models/props/*.xml")),
     ],
     install_requires=["setuptools"],
     zip_safe=False,

@@ -27,6 +27,20 @@ def config_dir() -> Path:
     return Path(sys.prefix) / "share" / "roloma" / "config"
 
 
+def models_dir() -> Path:
+    """Model files (the props' MJCF in `props/`): `$ROLOMA_MODELS_DIR`, else the checkout's `models/`,
+    else `<prefix>/share/roloma/models`."""
+    return _checkout_or_installed("models", os.environ.get("ROLOMA_MODELS_DIR"))
+
+
+def _checkout_or_installed(name: str, override: str | None) -> Path:
+    """`override` if set, else the checkout's `<name>/` if there is one, else `<prefix>/share/roloma/<name>`."""
+    if override:
+        return Path(override)
+    local = _REPO_ROOT / name
+    return local if local.is_dir() else Path(sys.prefix) / "share" / "roloma" / name
+
+
 def cache_dir() -> Path:
     """Generated meshes and compiled kernels: `$ROLOMA_CACHE_DIR`, else `$XDG_CACHE_HOME/roloma`
     (default `~/.cache/roloma`). Entries are keyed by content hashes (source files, CasADi version,

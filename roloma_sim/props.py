@@ -1,45 +1,49 @@
-"""Manipulation props with their own dynamics, their placement, and grasping by equality constraints.
+"""Manipulation props: MJCF files under `models/props/` composed into the scene, and grasping by equality constraints.
 
-Props (each added to a `roloma_sim.scene.Scene` before `compile()`):
-- `add_wheel`: a hand wheel on a hinge with damping and dry friction, on a post behind it. Wheel frame
-  as in the turn_wheel task: z = axis towards the robot, rim point p(θ) = c + r (cos θ x + sin θ y); the
-  hinge angle is θ - θ0 (θ0 = grasp angle of the task). A handle knob sits on the rim at θ0 and spins freely
-  (its own hinge); the gripper attaches to it with a *connect* (ball) constraint, so its orientation
-  need not follow the wheel.
-- `add_lever`: a lever on a hinge with a spring pushing it up against its rest stop (joint limits).
-  Pivot frame as in the pull_lever task: z = hinge axis, handle at c + L (cos φ x + sin φ y); the hinge
-  angle *is* φ (rest 60° → pulled to -20°). Grasped by a connect constraint at the handle.
-- `add_gate_ramp`: a ramp and, next to its top, a gate panel on a vertical hinge (damping, weak closing
-  spring), with a handle (connect).
-- `add_bucket_pulley`: a bucket on the ground hanging from a rope (a length-limited spatial tendon) that
-  runs over a pulley (a wrapped cylinder) to a handle lying on a platform; pulling the handle lifts the
-  bucket. Handle grasped by a weld.
-- `add_object`: a box on the ground (free body), grasped by a weld.
+Each prop kind is one file `models/props/<kind>.xml` (`roloma_planner.config.models_dir()`): its bodies, joints,
+geoms, inertias, contact exclusions, sites and tendons, drawn in the prop's own frame (the file's header says
+which). `build_prop` loads it with `mujoco.MjSpec.from_file`, sets the few elements that follow a parameter or the
+placement (the `_fit_<kind>` functions below), and attaches it into the scene at its placement
+(`roloma_sim.scene.Scene.attach_prop`); element names stay as in the file (`wheel_hinge`, `lever_grasp`, ...), a
+placement named other than its kind replaces the leading kind in each.
+- wheel / lever hang on a stand: placed at the task's target frame (position [m], rotation, world); a frame
+  `<kind>_foot` is put on the floor below the pillar.
+- gate / bucket / object stand on the ground: placed at (x, y) with the heading (yaw) of the placement's rotation.
+- Custom numerics `<kind>_<param>` in a file are its parameters with their defaults (the values the file is drawn
+  for): wheel radius / start_angle_deg, lever length / rest_angle_deg / final_angle_deg / overtravel_deg, bucket
+  rope_slack; `task_placement` passes the task parameters of those names. The numerics are not attached.
+- Frames named `*_floor` hold what stands on the ground: the MuJoCo floor lies the robot's foot radius below the
+  planner's surfaces (see roloma_sim.scene), so each is put that far down along its parent's z.
+- Friction, solref, solimp, condim and margin of every prop geom come from the sim config (`config/sim.yaml`
+  contact, friction = robot.mu), like the floor's; contact bits (visual-only geoms 0/0) come from the file.
 
-Every prop has a *target site* (`<name>_target`, the frame a task refers to and motion capture reports)
-and zero or more *grasp sites* (`<name>_grasp`). `GraspManager` owns one inactive equality constraint
-per grasp site between the robot's end-effector body and the handle body: `grasp()` activates the nearest
-one within a tolerance (anchors set so the end-effector point and the grasp point coincide), `release()`
-deactivates it. Contacts between the last arm links and graspable bodies are excluded (a gripper holds,
-it does not collide with what it holds).
+What the simulator needs is derived from the file (`PropInfo`): the target site `<name>_target` (the frame a task
+refers to and motion capture reports), the hinge `<name>_hinge` reported as the prop's angle, bodies with a free
+joint (positions reported), and a grasp point per `*_grasp` site: a weld when its body moves freely, else a ball
+(connect) constraint, so that the gripper need not follow the handle's orientation. `GraspManager` owns one
+inactive equality constraint per grasp site between the robot's end-effector body and the handle body: `grasp()`
+activates the nearest one within a tolerance (anchors set so that the end-effector point and the grasp point
+coincide), `release()` deactivates it. Contacts between the last arm links and the grasp bodies (and the moving
+bodies that carry them) are excluded: a gripper holds, it does not collide with what it holds.
 
-`default_layout()` places the props at "stations" (robot standing poses 2.5-4 m apart) so they never
-overlap; the prop of the chosen task sits at the task's default target for the robot at the origin.
+`default_layout()` places the props at "stations" (robot standing poses 2.5-4 m apart) so they never overlap; the
+prop of the chosen task sits at the task's default target for the robot at the origin.
 """
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Sequence
+from pathlib import Path
+from typing import Callable, Sequence
 
 import mujoco
 import numpy as np
 
-GRASP_TOLERANCE = 0.05     # [m] capture range of the gripper: a handle this close is grasped
+from roloma_planner.config import load_config, models_dir
+from roloma_sim.model import apply_contact_params
 
-# Contact bits: structural prop geoms behave like the environment (collide with robot, floor, props).
-_RGBA = {"metal": [0.55, 0.57, 0.6, 1.0], "red": [0.75, 0.12, 0.1, 1.0], "yellow": [0.9, 0.75, 0.1, 1.0],
-         "wood": [0.55, 0.4, 0.25, 1.0], "blue": [0.15, 0.3, 0.7, 1.0], "rope": [0.8, 0.75, 0.6, 1.0]}
+GRASP_TOLERANCE = 0.05     # [m] capture range of the gripper: a handle this close is grasped
+KINDS = ("wheel", "lever", "gate", "bucket", "object")
 
 
 def _quat(R: np.ndarray) -> np.ndarray:
@@ -51,32 +55,6 @@ def _quat(R: np.ndarray) -> np.ndarray:
 def _rot_z(a: float) -> np.ndarray:
     c, s = math.cos(a), math.sin(a)
     return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
-
-
-def _capsule_between(scene, body, a, b, radius, rgba, name="", contact=True):
-    a, b = np.asarray(a, float), np.asarray(b, float)
-    c = 0.5 * (a + b)
-    d = b - a
-    L = float(np.linalg.norm(d))
-    z = d / L
-    x = np.cross(z, [0, 0, 1.0]) if abs(z[2]) < 0.9 else np.cross(z, [1.0, 0, 0])
-    x /= np.linalg.norm(x)
-    R = np.column_stack([x, np.cross(z, x), z])
-    g = scene.env_geom(body, name=name, type="capsule", size=[radius, 0.5 * L], pos=c, quat=_quat(R), rgba=rgba)
-    if not contact:
-        g.contype = g.conaffinity = 0
-    return g
-
-
-def _exclude(scene, a: str, b: str) -> None:
-    """No contacts between bodies a and b (parts of one prop that touch by construction)."""
-    ex = scene.spec.add_exclude()
-    ex.bodyname1, ex.bodyname2 = a, b
-
-
-def _visual(g):
-    g.contype = g.conaffinity = 0
-    return g
 
 
 # ---- descriptions --------------------------------------------------------------------------------------
@@ -114,348 +92,224 @@ class PropPlacement:
     params: dict = field(default_factory=dict)
 
 
-# ---- builders -------------------------------------------------------------------------------------------
-def add_wheel(scene, name: str, position, rotation, radius: float = 0.15, start_angle_deg: float = 90.0,
-              mass: float = 2.0, damping: float = 0.15, frictionloss: float = 0.25,
-              post: bool = True) -> PropInfo:
-    """Hand wheel centred at `position` with wheel frame `rotation` (columns x, y, z; z towards the robot)."""
-    R = np.asarray(rotation, dtype=float)
-    c = np.asarray(position, dtype=float)
-    r = float(radius)
-    th0 = math.radians(start_angle_deg)
-    z = R[:, 2]
-
-    def build_stand(sc, body):
-        # axle behind the hub (away from the robot) and a pillar down to the floor
-        back = c - 0.12 * z
-        _capsule_between(sc, body, c - 0.015 * z, back, 0.02, _RGBA["metal"], name=f"{name}_axle")
-        floor_z = -sc.surface_offset
-        foot = np.array([back[0], back[1], floor_z])
-        _capsule_between(sc, body, back, foot + [0, 0, 0.03], 0.035, _RGBA["metal"], name=f"{name}_pillar")
-        sc.env_geom(body, name=f"{name}_plate", type="box", size=[0.15, 0.15, 0.015],
-                    pos=foot + [0, 0, 0.015], rgba=_RGBA["metal"])
-        s = body.add_site()
-        s.name = f"{name}_target"
-        s.pos, s.quat = list(c), list(_quat(R))
-        s.size = [0.02, 0, 0]
-
-    def build_wheel(sc, body):
-        j = body.add_joint()
-        j.name = f"{name}_hinge"
-        j.type = mujoco.mjtJoint.mjJNT_HINGE
-        j.axis = [0.0, 0.0, 1.0]
-        j.damping = [float(damping), 0.0, 0.0]
-        j.frictionloss = float(frictionloss)
-        j.armature = 0.002
-        nseg = 16
-        for k in range(nseg):
-            a0, a1 = 2 * math.pi * k / nseg, 2 * math.pi * (k + 1) / nseg
-            p0 = [r * math.cos(a0), r * math.sin(a0), 0.0]
-            p1 = [r * math.cos(a1), r * math.sin(a1), 0.0]
-            _capsule_between(sc, body, p0, p1, 0.012, _RGBA["red"], name=f"{name}_rim{k}")
-        for k in range(3):
-            a = th0 + math.pi / 3 + 2 * math.pi * k / 3
-            _capsule_between(sc, body, [0, 0, 0], [0.95 * r * math.cos(a), 0.95 * r * math.sin(a), 0], 0.008,
-                             _RGBA["red"], name=f"{name}_spoke{k}")
-        sc.env_geom(body, name=f"{name}_hub", type="cylinder", size=[0.03, 0.02], rgba=_RGBA["red"])
-        sc.set_inertia(body, mass, [0.5 * mass * r * r, 0.5 * mass * r * r, mass * r * r])
-
-    def build_handle(sc, body):
-        j = body.add_joint()
-        j.name = f"{name}_handle_spin"
-        j.type = mujoco.mjtJoint.mjJNT_HINGE
-        j.axis = [0.0, 0.0, 1.0]
-        j.damping = [0.002, 0.0, 0.0]
-        j.armature = 0.0005
-        g = sc.env_geom(body, name=f"{name}_knob", type="cylinder", size=[0.014, 0.03], pos=[0, 0, 0.03],
-                        rgba=_RGBA["yellow"])
-        _visual(g)
-        s = body.add_site()
-        s.name = f"{name}_grasp"
-        s.size = [0.012, 0, 0]
-        sc.set_inertia(body, 0.05, [2e-5, 2e-5, 5e-6], ipos=[0, 0, 0.03])
-
-    stand = scene.add_prop(f"{name}_stand", build_stand)
-    wheel = scene.add_prop(name, build_wheel, pos=c, quat=_quat(R))
-    scene.add_prop(f"{name}_handle", build_handle, pos=[r * math.cos(th0), r * math.sin(th0), 0.0], parent=wheel)
-    _exclude(scene, stand.name, name)
-    _exclude(scene, stand.name, f"{name}_handle")
-    return PropInfo(name, "wheel", f"{name}_target", joints=[f"{name}_hinge"],
-                    grasps=[GraspPoint(f"{name}_grasp", f"{name}_handle", "connect", name)],
-                    exclude_bodies=[name, f"{name}_handle"],
-                    params={"radius": r, "start_angle_deg": start_angle_deg})
+# ---- the files ------------------------------------------------------------------------------------------
+def prop_file(kind: str) -> Path:
+    """`models/props/<kind>.xml` (see `roloma_planner.config.models_dir`)."""
+    if kind not in KINDS:
+        raise ValueError(f"unknown prop kind '{kind}' (known: {sorted(KINDS)})")
+    path = models_dir() / "props" / f"{kind}.xml"
+    if not path.is_file():
+        raise FileNotFoundError(f"roloma prop model not found: {path}")
+    return path
 
 
-def add_lever(scene, name: str, position, rotation, length: float = 0.30, rest_angle_deg: float = 60.0,
-              final_angle_deg: float = -20.0, mass: float = 0.4, stiffness: float = 1.5,
-              spring_ref_deg: float = 90.0, damping: float = 0.05) -> PropInfo:
-    """Lever with its pivot at `position`, pivot frame `rotation` (z = hinge axis). Hinge angle = φ."""
-    R = np.asarray(rotation, dtype=float)
-    c = np.asarray(position, dtype=float)
-    L = float(length)
-    x, z = R[:, 0], R[:, 2]
-
-    def build_base(sc, body):
-        # pivot housing on the far side of the lever plane (-z), a pillar behind it down to the floor
-        house = c - 0.05 * z
-        sc.env_geom(body, name=f"{name}_housing", type="box", size=[0.05, 0.05, 0.03], pos=house,
-                    quat=_quat(R), rgba=_RGBA["metal"])
-        back = house - 0.0 * z + 0.12 * (-x)     # behind the pivot, away from the robot (handle side is +x)
-        _capsule_between(sc, body, house, back, 0.02, _RGBA["metal"], name=f"{name}_bracket")
-        floor_z = -sc.surface_offset
-        _capsule_between(sc, body, back, [back[0], back[1], floor_z + 0.03], 0.03, _RGBA["metal"],
-                         name=f"{name}_pillar")
-        sc.env_geom(body, name=f"{name}_plate", type="box", size=[0.12, 0.12, 0.015],
-                    pos=[back[0], back[1], floor_z + 0.015], rgba=_RGBA["metal"])
-        s = body.add_site()
-        s.name = f"{name}_target"
-        s.pos, s.quat = list(c), list(_quat(R))
-        s.size = [0.02, 0, 0]
-
-    def build_lever(sc, body):
-        j = body.add_joint()
-        j.name = f"{name}_hinge"
-        j.type = mujoco.mjtJoint.mjJNT_HINGE
-        j.axis = [0.0, 0.0, 1.0]
-        lo, hi = math.radians(min(final_angle_deg, rest_angle_deg) - 10.0), math.radians(rest_angle_deg)
-        j.limited = mujoco.mjtLimited.mjLIMITED_TRUE
-        j.range = [lo, hi]
-        j.stiffness = [float(stiffness), 0.0, 0.0]
-        j.springref = math.radians(spring_ref_deg)
-        j.damping = [float(damping), 0.0, 0.0]
-        j.armature = 0.001
-        _capsule_between(sc, body, [0, 0, 0], [L, 0, 0], 0.012, _RGBA["yellow"], name=f"{name}_arm")
-        # handle across the lever plane (along the hinge axis), visual only (the gripper holds it)
-        g = sc.env_geom(body, name=f"{name}_handle", type="capsule", size=[0.016, 0.05], pos=[L, 0, 0],
-                        rgba=_RGBA["red"])
-        _visual(g)
-        s = body.add_site()
-        s.name = f"{name}_grasp"
-        s.pos = [L, 0.0, 0.0]
-        s.size = [0.012, 0, 0]
-        I_end = mass * L * L / 3.0
-        sc.set_inertia(body, mass, [0.002, I_end, I_end], ipos=[0.5 * L, 0, 0])
-
-    scene.add_prop(f"{name}_base", build_base)
-    scene.add_prop(name, build_lever, pos=c, quat=_quat(R))
-    _exclude(scene, f"{name}_base", name)
-    return PropInfo(name, "lever", f"{name}_target", joints=[f"{name}_hinge"],
-                    grasps=[GraspPoint(f"{name}_grasp", name, "connect", name)], exclude_bodies=[name],
-                    initial_qpos={f"{name}_hinge": math.radians(rest_angle_deg)},
-                    params={"length": L, "rest_angle_deg": rest_angle_deg, "final_angle_deg": final_angle_deg})
+def _load(kind: str) -> tuple[mujoco.MjSpec, dict[str, float]]:
+    """The prop's spec, and its parameters (custom numerics `<kind>_<param>`, removed from the spec)."""
+    spec = mujoco.MjSpec.from_file(str(prop_file(kind)))
+    params = {}
+    for n in list(spec.numerics):
+        params[n.name.removeprefix(f"{kind}_")] = float(n.data[0])
+        spec.delete(n)
+    return spec, params
 
 
-def add_gate_ramp(scene, name: str, position, yaw: float = 0.0, incline_deg: float = 8.0,
-                  ramp_length: float = 1.4, ramp_width: float = 1.0, gate_width: float = 0.8,
-                  gate_height: float = 0.9) -> PropInfo:
-    """A ramp starting at `position` (its low end, world) rising along `yaw`, and a gate on a vertical
-    hinge beside its top end, closing across the path beyond the ramp. Hinge angle 0 = closed."""
-    p0 = np.asarray(position, dtype=float)
-    Rz = _rot_z(yaw)
-    fwd, left = Rz[:, 0], Rz[:, 1]
-    inc = math.radians(incline_deg)
-    centre = p0 + 0.5 * ramp_length * math.cos(inc) * fwd + [0, 0, 0.5 * ramp_length * math.sin(inc)]
-    scene.add_ramp(f"{name}_ramp", centre, inc, size=(ramp_length, ramp_width), yaw=yaw)
-    top = p0 + ramp_length * math.cos(inc) * fwd + [0, 0, ramp_length * math.sin(inc)]
-    # landing plate after the ramp (top at the ramp's top height) so the gate is reachable from the ramp
-    land = top + 0.4 * fwd
-    floor_z = -scene.surface_offset
-    h_land = float(top[2])
-    scene.env_geom(None, name=f"{name}_landing", type="box", size=[0.4, 0.5 * ramp_width, 0.5 * h_land],
-                   pos=[land[0], land[1], floor_z + 0.5 * h_land], quat=_quat(Rz), rgba=_RGBA["wood"])
-    hinge = top + 0.5 * fwd + 0.5 * ramp_width * left
-
-    def build_post(sc, body):
-        _capsule_between(sc, body, [hinge[0], hinge[1], floor_z], [hinge[0], hinge[1], top[2] + gate_height + 0.05],
-                         0.03, _RGBA["metal"], name=f"{name}_post")
-        s = body.add_site()
-        s.name = f"{name}_target"
-        s.pos = [hinge[0], hinge[1], top[2]]
-        s.quat = list(_quat(Rz))
-        s.size = [0.02, 0, 0]
-
-    def build_gate(sc, body):
-        j = body.add_joint()
-        j.name = f"{name}_hinge"
-        j.type = mujoco.mjtJoint.mjJNT_HINGE
-        j.axis = [0.0, 0.0, 1.0]
-        j.limited = mujoco.mjtLimited.mjLIMITED_TRUE
-        j.range = [math.radians(-100.0), math.radians(5.0)]   # opens away from the ramp (negative)
-        j.damping = [2.0, 0.0, 0.0]
-        j.stiffness = [2.0, 0.0, 0.0]
-        j.springref = 0.0
-        # panel along -left (across the path) in the gate body frame (= yaw frame at the hinge)
-        sc.env_geom(body, name=f"{name}_panel", type="box", size=[0.015, 0.5 * gate_width, 0.5 * gate_height],
-                    pos=[0, -0.5 * gate_width - 0.04, 0.5 * gate_height + 0.05], rgba=_RGBA["blue"])
-        g = sc.env_geom(body, name=f"{name}_knob", type="capsule", size=[0.015, 0.05],
-                        pos=[-0.05, -gate_width + 0.05, 0.6 * gate_height],
-                        quat=_quat(np.array([[0, 0, 1.0], [0, 1.0, 0], [-1.0, 0, 0]])), rgba=_RGBA["yellow"])
-        _visual(g)
-        s = body.add_site()
-        s.name = f"{name}_grasp"
-        s.pos = [-0.05, -gate_width + 0.05, 0.6 * gate_height]
-        s.size = [0.012, 0, 0]
-        m = 6.0
-        sc.set_inertia(body, m, [m * gate_width ** 2 / 3, m * gate_width ** 2 / 3 + m * gate_height ** 2 / 12,
-                                 m * gate_height ** 2 / 12], ipos=[0, -0.5 * gate_width, 0.5 * gate_height])
-
-    scene.add_prop(f"{name}_post", build_post)
-    scene.add_prop(name, build_gate, pos=[hinge[0], hinge[1], top[2]], quat=_quat(Rz))
-    _exclude(scene, f"{name}_post", name)
-    return PropInfo(name, "gate", f"{name}_target", joints=[f"{name}_hinge"],
-                    grasps=[GraspPoint(f"{name}_grasp", name, "connect", name)], exclude_bodies=[name],
-                    params={"incline_deg": incline_deg, "ramp_start": p0.tolist(), "yaw": yaw})
+def prop_parameters(kind: str) -> dict[str, float]:
+    """The parameters of a prop kind and their defaults (units in their names or in the file)."""
+    return _load(kind)[1]
 
 
-def add_bucket_pulley(scene, name: str, position, yaw: float = 0.0, bucket_mass: float = 1.1,
-                      platform_height: float = 0.35, pulley_height: float = 1.3) -> PropInfo:
-    """Handle on a platform at `position` (+x = towards the pulley, rotated by yaw), rope over a pulley
-    1 m further, down to a bucket on the ground beyond it."""
-    p = np.asarray(position, dtype=float)
-    Rz = _rot_z(yaw)
-    fwd = Rz[:, 0]
-    floor_z = -scene.surface_offset
-    plat_c = p + 0.25 * fwd
-    pulley = p + 0.9 * fwd
-    bucket = p + 1.25 * fwd
-
-    def build_frame(sc, body):
-        sc.env_geom(body, name=f"{name}_platform", type="box", size=[0.35, 0.3, 0.5 * platform_height],
-                    pos=[plat_c[0], plat_c[1], floor_z + 0.5 * platform_height], quat=_quat(Rz), rgba=_RGBA["wood"])
-        _capsule_between(sc, body, [pulley[0], pulley[1], floor_z], [pulley[0], pulley[1], pulley_height - 0.08],
-                         0.03, _RGBA["metal"], name=f"{name}_mast")
-        g = sc.env_geom(body, name=f"{name}_pulley", type="cylinder", size=[0.05, 0.02],
-                        pos=[pulley[0], pulley[1], pulley_height],
-                        quat=_quat(Rz @ np.array([[1.0, 0, 0], [0, 0, -1.0], [0, 1.0, 0]])), rgba=_RGBA["metal"])
-        _visual(g)
-        for side, off in (("in", -0.05), ("out", 0.05)):
-            s = body.add_site()
-            s.name = f"{name}_pulley_{side}"
-            s.pos = list(pulley + off * fwd + [0, 0, pulley_height - pulley[2] + 0.045])
-            s.size = [0.008, 0, 0]
-
-    def build_handle(sc, body):
-        body.add_freejoint().name = f"{name}_handle_free"
-        sc.env_geom(body, name=f"{name}_handle_bar", type="capsule", size=[0.015, 0.06],
-                    quat=_quat(np.array([[0, 0, 1.0], [1.0, 0, 0], [0, 1.0, 0]])), rgba=_RGBA["yellow"])
-        s = body.add_site()
-        s.name = f"{name}_grasp"
-        s.size = [0.012, 0, 0]
-        s2 = body.add_site()
-        s2.name = f"{name}_rope_a"
-        s2.pos = [0.02, 0, 0]
-        s2.size = [0.005, 0, 0]
-        sc.set_inertia(body, 0.2, [2e-4, 2e-4, 2e-4])
-
-    def build_bucket(sc, body):
-        body.add_freejoint().name = f"{name}_bucket_free"
-        sc.env_geom(body, name=f"{name}_bucket_bottom", type="box", size=[0.11, 0.11, 0.01], pos=[0, 0, 0.01],
-                    rgba=_RGBA["blue"])
-        for k in range(4):
-            a = k * math.pi / 2
-            # walls start above the bottom plate: only the plate touches the floor (cheap contacts)
-            sc.env_geom(body, name=f"{name}_bucket_wall{k}", type="box", size=[0.01, 0.09, 0.1],
-                        pos=[0.11 * math.cos(a), 0.11 * math.sin(a), 0.125],
-                        quat=_quat(_rot_z(a)), rgba=_RGBA["blue"])
-        s = body.add_site()
-        s.name = f"{name}_rope_b"
-        s.pos = [0, 0, 0.3]
-        s.size = [0.005, 0, 0]
-        sc.set_inertia(body, bucket_mass, [0.02, 0.02, 0.015], ipos=[0, 0, 0.1])
-
-    scene.add_prop(f"{name}_frame", build_frame)
-    hz = floor_z + platform_height + 0.015 + scene.surface_offset * 0.0
-    scene.add_prop(f"{name}_handle", build_handle, pos=[p[0], p[1], hz], quat=_quat(Rz))
-    scene.add_prop(f"{name}_bucket", build_bucket, pos=[bucket[0], bucket[1], floor_z + 0.001], quat=_quat(Rz))
-    # target site: the handle's rest pose (world-fixed, like a marker on the platform)
-    t = scene.spec.worldbody.add_site()
-    t.name = f"{name}_target"
-    t.pos, t.quat = [p[0], p[1], hz], list(_quat(Rz))
-    t.size = [0.02, 0, 0]
-    # the rope: handle -> pulley -> bucket, at most its rest length (slack allowed)
-    a = np.array([p[0], p[1], hz]) + 0.02 * fwd
-    top_in = pulley + [0, 0, pulley_height - pulley[2] + 0.045] - 0.05 * fwd
-    top_out = top_in + 0.1 * fwd
-    b = np.array([bucket[0], bucket[1], floor_z + 0.3])
-    length = np.linalg.norm(top_in - a) + 0.1 + np.linalg.norm(b - top_out)
-    ten = scene.spec.add_tendon()
-    ten.name = f"{name}_rope"
-    ten.limited = mujoco.mjtLimited.mjLIMITED_TRUE
-    ten.range = [0.0, float(length) + 0.005]
-    ten.width = 0.006
-    ten.rgba = _RGBA["rope"]
-    ten.wrap_site(f"{name}_rope_a")
-    ten.wrap_site(f"{name}_pulley_in")
-    ten.wrap_site(f"{name}_pulley_out")
-    ten.wrap_site(f"{name}_rope_b")
-    return PropInfo(name, "bucket", f"{name}_target", free_bodies=[f"{name}_handle", f"{name}_bucket"],
-                    grasps=[GraspPoint(f"{name}_grasp", f"{name}_handle", "weld", name)],
-                    exclude_bodies=[f"{name}_handle"], params={"bucket_mass": bucket_mass, "rope_length": length})
+# ---- parameters and placement: the elements that follow them ---------------------------------------------
+def _floor_frames(spec: mujoco.MjSpec, offset: float) -> None:
+    """Put each `*_floor` frame `offset` [m] (the foot radius) below its parent's origin, along its parent's z."""
+    for f in spec.frames:
+        if f.name.endswith("_floor"):
+            f.pos = [0.0, 0.0, -float(offset)]
 
 
-def add_object(scene, name: str, position, size: float = 0.05, mass: float = 0.3) -> PropInfo:
-    """A box of half size `size` resting on the ground at `position` (x, y; z ignored)."""
-    p = np.asarray(position, dtype=float)
-    floor_z = -scene.surface_offset
-
-    def build(sc, body):
-        body.add_freejoint().name = f"{name}_free"
-        sc.env_geom(body, name=f"{name}_box", type="box", size=[size] * 3, rgba=_RGBA["yellow"])
-        s = body.add_site()
-        s.name = f"{name}_grasp"
-        s.pos = [0, 0, 0]
-        s.size = [0.01, 0, 0]
-        s2 = body.add_site()
-        s2.name = f"{name}_target"
-        s2.size = [0.015, 0, 0]
-        I = mass * (2 * size) ** 2 / 6
-        sc.set_inertia(body, mass, [I, I, I])
-
-    scene.add_prop(name, build, pos=[p[0], p[1], floor_z + size + 0.001])
-    return PropInfo(name, "object", f"{name}_target", free_bodies=[name],
-                    grasps=[GraspPoint(f"{name}_grasp", name, "weld", name)], exclude_bodies=[name])
+def _stand_on_floor(spec: mujoco.MjSpec, kind: str, c: np.ndarray, R: np.ndarray, floor_z: float) -> None:
+    """Hung props (prop frame: origin c [m], rotation R, world): move frame `<kind>_foot` from where the file draws
+    it (the pillar's top) straight down to the floor at world height floor_z [m], world-aligned, and stretch
+    `<kind>_pillar` (a capsule in that frame, from the plate up) to the top again."""
+    f = spec.frame(f"{kind}_foot")
+    top = c + R @ np.asarray(f.pos, dtype=float)
+    foot = np.array([top[0], top[1], floor_z])
+    f.pos, f.quat = list(R.T @ (foot - c)), list(_quat(R.T))
+    g = spec.geom(f"{kind}_pillar")
+    g.fromto = [*list(g.fromto)[:3], 0.0, 0.0, float(top[2] - floor_z)]
 
 
-BUILDERS = {"wheel": add_wheel, "lever": add_lever, "gate": add_gate_ramp, "bucket": add_bucket_pulley,
-            "object": add_object}
+def _pos(el) -> np.ndarray:
+    """[m] an element's position in its parent's frame (body, site or geom of a spec)."""
+    return np.asarray(el.pos, dtype=float)
+
+
+def _to_floor(geom: mujoco.MjsGeom, z: float) -> None:
+    """Extend a capsule drawn up from the ground (`fromto` starting at z = 0) down to height z [m]."""
+    ft = list(geom.fromto)
+    geom.fromto = [ft[0], ft[1], float(z), *ft[3:]]
+
+
+def _fit_wheel(spec, p: dict, drawn: dict, c, R, offset: float) -> dict:
+    """Rim radius p['radius'] [m] and handle angle θ0 = p['start_angle_deg']: rim and spokes scaled from the drawn
+    radius, the spokes turned by θ0 (none under the knob), the knob on the rim at θ0, the wheel's inertia that of
+    a ring of its mass (m r²/2, m r²/2, m r² about its frame axes); the stand on the floor."""
+    r, th0 = float(p["radius"]), math.radians(p["start_angle_deg"])
+    k = r / drawn["radius"]
+    for g in spec.geoms:
+        if g.name.startswith(("wheel_rim", "wheel_spoke")):
+            g.fromto = [k * x for x in g.fromto]
+    spec.frame("wheel_spokes").alt.euler = [0.0, 0.0, float(p["start_angle_deg"])]   # degrees, as the file
+    spec.body("wheel_handle").pos = [r * math.cos(th0), r * math.sin(th0), 0.0]
+    b = spec.body("wheel")
+    b.inertia = [0.5 * b.mass * r * r, 0.5 * b.mass * r * r, b.mass * r * r]
+    _stand_on_floor(spec, "wheel", c, R, -offset)
+    return {}
+
+
+def _fit_lever(spec, p: dict, drawn: dict, c, R, offset: float) -> dict:
+    """Arm length L = p['length'] [m]: the arm, handle and grasp site at L, the inertia of a rod of the lever's mass
+    about its end (m L²/3 across the arm, the drawn value along it); joint range [min(final, rest) - overtravel,
+    rest] [deg]; the stand on the floor. Returns the hinge's start angle [rad] (the rest angle)."""
+    L = float(p["length"])
+    spec.geom("lever_arm").fromto = [0.0, 0.0, 0.0, L, 0.0, 0.0]
+    spec.geom("lever_handle").pos = [L, 0.0, 0.0]
+    spec.site("lever_grasp").pos = [L, 0.0, 0.0]
+    b = spec.body("lever")
+    b.ipos = [0.5 * L, 0.0, 0.0]
+    b.inertia = [b.inertia[0], b.mass * L * L / 3.0, b.mass * L * L / 3.0]
+    rest, final = float(p["rest_angle_deg"]), float(p["final_angle_deg"])
+    spec.joint("lever_hinge").range = [min(final, rest) - float(p["overtravel_deg"]), rest]   # degrees, as the file
+    _stand_on_floor(spec, "lever", c, R, -offset)
+    return {"initial_qpos": {"lever_hinge": math.radians(rest)}}
+
+
+def _fit_gate(spec, p: dict, drawn: dict, c, R, offset: float) -> dict:
+    """Ramp, landing and post on the floor (`offset` [m] below the planner's ground)."""
+    _floor_frames(spec, offset)
+    _to_floor(spec.geom("gate_post"), -offset)
+    incline = -float(spec.frame("gate_ramp_top").alt.euler[1])       # the file's pitch of the ramp [deg]
+    return {"incline_deg": incline, "ramp_start": list(map(float, c)), "yaw": math.atan2(R[1, 0], R[0, 0])}
+
+
+def _fit_bucket(spec, p: dict, drawn: dict, c, R, offset: float) -> dict:
+    """Platform, handle and bucket on the floor, the mast down to it; the rope as long as its path handle ->
+    pulley -> bucket with the bucket standing on the floor, plus p['rope_slack'] [m]."""
+    _floor_frames(spec, offset)
+    _to_floor(spec.geom("bucket_mast"), -offset)
+    bucket = spec.body("bucket_bucket")
+    a = [0.0, 0.0, -offset] + _pos(spec.body("bucket_handle")) + _pos(spec.site("bucket_rope_a"))
+    top_in, top_out = _pos(spec.site("bucket_pulley_in")), _pos(spec.site("bucket_pulley_out"))
+    b = [bucket.pos[0], bucket.pos[1], -offset] + _pos(spec.site("bucket_rope_b"))
+    length = float(np.linalg.norm(top_in - a) + np.linalg.norm(top_out - top_in) + np.linalg.norm(b - top_out))
+    spec.tendon("bucket_rope").range = [0.0, length + float(p["rope_slack"])]
+    return {"bucket_mass": float(bucket.mass), "rope_length": length}
+
+
+def _fit_object(spec, p: dict, drawn: dict, c, R, offset: float) -> dict:
+    """The box on the floor."""
+    _floor_frames(spec, offset)
+    return {}
+
+
+_FIT: dict[str, Callable[..., dict]] = {"wheel": _fit_wheel, "lever": _fit_lever, "gate": _fit_gate,
+                                        "bucket": _fit_bucket, "object": _fit_object}
+_HUNG = ("wheel", "lever")      # placed at the full pose; the others stand on the ground (x, y, yaw)
+
+
+def _prop_frame(pl: PropPlacement) -> tuple[np.ndarray, np.ndarray]:
+    """Where the prop's file frame goes in the world: (origin [m], rotation)."""
+    R = np.asarray(pl.rotation, dtype=float).reshape(3, 3)
+    p = np.asarray(pl.position, dtype=float)
+    if pl.kind in _HUNG:
+        return p, R
+    return np.array([p[0], p[1], 0.0]), _rot_z(math.atan2(R[1, 0], R[0, 0]))
+
+
+# ---- building -------------------------------------------------------------------------------------------
+def _describe(spec: mujoco.MjSpec, pl: PropPlacement, rename: Callable[[str], str], params: dict,
+              fitted: dict) -> PropInfo:
+    """The PropInfo of a loaded prop spec (file names, mapped by `rename`)."""
+    free = [b.name for b in spec.bodies if any(j.type == mujoco.mjtJoint.mjJNT_FREE for j in b.joints)]
+    grasps, exclude = [], []
+    for s in spec.sites:
+        if not s.name.endswith("_grasp"):
+            continue
+        body = s.parent
+        grasps.append(GraspPoint(rename(s.name), rename(body.name), "weld" if body.name in free else "connect",
+                                 pl.name))
+        chain = []
+        while body.name != "world" and body.joints:     # the handle and the moving bodies carrying it
+            chain.insert(0, body.name)
+            body = body.parent
+        exclude += [rename(b) for b in chain if rename(b) not in exclude]
+    hinge = f"{pl.kind}_hinge"
+    return PropInfo(pl.name, pl.kind, rename(f"{pl.kind}_target"),
+                    joints=[rename(hinge)] if any(j.name == hinge for j in spec.joints) else [],
+                    free_bodies=[rename(b) for b in free], grasps=grasps, exclude_bodies=exclude,
+                    initial_qpos={rename(j): a for j, a in fitted.pop("initial_qpos", {}).items()},
+                    params={**params, **fitted})
+
+
+def build_prop(scene, pl: PropPlacement) -> PropInfo:
+    """Load the file of `pl.kind`, fit it to `pl.params` and the placement, attach it to `scene` (before compile)."""
+    spec, drawn = _load(pl.kind)
+    unknown = set(pl.params) - set(drawn)
+    if unknown:
+        raise ValueError(f"prop '{pl.name}' ({pl.kind}): unknown parameters {sorted(unknown)}"
+                         f" (known: {sorted(drawn)})")
+    params = {**drawn, **{k: float(v) for k, v in pl.params.items()}}
+    c, R = _prop_frame(pl)
+    fitted = _FIT[pl.kind](spec, params, drawn, c, R, scene.surface_offset)
+    for g in spec.geoms:
+        apply_contact_params(g, scene.contact, scene.robot.mu)
+
+    def rename(n: str) -> str:
+        return pl.name + n[len(pl.kind):] if n.startswith(pl.kind) else n
+
+    info = _describe(spec, pl, rename, params, fitted)
+    scene.attach_prop(spec, c, _quat(R), rename=rename, namespace=pl.name)
+    return info
+
+
+def build_props(scene, placements: Sequence[PropPlacement]) -> list[PropInfo]:
+    """Add the props to `scene` (before compile); returns their descriptions."""
+    return [build_prop(scene, pl) for pl in placements]
 
 
 # ---- layouts ----------------------------------------------------------------------------------------------
 TASK_PROPS = {"turn_wheel": "wheel", "pull_lever": "lever"}
 
 
-def _rot_from(rot) -> np.ndarray:
-    return np.asarray(rot, dtype=float).reshape(3, 3)
-
-
 def task_placement(robot, task: str, q_start: np.ndarray | None = None, params: dict | None = None,
                    target_position=None, target_rotation=None) -> PropPlacement:
-    """The prop of `task` at the task's target: given (world position / rotation, e.g. from a trajectory's
-    meta['task_params']) or the task's default target for the robot at `q_start` (default standing)."""
-    from roloma_planner.tasks import get_task
+    """The prop of `task` at the task's target, sized by the task parameters named like the prop's.
 
-    t = get_task(task)
-    p = t.resolve_params({k: v for k, v in (params or {}).items() if k in t.defaults()})
+    Target given (world position [m] / rotation, e.g. a trajectory's meta['task_params']): parameters are `params`
+    over the task's YAML defaults, no task object involved. Else the task's default target for the robot at
+    `q_start` (default standing), computed by the task (`roloma_planner.tasks`) from its resolved parameters."""
+    kind = TASK_PROPS.get(task)
+    if kind is None:
+        raise ValueError(f"no prop for task '{task}' (known: {sorted(TASK_PROPS)})")
+    params = dict(params or {})
     if target_position is None:
+        from roloma_planner.tasks import get_task
+
+        t = get_task(task)
+        p = t.resolve_params({k: v for k, v in params.items() if k in t.defaults()})
         T = t.default_target(robot, robot.q_standing if q_start is None else np.asarray(q_start), p)
         pos, R = T.translation.copy(), T.rotation.copy()
     else:
-        pos, R = np.asarray(target_position, dtype=float), _rot_from(target_rotation)
-    if task == "turn_wheel":
-        return PropPlacement("wheel", "wheel", pos, R, {"radius": float(p["radius"]),
-                                                        "start_angle_deg": float(p["start_angle_deg"])})
-    if task == "pull_lever":
-        return PropPlacement("lever", "lever", pos, R, {"length": float(p["length"]),
-                                                        "rest_angle_deg": float(p["rest_angle_deg"]),
-                                                        "final_angle_deg": float(p["final_angle_deg"])})
-    raise ValueError(f"no prop for task '{task}' (known: {sorted(TASK_PROPS)})")
+        p = {**load_config(f"tasks/{task}"), **params}
+        pos = np.asarray(target_position, dtype=float)
+        R = np.asarray(target_rotation, dtype=float).reshape(3, 3)
+    return PropPlacement(kind, kind, pos, R, {k: float(p[k]) for k in prop_parameters(kind) if k in p})
 
 
 MIN_PROP_GAP = 0.35     # [m] horizontal distance below which two hinge props would overlap
 
 
 def default_layout(robot, task: str | None = "turn_wheel", primary: PropPlacement | None = None,
-                   props: Sequence[str] = ("wheel", "lever", "gate", "bucket", "object")) -> list[PropPlacement]:
+                   props: Sequence[str] = KINDS) -> list[PropPlacement]:
     """All props at stations around the origin. The prop of `task` (or `primary`) is in front of the
     robot standing at the origin; the other of wheel/lever at its own default target when that is clear of
     it (the defaults put them side by side), else at y = +2.5 m (its task's default target for a robot
@@ -490,25 +344,8 @@ def default_layout(robot, task: str | None = "turn_wheel", primary: PropPlacemen
         elif kind == "object":
             placements.append(PropPlacement("object", "object", [2.5, 2.5, 0.0], np.eye(3), {}))
         else:
-            raise ValueError(f"unknown prop kind '{kind}' (known: {sorted(BUILDERS)})")
+            raise ValueError(f"unknown prop kind '{kind}' (known: {sorted(KINDS)})")
     return placements
-
-
-def build_props(scene, placements: Sequence[PropPlacement]) -> list[PropInfo]:
-    """Add the props to `scene` (before compile); returns their descriptions."""
-    infos = []
-    for pl in placements:
-        if pl.kind in ("wheel", "lever"):
-            info = BUILDERS[pl.kind](scene, pl.name, pl.position, pl.rotation, **pl.params)
-        elif pl.kind in ("gate", "bucket"):
-            yaw = math.atan2(pl.rotation[1, 0], pl.rotation[0, 0])
-            info = BUILDERS[pl.kind](scene, pl.name, pl.position, yaw=yaw, **pl.params)
-        elif pl.kind == "object":
-            info = add_object(scene, pl.name, pl.position, **pl.params)
-        else:
-            raise ValueError(f"unknown prop kind '{pl.kind}'")
-        infos.append(info)
-    return infos
 
 
 def add_grasp_constraints(scene, infos: Sequence[PropInfo], arm_bodies: Sequence[str], ee_body: str) -> None:

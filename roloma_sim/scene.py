@@ -8,9 +8,10 @@ apply that offset themselves.
 Contacts: robot geoms have contype 1 / conaffinity 0 (no self-collisions); environment geoms made by
 `env_geom` have contype 1 / conaffinity 1 (they touch the robot and each other).
 
-Extending: a new prop (wheel, lever, gate, bucket) is one method that calls `add_prop(name, build, ...)`
-with a `build(scene, body)` function adding geoms (`scene.env_geom`), joints and an explicit inertia
-(`scene.set_inertia`; the compiler does not infer inertia from geoms in roloma models).
+Props: the task props are MJCF files (`models/props/`, loaded by `roloma_sim.props`) attached with
+`attach_prop`; `add_prop(name, build, ...)` adds a body filled by a `build(scene, body)` function (geoms via
+`scene.env_geom`, joints, an explicit inertia via `scene.set_inertia`: the compiler does not infer inertia
+from geoms in roloma models).
 """
 from __future__ import annotations
 
@@ -269,6 +270,72 @@ class Scene:
             build(self, body)
         self.props[name] = body
         return body
+
+    # MjsTendon attributes copied when a prop's tendon is re-created in the scene (see attach_prop)
+    _TENDON_ATTRS = ("limited", "range", "width", "rgba", "group", "material", "stiffness", "damping",
+                     "frictionloss", "armature", "margin", "springlength", "solref_limit", "solimp_limit",
+                     "solref_friction", "solimp_friction", "actfrclimited", "actfrcrange")
+
+    def attach_prop(self, prop: mujoco.MjSpec, pos: Sequence[float] = (0.0, 0.0, 0.0),
+                    quat: Sequence[float] = (1.0, 0.0, 0.0, 0.0), *, namespace: str,
+                    rename: Callable[[str], str] | None = None) -> mujoco.MjsFrame:
+        """Attach a prop's spec (its world body's contents, contact exclusions and site tendons) in a frame at
+        pos [m] / quat (wxyz) in the world; names stay as in `prop` (or are mapped by `rename`), its bodies are
+        listed in `self.props`. A prop has no assets of its own; its geoms may use the scene's materials.
+
+        `MjSpec.attach` prefixes every attached name (with no prefix MuJoCo warns that the model may not save), so
+        the prop is attached under `namespace + "/"` (unique per prop; its default classes keep it) and the names
+        and references are set back afterwards. Tendon wraps hold their sites by name and cannot be re-pointed:
+        the prop's tendons are taken out before and re-created after."""
+        rename = rename or (lambda n: n)
+        if prop.materials or prop.textures or prop.meshes:
+            raise ValueError(f"prop '{namespace}': a prop file may use the scene's assets, not define its own")
+        bodies = [rename(b.name) for b in prop.bodies if b.name != "world"]
+        taken = sorted(set(bodies) & ({b.name for b in self.spec.bodies} | set(self.props)))
+        if taken:
+            raise ValueError(f"bodies named {taken} already exist in the scene")
+        tendons = [self._take_tendon(prop, t) for t in list(prop.tendons)]
+        frame = self.spec.worldbody.add_frame()
+        frame.pos, frame.quat = [float(x) for x in pos], [float(x) for x in quat]
+        pre = f"{namespace}/"
+        self.spec.attach(prop, frame=frame, prefix=pre)
+
+        def back(n: str, to_prop: bool = True) -> str:
+            if not n.startswith(pre):
+                return n
+            return rename(n[len(pre):]) if to_prop else n[len(pre):]
+
+        for el in (*self.spec.bodies, *self.spec.joints, *self.spec.geoms, *self.spec.sites, *self.spec.frames,
+                   *self.spec.excludes):
+            if el.name.startswith(pre):
+                el.name = back(el.name)
+        for ex in self.spec.excludes:
+            ex.bodyname1, ex.bodyname2 = back(ex.bodyname1), back(ex.bodyname2)
+        for g in self.spec.geoms:
+            g.material = back(g.material, to_prop=False)      # the scene's material
+        for name, attrs, sites in tendons:
+            t = self.spec.add_tendon()
+            t.name = rename(name)
+            for k, v in attrs.items():
+                setattr(t, k, v)
+            for s in sites:
+                t.wrap_site(rename(s))
+        self.props.update({b: self.spec.body(b) for b in bodies})
+        return frame
+
+    @classmethod
+    def _take_tendon(cls, spec: mujoco.MjSpec, t: mujoco.MjsTendon) -> tuple[str, dict, list[str]]:
+        """Remove a site-path tendon from `spec`; returns (name, attributes (copies), wrap site names)."""
+        sites = []
+        for w in t.path:
+            if w.type != mujoco.mjtWrap.mjWRAP_SITE:
+                raise ValueError(f"prop tendon '{t.name}': only site paths can be attached, not {w.type}")
+            sites.append(w.target.name)
+        attrs = {k: getattr(t, k) for k in cls._TENDON_ATTRS}
+        attrs = {k: v.copy() if isinstance(v, np.ndarray) else v for k, v in attrs.items()}
+        name = t.name
+        spec.delete(t)
+        return name, attrs, sites
 
     @staticmethod
     def set_inertia(body: mujoco.MjsBody, mass: float, diaginertia: Sequence[float],
