@@ -9,16 +9,10 @@ import numpy as np
 import pytest
 
 from roloma_planner import config
-from roloma_planner.model.robot import load_robot
 from roloma_sim import props as P
 from roloma_sim.scene import Scene
 
 OBJ = mujoco.mjtObj
-
-
-@pytest.fixture(scope="module")
-def robot():
-    return load_robot()
 
 
 def _build(robot, placements):
