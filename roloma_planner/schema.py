@@ -109,6 +109,17 @@ def _names(cls) -> list[str]:
     return [f.name for f in dataclasses.fields(cls) if f.init]
 
 
+class ConfigFile:
+    """Base of the schema of one file under config/ (`FILE`, without .yaml): `Schema.load()` reads it."""
+
+    FILE = ""
+
+    @classmethod
+    def load(cls, config: str | dict | None = None):
+        """config/<FILE>.yaml, another name or path, or an already loaded dict, checked against the schema."""
+        return load_settings(cls, cls.FILE if config is None else config)
+
+
 def load_settings(cls, config: str | dict):
     """`config/<name>.yaml` (a name or a path), or an already loaded dict, as the schema `cls`."""
     from roloma_planner.config import config_dir, load_config

@@ -42,8 +42,8 @@ class Trajectory:
         self.stance = np.asarray(self.stance, dtype=bool)
         M = self.t.shape[0]
         N = M - 1
-        # the sizes come from the arrays: joints from q, feet from stance (then all must agree)
-        nj = max(self.q.shape[1] - BASE_NQ, 0) if self.q.ndim == 2 else 0
+        # the sizes come from the arrays: joints from tau, feet from stance (then all must agree)
+        nj = self.tau.shape[1] if self.tau.ndim == 2 else 0
         nf = self.stance.shape[1] if self.stance.ndim == 2 else 0
         shapes = {"q": (M, BASE_NQ + nj), "v": (M, BASE_NV + nj), "tau": (N, nj), "lam": (N, nf, 3),
                   "stance": (N, nf)}

@@ -241,6 +241,10 @@ def load_trajectory_checked(path: str | os.PathLike, robot=None):
         raise ValidationError("trajectory_path: 't' must increase strictly (an interval of zero or negative length)")
     if t.size - 1 > LIMITS["max_intervals"]:
         raise ValidationError(f"trajectory_path: {t.size - 1} intervals (at most {LIMITS['max_intervals']})")
+    if robot is not None:
+        for k, n in (("q", robot.nq), ("v", robot.nv), ("tau", robot.nj)):
+            if arrays[k].ndim != 2 or arrays[k].shape[1] != n:
+                raise ValidationError(f"trajectory_path: '{k}' has shape {arrays[k].shape}: this robot needs {n} columns")
     try:
         traj = Trajectory(t, arrays["q"], arrays["v"], arrays["tau"], arrays["lam"], arrays["stance"], meta)
         if robot is not None:

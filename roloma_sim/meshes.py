@@ -39,7 +39,6 @@ import numpy as np
 from roloma_planner.config import cache_dir
 
 CONVERTER_VERSION = 3          # bump to invalidate every cached conversion
-DEFAULT_MAX_FACES = 6000       # per source mesh, after decimation
 
 # Rotation taking assimp's Y-up output back to the file's Z-up frame: +90 deg about x.
 _Y_UP_TO_Z_UP = np.array([[1.0, 0.0, 0.0],
@@ -281,7 +280,7 @@ def _run_assimp(src: Path, out_obj: Path) -> None:
         raise MeshConversionError(f"assimp failed on {src} (exit {proc.returncode}): {' | '.join(tail)}")
 
 
-def convert_mesh(src: Path, out_dir: Path, max_faces: int = DEFAULT_MAX_FACES) -> MeshAsset:
+def convert_mesh(src: Path, out_dir: Path, max_faces: int) -> MeshAsset:
     """Convert one Collada file into `out_dir` (merged OBJ, per-material OBJ parts, manifest.json).
 
     Raises MeshConversionError on any failure.
@@ -339,7 +338,7 @@ def _cache_key(src: Path, max_faces: int) -> str:
     return f"{re.sub(r'[^A-Za-z0-9_.-]', '_', src.stem)}-{h.hexdigest()[:16]}"
 
 
-def cached_mesh(src: Path, max_faces: int = DEFAULT_MAX_FACES, root: Path | None = None) -> MeshAsset:
+def cached_mesh(src: Path, max_faces: int, root: Path | None = None) -> MeshAsset:
     """The converted mesh of `src`, converting it (atomically, into the cache) if needed."""
     src = Path(src)
     if not src.is_file():
@@ -370,12 +369,10 @@ def cached_mesh(src: Path, max_faces: int = DEFAULT_MAX_FACES, root: Path | None
 
 
 def _default_max_faces() -> int:
-    try:
-        from roloma_planner.config import load_config
+    """config/sim.yaml meshes.max_faces."""
+    from roloma_sim.settings import load_sim_settings
 
-        return int(load_config("sim").get("meshes", {}).get("max_faces", DEFAULT_MAX_FACES))
-    except FileNotFoundError:
-        return DEFAULT_MAX_FACES
+    return load_sim_settings().meshes.max_faces
 
 
 @lru_cache(maxsize=8)

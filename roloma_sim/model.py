@@ -52,12 +52,9 @@ ENV_CONTYPE, ENV_CONAFFINITY = 1, 1         # environment geoms: collide with th
 VISUAL_GROUP, COLLISION_GROUP, SITE_GROUP = 2, 3, 4
 
 
-def sim_config(config: dict | str | None = "sim") -> dict:
+def sim_config(config: dict | str = "sim") -> dict:
     """The simulator configuration: config/sim.yaml (a name, a path or a loaded dict) checked against its
-    schema (`roloma_sim.settings.SimSettings`: every key present, none unknown), as a dict; None: {}
-    (MuJoCo's own defaults)."""
-    if config is None:
-        return {}
+    schema (`roloma_sim.settings.SimSettings`: every key present, none unknown), as a dict."""
     return dataclasses.asdict(load_sim_settings(config))
 
 
@@ -253,23 +250,21 @@ def configure_compiler(spec: mujoco.MjSpec) -> None:
 
 
 def apply_contact_params(geom, contact: dict, mu: float) -> None:
-    """Set friction (sliding `mu`, torsional, rolling), solref, solimp, condim, margin on a spec geom."""
-    geom.friction = [float(mu), float(contact.get("torsional_friction", 0.005)),
-                     float(contact.get("rolling_friction", 0.0001))]
-    if "solref" in contact:
-        geom.solref = [float(x) for x in contact["solref"]]
-    if "solimp" in contact:
-        geom.solimp = [float(x) for x in contact["solimp"]]
-    geom.condim = int(contact.get("condim", 3))
-    geom.margin = float(contact.get("margin", 0.0))
+    """Set friction (sliding `mu`, torsional, rolling), solref, solimp, condim, margin on a spec geom
+    (`contact`: config/sim.yaml `contact`, every key present)."""
+    geom.friction = [float(mu), float(contact["torsional_friction"]), float(contact["rolling_friction"])]
+    geom.solref = [float(x) for x in contact["solref"]]
+    geom.solimp = [float(x) for x in contact["solimp"]]
+    geom.condim = int(contact["condim"])
+    geom.margin = float(contact["margin"])
 
 
-def build_robot_spec(robot=None, spec: mujoco.MjSpec | None = None, *, config: dict | str | None = "sim",
+def build_robot_spec(robot=None, spec: mujoco.MjSpec | None = None, *, config: dict | str = "sim",
                      visual: bool | None = None, collision: bool = True) -> mujoco.MjSpec:
     """Add the robot to `spec` (a new MjSpec if None) and return the spec.
 
     robot: `roloma_planner.model.robot.RobotDescription` (default `load_robot()`).
-    config: sim config (dict, name or None) for contact parameters and `meshes.visual`.
+    config: sim config (name, path or dict; checked against its schema) for contacts and `meshes`.
     visual: add the URDF visual meshes (default `meshes.visual` of the config, else True).
     collision: add the collision primitives (foot spheres are always added).
     The spec's compiler is set to radians and explicit inertias (`configure_compiler`).
@@ -279,9 +274,9 @@ def build_robot_spec(robot=None, spec: mujoco.MjSpec | None = None, *, config: d
 
         robot = load_robot()
     cfg = sim_config(config)
-    contact = cfg.get("contact", {})
+    contact = cfg["contact"]
     if visual is None:
-        visual = bool(cfg.get("meshes", {}).get("visual", True))
+        visual = cfg["meshes"]["visual"]
     if spec is None:
         spec = mujoco.MjSpec()
         spec.modelname = "roloma_robot"
@@ -292,7 +287,7 @@ def build_robot_spec(robot=None, spec: mujoco.MjSpec | None = None, *, config: d
     _add_frame_sites(robot, bodies)
     _add_collision_geoms(robot, bodies, contact, collision)
     if visual:
-        add_visuals(spec, robot, bodies, max_faces=cfg.get("meshes", {}).get("max_faces"))
+        add_visuals(spec, robot, bodies, max_faces=cfg["meshes"]["max_faces"])
     return spec
 
 

@@ -40,21 +40,12 @@ import mujoco
 import numpy as np
 
 from roloma_planner.config import load_config, models_dir
+from roloma_planner.model.geometry import rot_z, yaw_of
 from roloma_sim.model import apply_contact_params
+from roloma_sim.pin_mujoco import quat_wxyz_from_matrix
 
 GRASP_TOLERANCE = 0.05     # [m] capture range of the gripper: a handle this close is grasped
 KINDS = ("wheel", "lever", "gate", "bucket", "object")
-
-
-def _quat(R: np.ndarray) -> np.ndarray:
-    q = np.zeros(4)
-    mujoco.mju_mat2Quat(q, np.ascontiguousarray(R, dtype=float).ravel())
-    return q
-
-
-def _rot_z(a: float) -> np.ndarray:
-    c, s = math.cos(a), math.sin(a)
-    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
 
 
 # ---- descriptions --------------------------------------------------------------------------------------
@@ -133,7 +124,7 @@ def _stand_on_floor(spec: mujoco.MjSpec, kind: str, c: np.ndarray, R: np.ndarray
     f = spec.frame(f"{kind}_foot")
     top = c + R @ np.asarray(f.pos, dtype=float)
     foot = np.array([top[0], top[1], floor_z])
-    f.pos, f.quat = list(R.T @ (foot - c)), list(_quat(R.T))
+    f.pos, f.quat = list(R.T @ (foot - c)), list(quat_wxyz_from_matrix(R.T))
     g = spec.geom(f"{kind}_pillar")
     g.fromto = [*list(g.fromto)[:3], 0.0, 0.0, float(top[2] - floor_z)]
 
@@ -222,7 +213,7 @@ def _prop_frame(pl: PropPlacement) -> tuple[np.ndarray, np.ndarray]:
     p = np.asarray(pl.position, dtype=float)
     if pl.kind in _HUNG:
         return p, R
-    return np.array([p[0], p[1], 0.0]), _rot_z(math.atan2(R[1, 0], R[0, 0]))
+    return np.array([p[0], p[1], 0.0]), rot_z(yaw_of(R))
 
 
 # ---- building -------------------------------------------------------------------------------------------
@@ -267,7 +258,7 @@ def build_prop(scene, pl: PropPlacement) -> PropInfo:
         return pl.name + n[len(pl.kind):] if n.startswith(pl.kind) else n
 
     info = _describe(spec, pl, rename, params, fitted)
-    scene.attach_prop(spec, c, _quat(R), rename=rename, namespace=pl.name)
+    scene.attach_prop(spec, c, quat_wxyz_from_matrix(R), rename=rename, namespace=pl.name)
     return info
 
 
@@ -340,12 +331,18 @@ def default_layout(robot, task: str | None = "turn_wheel", primary: PropPlacemen
             placements.append(PropPlacement("gate", "gate", [0.6, -3.0, 0.0], np.eye(3), {}))
         elif kind == "bucket":
             # handle platform facing the robot's station at the origin, rope running away from it
-            placements.append(PropPlacement("bucket", "bucket", [-2.4, 0.0, 0.0], _rot_z(math.pi), {}))
+            placements.append(PropPlacement("bucket", "bucket", [-2.4, 0.0, 0.0], rot_z(math.pi), {}))
         elif kind == "object":
             placements.append(PropPlacement("object", "object", [2.5, 2.5, 0.0], np.eye(3), {}))
         else:
             raise ValueError(f"unknown prop kind '{kind}' (known: {sorted(KINDS)})")
     return placements
+
+
+def joint_qpos_addresses(model: mujoco.MjModel, infos: Sequence[PropInfo]) -> dict[str, int]:
+    """qpos address of every prop joint (hinges: their angle [rad]) in a compiled model."""
+    return {j: int(model.jnt_qposadr[mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, j)])
+            for info in infos for j in info.joints}
 
 
 def add_grasp_constraints(scene, infos: Sequence[PropInfo], arm_bodies: Sequence[str], ee_body: str) -> None:
@@ -426,7 +423,7 @@ class GraspManager:
             p1 = data.xpos[self.ee_body] + R1 @ a1            # EE point in world
             p2_origin_target = p1 - R2 @ a2                    # body2 origin so that its grasp point is at p1
             rel_p = R1.T @ (p2_origin_target - data.xpos[self.ee_body])
-            rel_q = _quat(R1.T @ R2)
+            rel_q = quat_wxyz_from_matrix(R1.T @ R2)
             m.eq_data[g["eq"], 0:3] = a2          # anchor in body2
             m.eq_data[g["eq"], 3:6] = rel_p       # body2 pose in body1
             m.eq_data[g["eq"], 6:10] = rel_q

@@ -17,6 +17,7 @@ if "MUJOCO_GL" not in os.environ:  # before the first `import mujoco`, which fix
 
     os.environ["MUJOCO_GL"] = "egl" if ctypes.util.find_library("EGL") else "osmesa"
 
+import dataclasses
 import importlib
 import time
 import warnings
@@ -50,10 +51,6 @@ def _gl_backend() -> str:
     return current
 
 
-def _render_cfg(scene: Scene) -> dict:
-    return dict(scene.config.get("render", {}))
-
-
 class SceneRenderer:
     """An open offscreen renderer for one compiled Scene; use as a context manager (closes the GL context).
 
@@ -67,9 +64,9 @@ class SceneRenderer:
         if scene.model is None:
             scene.compile()
         self.scene = scene
-        rc = _render_cfg(scene)
-        self.width = int(width or rc.get("width", 640))
-        self.height = int(height or rc.get("height", 480))
+        rc = scene.settings.render
+        self.width = int(width or rc.width)
+        self.height = int(height or rc.height)
         m = scene.model
         m.vis.global_.offwidth = max(m.vis.global_.offwidth, self.width)
         m.vis.global_.offheight = max(m.vis.global_.offheight, self.height)
@@ -85,13 +82,13 @@ class SceneRenderer:
                 "libgl1-mesa-dri) or OSMesa (libosmesa6) and "
                 "set MUJOCO_GL before the first `import mujoco`") from e
         self.option = mujoco.MjvOption()
-        show_collision = rc.get("show_collision", False) if show_collision is None else show_collision
-        show_sites = rc.get("show_sites", False) if show_sites is None else show_sites
+        show_collision = rc.show_collision if show_collision is None else show_collision
+        show_sites = rc.show_sites if show_sites is None else show_sites
         self.option.geomgroup[3] = 1 if show_collision else 0
         self.option.sitegroup[4] = 1 if show_sites else 0
-        self.shadows = bool(rc.get("shadows", False) if shadows is None else shadows)
-        self.reflections = bool(rc.get("reflections", False) if reflections is None else reflections)
-        self.camera_defaults = dict(rc.get("camera", {}))
+        self.shadows = bool(rc.shadows if shadows is None else shadows)
+        self.reflections = bool(rc.reflections if reflections is None else reflections)
+        self.camera_defaults = dataclasses.asdict(rc.camera)
 
     # ---- camera ------------------------------------------------------------------------------------------
     def make_camera(self, camera: dict | None = None) -> mujoco.MjvCamera:
@@ -103,12 +100,12 @@ class SceneRenderer:
             look = np.asarray(c["lookat"], dtype=float)
         else:
             base = self.data.qpos[self.scene.robot_map.qpos_adr:self.scene.robot_map.qpos_adr + 3]
-            offset = np.asarray(c.get("lookat_offset", [0.0, 0.0, 0.0]), dtype=float)
+            offset = np.asarray(c["lookat_offset"], dtype=float)
             look = np.asarray(base, dtype=float) + offset
         cam.lookat[:] = look
-        cam.distance = float(c.get("distance", 2.6))
-        cam.azimuth = float(c.get("azimuth", 135.0))
-        cam.elevation = float(c.get("elevation", -20.0))
+        cam.distance = float(c["distance"])
+        cam.azimuth = float(c["azimuth"])
+        cam.elevation = float(c["elevation"])
         return cam
 
     # ---- rendering -----------------------------------------------------------------------------------------

@@ -23,6 +23,7 @@ if "MUJOCO_GL" not in os.environ:  # before the first `import mujoco`, which fix
     os.environ["MUJOCO_GL"] = "egl" if ctypes.util.find_library("EGL") else "osmesa"
 
 import contextlib
+import dataclasses
 import ctypes
 import shutil
 from pathlib import Path
@@ -31,9 +32,11 @@ from typing import Callable, Sequence
 import mujoco
 import numpy as np
 
+from roloma_planner.model.geometry import rot_z
 from roloma_sim import pin_mujoco as convert
 from roloma_sim.model import (ENV_CONAFFINITY, ENV_CONTYPE, RobotMap, apply_contact_params, build_robot_spec,
-                    robot_map, sim_config)
+                    robot_map)
+from roloma_sim.settings import load_sim_settings
 
 _ENUMS = {
     "integrator": {"euler": mujoco.mjtIntegrator.mjINT_EULER, "rk4": mujoco.mjtIntegrator.mjINT_RK4,
@@ -75,20 +78,9 @@ def _xml_precision(digits: int):
         set_(old)
 
 
-def _rot_z(a: float) -> np.ndarray:
-    c, s = np.cos(a), np.sin(a)
-    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
-
-
 def _rot_y(a: float) -> np.ndarray:
     c, s = np.cos(a), np.sin(a)
     return np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
-
-
-def _quat(R: np.ndarray) -> np.ndarray:
-    q = np.zeros(4)
-    mujoco.mju_mat2Quat(q, np.ascontiguousarray(R, dtype=float).ravel())
-    return q
 
 
 class Scene:
@@ -100,15 +92,16 @@ class Scene:
     and site ids).
     """
 
-    def __init__(self, robot=None, config: dict | str | None = "sim", *, floor: bool = True,
+    def __init__(self, robot=None, config: dict | str = "sim", *, floor: bool = True,
                  visual: bool | None = None, collision: bool = True):
         if robot is None:
             from roloma_planner.model.robot import load_robot
 
             robot = load_robot()
         self.robot = robot
-        self.config = sim_config(config)
-        self.contact = dict(self.config.get("contact", {}))
+        self.settings = load_sim_settings(config)
+        self.config = dataclasses.asdict(self.settings)       # the same, as a dict
+        self.contact = dict(self.config["contact"])
         self.spec = mujoco.MjSpec()
         self.spec.modelname = "roloma_scene"
         self._configure_options()
@@ -123,47 +116,38 @@ class Scene:
 
     # ---- setup ------------------------------------------------------------------------------------------
     def _configure_options(self) -> None:
-        ph = self.config.get("physics", {})
+        ph = self.settings.physics
         o = self.spec.option
-        o.timestep = float(ph.get("timestep", 0.001))
-        if "integrator" in ph:
-            o.integrator = _enum("integrator", ph["integrator"])
-        if "solver" in ph:
-            o.solver = _enum("solver", ph["solver"])
-        if "cone" in ph:
-            o.cone = _enum("cone", ph["cone"])
-        for key in ("iterations", "ls_iterations", "noslip_iterations"):
-            if key in ph:
-                setattr(o, key, int(ph[key]))
-        for key in ("tolerance", "impratio", "noslip_tolerance"):
-            if key in ph:
-                setattr(o, key, float(ph[key]))
-        if "gravity" in ph:
-            o.gravity = [float(x) for x in ph["gravity"]]
+        o.timestep = ph.timestep
+        o.integrator = _enum("integrator", ph.integrator)
+        o.solver = _enum("solver", ph.solver)
+        o.cone = _enum("cone", ph.cone)
+        for key in ("iterations", "ls_iterations", "noslip_iterations", "tolerance", "impratio", "noslip_tolerance"):
+            setattr(o, key, getattr(ph, key))
+        o.gravity = list(ph.gravity)
 
     def _configure_visual(self) -> None:
-        rc = self.config.get("render", {})
-        fl = self.config.get("floor", {})
+        rc, fl = self.settings.render, self.settings.floor
         v = self.spec.visual
-        v.global_.offwidth = max(int(rc.get("width", 640)), 1280)
-        v.global_.offheight = max(int(rc.get("height", 480)), 960)
-        v.global_.fovy = float(rc.get("fovy", 45.0))
-        v.quality.shadowsize = int(rc.get("shadow_size", 2048))
-        v.map.shadowclip = float(rc.get("shadow_clip", 2.0))   # < 2 shows shadow acne on the floor
+        v.global_.offwidth = max(rc.width, 1280)
+        v.global_.offheight = max(rc.height, 960)
+        v.global_.fovy = rc.fovy
+        v.quality.shadowsize = rc.shadow_size
+        v.map.shadowclip = rc.shadow_clip   # < 2 shows shadow acne on the floor
         v.headlight.ambient = [0.3, 0.3, 0.3]
         v.headlight.diffuse = [0.5, 0.5, 0.5]
         v.headlight.specular = [0.1, 0.1, 0.1]
         v.map.znear = 0.01
         v.map.zfar = 60.0
         s = self.spec
-        if rc.get("skybox", True):
+        if rc.skybox:
             t = s.add_texture()
             t.name = "skybox"
             t.type = mujoco.mjtTexture.mjTEXTURE_SKYBOX
             t.builtin = mujoco.mjtBuiltin.mjBUILTIN_GRADIENT
             t.rgb1, t.rgb2 = [0.55, 0.7, 0.9], [0.1, 0.12, 0.18]
             t.width, t.height = 256, 1536
-        chk = fl.get("checker", [0.35, 0.4, 0.45, 0.55, 0.6, 0.65])
+        chk = fl.checker
         t = s.add_texture()
         t.name = "floor_checker"
         t.type = mujoco.mjtTexture.mjTEXTURE_2D
@@ -178,8 +162,8 @@ class Scene:
         tex[int(mujoco.mjtTextureRole.mjTEXROLE_RGB)] = "floor_checker"
         m.textures = tex
         m.texuniform = True
-        m.texrepeat = [float(fl.get("texrepeat", 8))] * 2
-        m.reflectance = float(fl.get("reflectance", 0.0))
+        m.texrepeat = [fl.texrepeat] * 2
+        m.reflectance = fl.reflectance
         m = s.add_material()
         m.name = "ramp_material"
         m.rgba = [0.62, 0.55, 0.45, 1.0]
@@ -236,7 +220,7 @@ class Scene:
 
     def add_floor(self, height: float = 0.0, friction: float | None = None, name: str = "floor") -> mujoco.MjsGeom:
         """Ground plane for the planner surface z = `height` [m] (geometry at height - foot_radius)."""
-        size = self.config.get("floor", {}).get("size", [20.0, 20.0])
+        size = self.settings.floor.size
         return self.env_geom(name=name, type="plane", size=[float(size[0]), float(size[1]), 0.05],
                              pos=[0.0, 0.0, height - self.surface_offset], material="floor_material",
                              friction=friction)
@@ -247,12 +231,12 @@ class Scene:
         """An inclined plate (box). The *planner* surface is the rectangle of `size` = (length, width) [m]
         centred at `pos` (world, m), rising by `incline` [rad] along its length, whose direction is
         `yaw` [rad] about world z. The box is offset by foot_radius along the surface normal."""
-        R = _rot_z(yaw) @ _rot_y(-incline)
+        R = rot_z(yaw) @ _rot_y(-incline)
         n = R[:, 2]
         t = float(thickness)
         centre = np.asarray(pos, dtype=float) - (self.surface_offset + 0.5 * t) * n
         return self.env_geom(name=name, type="box", size=[0.5 * size[0], 0.5 * size[1], 0.5 * t],
-                             pos=centre, quat=_quat(R), material=None if rgba else "ramp_material",
+                             pos=centre, quat=convert.quat_wxyz_from_matrix(R), material=None if rgba else "ramp_material",
                              rgba=rgba, friction=friction)
 
     def add_prop(self, name: str, build: Callable[["Scene", mujoco.MjsBody], object] | None = None, *,

@@ -6,7 +6,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from roloma_planner.schema import load_settings
+from roloma_planner.schema import ConfigFile
 
 
 @dataclass(frozen=True)
@@ -78,8 +78,10 @@ class Render:
 
 
 @dataclass(frozen=True)
-class SimSettings:
+class SimSettings(ConfigFile):
     """config/sim.yaml."""
+
+    FILE = "sim"
 
     physics: Physics
     contact: Contact
@@ -88,6 +90,4 @@ class SimSettings:
     render: Render
 
 
-def load_sim_settings(config: str | dict = "sim") -> SimSettings:
-    """config/sim.yaml (a name, a path or a loaded dict), checked against the schema."""
-    return load_settings(SimSettings, config)
+load_sim_settings = SimSettings.load

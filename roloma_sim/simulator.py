@@ -71,6 +71,11 @@ class MocapPose:
     base_quaternion: np.ndarray
 
 
+def _from_loop(name: str, doc: str) -> property:
+    """A read-only attribute of the simulator that is its control loop's `name`."""
+    return property(lambda self: getattr(self.loop, name), doc=doc)
+
+
 class Simulator:
     """The simulated robot: MuJoCo hardware (robot, props, grasps, pushes, motion capture) running the
     robot's `ControlLoop` (controller + mode switcher + teleop gait) every control period.
@@ -102,7 +107,7 @@ class Simulator:
         self.log: list[tuple[float, str]] = []                         # human-readable events
         self.log_sink: Callable[[str, str], None] | None = None        # (level, message), e.g. a ROS logger
         self.ctrl_config = _controller_config(robot, controller_config, control_rate_hz)
-        initial_mode = mode or self.ctrl_config.modes.initial
+        initial_mode = mode or self.ctrl_config.settings.modes.initial
         if q0 is None:
             q0 = robot.q_standing.copy()
             if initial_mode == TELEOP:
@@ -163,10 +168,8 @@ class Simulator:
 
     def _index_props(self) -> None:
         """qpos addresses of the prop joints (set to their initial angles), target sites, free bodies."""
-        self.prop_joint_qpos_adr: dict[str, int] = {}
+        self.prop_joint_qpos_adr = props_mod.joint_qpos_addresses(self.model, self.prop_infos)
         for info in self.prop_infos:
-            for j in info.joints:
-                self.prop_joint_qpos_adr[j] = int(self.model.jnt_qposadr[self._id(mujoco.mjtObj.mjOBJ_JOINT, j)])
             for j, val in info.initial_qpos.items():
                 # (not model.qpos0: MuJoCo measures hinge rotations from qpos0)
                 self.data.qpos[self.model.jnt_qposadr[self._id(mujoco.mjtObj.mjOBJ_JOINT, j)]] = val
@@ -175,40 +178,15 @@ class Simulator:
         self._free_bodies = {b: self._id(mujoco.mjtObj.mjOBJ_BODY, b)
                              for info in self.prop_infos for b in info.free_bodies}
 
-    # ---- the control loop's state (the robot side) -----------------------------------------------------
-    @property
-    def controller(self):
-        return self.loop.controller
-
-    @property
-    def modes(self):
-        return self.loop.modes
-
-    @property
-    def gait(self):
-        return self.loop.gait
-
-    @property
-    def counters(self) -> dict:
-        return self.loop.counters
-
-    @property
-    def fell(self) -> bool:
-        return self.loop.fell
-
-    @property
-    def ticks(self) -> int:
-        return self.loop.ticks
-
-    @property
-    def q_measured(self) -> np.ndarray:
-        """(25) the configuration the controller read at its last tick (Pinocchio convention)."""
-        return self.loop.q
-
-    @property
-    def v_measured(self) -> np.ndarray:
-        """(24) the velocity the controller read at its last tick (Pinocchio convention)."""
-        return self.loop.v
+    # ---- the control loop's state (the robot side), read through the loop ------------------------------
+    controller = _from_loop("controller", "the JointController")
+    modes = _from_loop("modes", "the ModeManager")
+    gait = _from_loop("gait", "the TeleopGait")
+    counters = _from_loop("counters", "reference and joystick counters")
+    fell = _from_loop("fell", "True once the robot has fallen")
+    ticks = _from_loop("ticks", "control ticks so far")
+    q_measured = _from_loop("q", "(25) the configuration the controller read at its last tick (Pinocchio convention)")
+    v_measured = _from_loop("v", "(24) the velocity the controller read at its last tick (Pinocchio convention)")
 
     # ---- logging ------------------------------------------------------------------------------------------
     def _log(self, msg: str, level: str = "info") -> None:

@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from roloma_planner.schema import load_settings
+from roloma_planner.schema import ConfigFile
 
 
 def _cmeel_share(package: str) -> Path:
@@ -187,8 +187,10 @@ class ContactSettings:
 
 
 @dataclass(frozen=True)
-class RobotSettings:
+class RobotSettings(ConfigFile):
     """config/robot.yaml."""
+
+    FILE = "robot"
 
     urdf: UrdfSource
     legs: dict[str, LegSettings]   # in the order used for feet, forces and stance arrays
@@ -240,7 +242,7 @@ def _resolve(model: pin.Model, st: RobotSettings, cfg: dict) -> RobotDescription
 @lru_cache(maxsize=4)
 def load_robot(config: str = "robot") -> RobotDescription:
     """Build the robot description from `config/<config>.yaml` (cached; treat as read-only)."""
-    st = load_settings(RobotSettings, config)
+    st = RobotSettings.load(config)
     cfg = dataclasses.asdict(st)          # (also kept on the description as `config`)
     share = _cmeel_share(st.urdf.package)
     urdf = share / st.urdf.path

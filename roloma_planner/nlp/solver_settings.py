@@ -7,7 +7,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
-from roloma_planner.schema import load_settings
+from roloma_planner.schema import ConfigFile
 
 
 @dataclass(frozen=True)
@@ -42,13 +42,13 @@ class Nlp3:
 
 
 @dataclass(frozen=True)
-class SolverSettings:
+class SolverSettings(ConfigFile):
     """config/solver.yaml."""
+
+    FILE = "solver"
 
     nlp1: Nlp1
     nlp3: Nlp3
 
 
-def load_solver_settings(config: str | dict = "solver") -> SolverSettings:
-    """config/solver.yaml (a name, a path or a loaded dict), checked against the schema."""
-    return load_settings(SolverSettings, config)
+load_solver_settings = SolverSettings.load

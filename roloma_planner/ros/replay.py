@@ -136,21 +136,26 @@ def render(log: Path, out: Path, fps: float = 30.0, task: str | None = "turn_whe
     (autonomous) motions ±1 s, the whole log if it has none (or with motions_only=False)."""
     import mujoco
 
+    from roloma_planner.model.robot import load_robot
+    from roloma_sim import props
     from roloma_sim.render import SceneRenderer, write_mp4
-    from roloma_sim.simulator import Simulator
+    from roloma_sim.scene import Scene
 
     windows = motion_windows(log) if motions_only else None
     ts, qs, pa = _robot_states(log, fps, windows or None)
-    sim = Simulator(task=task, visual=True)
-    adr = sim.prop_joint_qpos_adr
+    robot = load_robot()
+    scene = Scene(robot, visual=True)          # the robot and the task's props: no simulator needed
+    infos = props.build_props(scene, props.default_layout(robot, task) if task is not None else [])
+    scene.compile()
+    adr = props.joint_qpos_addresses(scene.model, infos)
     frames = []
-    with SceneRenderer(sim.scene, 640, 480) as r:
+    with SceneRenderer(scene, 640, 480) as r:
         for q, angles in zip(qs, pa):
-            sim.scene.set_state(r.data, q, None, model=sim.scene.model, forward=False)
+            scene.set_state(r.data, q, None, model=scene.model, forward=False)
             for name, val in angles.items():
                 if name in adr:
                     r.data.qpos[adr[name]] = val
-            mujoco.mj_kinematics(sim.scene.model, r.data)
+            mujoco.mj_kinematics(scene.model, r.data)
             frames.append(r.render_data(r.data))
     write_mp4(frames, out, fps)
     print(f"[replay] rendered {len(frames)} frames to {out}")

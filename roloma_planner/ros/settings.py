@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from roloma_planner.schema import load_settings
+from roloma_planner.schema import ConfigFile
 
 
 @dataclass(frozen=True)
@@ -95,8 +95,10 @@ class Planner:
 
 
 @dataclass(frozen=True)
-class SystemSettings:
+class SystemSettings(ConfigFile):
     """config/system.yaml."""
+
+    FILE = "system"
 
     domain_id: int
     topics: Topics
@@ -106,6 +108,4 @@ class SystemSettings:
     planner: Planner
 
 
-def load_system_settings(config: str | dict = "system") -> SystemSettings:
-    """config/system.yaml (a name, a path or a loaded dict), checked against the schema."""
-    return load_settings(SystemSettings, config)
+load_system_settings = SystemSettings.load

@@ -77,22 +77,6 @@ class ControllerConfig:
             return getattr(refs.references, name)
         raise AttributeError(name)
 
-    @property
-    def safe_stand_arm(self) -> str:
-        return self.settings.safe_stand.arm
-
-    @property
-    def modes(self):
-        return self.settings.modes
-
-    @property
-    def joystick(self):
-        return self.settings.joystick
-
-    @property
-    def gait(self):
-        return self.settings.gait
-
     @classmethod
     def from_yaml(cls, robot, config: dict | str | ControllerSettings = "controller") -> "ControllerConfig":
         """From config/controller.yaml (a name, a path, a loaded dict or settings) for `robot`."""
@@ -363,7 +347,7 @@ class JointController:
 
     def _stand_target(self) -> np.ndarray:
         q = self.stand_q.copy()
-        mode = self.config.safe_stand_arm
+        mode = self.config.settings.safe_stand.arm
         if mode == "hold":
             q[self.arm] = self.applied.q[self.arm]
         elif mode == "parked":

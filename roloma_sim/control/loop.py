@@ -50,18 +50,18 @@ class ControlLoop:
                  log: Callable[[str, str], None] | None = None):
         self.robot = robot
         self.config = config
-        modes_cfg = config.modes
+        modes_cfg = config.settings.modes
         self.modes = ModeManager.from_config(modes_cfg)
         if mode is not None:
             self.modes = ModeManager(initial=mode, complete_after=self.modes.complete_after,
                                      auto_start_on_reference=self.modes.auto_start_on_reference)
         self.fall_tilt = math.radians(modes_cfg.fall_tilt_deg)
         self.fall_height = modes_cfg.fall_base_height_m
-        self.joystick = config.joystick
+        self.joystick = config.settings.joystick
         self.controller = JointController(config, robot.q_standing[7:].copy(), robot.arm_joint_indices,
                                           StandFeedforward(robot), parked_q=robot.q_arm_parked)
         self.controller.reset(np.asarray(q0, dtype=float)[7:])
-        self.gait = TeleopGait(robot, config.gait, config.transition_speed)
+        self.gait = TeleopGait(robot, config.settings.gait, config.transition_speed)
         self._read_state = read_state
         self._log = log or (lambda msg, level="info": None)
         self.transition_hooks: list[Callable[[Transition], None]] = []   # before the loop reacts

@@ -7,7 +7,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from roloma_planner.schema import load_settings
+from roloma_planner.schema import ConfigFile
 
 SAFE_STAND_ARM = ("hold", "parked", "standing")
 
@@ -104,8 +104,10 @@ class Gait:
 
 
 @dataclass(frozen=True)
-class ControllerSettings:
+class ControllerSettings(ConfigFile):
     """config/controller.yaml."""
+
+    FILE = "controller"
 
     rate_hz: float             # [Hz] the control loop's rate, and the reference stream's
     gains: dict[str, GainGroup]
@@ -120,6 +122,4 @@ class ControllerSettings:
         return "" if self.rate_hz > 0 else f"rate_hz must be > 0, got {self.rate_hz}"
 
 
-def load_controller_settings(config: str | dict = "controller") -> ControllerSettings:
-    """config/controller.yaml (a name, a path or a loaded dict), checked against the schema."""
-    return load_settings(ControllerSettings, config)
+load_controller_settings = ControllerSettings.load

@@ -263,3 +263,17 @@ def test_replay_analyze_report_from_the_recording(system, tmp_path):
     assert report["sim_real_time_factor"]["overall"] > 0
     # the reference in force against the measured joints, matched in sim time: computed and sane
     assert 0.0 < report["tracking_error_max_rad"] < 1.0, report["tracking_error_max_rad"]
+
+
+def test_replay_renders_the_recorded_motion(system, tmp_path):
+    """`roloma replay LOG --render`: the executed motions drawn from the recording alone (robot and the
+    wheel at its recorded angle, no simulator): a video whose frames change as the robot moves."""
+    import imageio.v2 as iio2
+
+    from roloma_planner.ros.replay import render
+
+    bag, _, _ = system
+    out = render(bag, tmp_path / "motion.mp4", fps=2.0)
+    frames = [np.asarray(f, dtype=float) for f in iio2.mimread(out, memtest=False)]
+    assert len(frames) >= 10
+    assert np.abs(frames[-1] - frames[0]).mean() > 1.0        # the robot moved in the picture

@@ -199,3 +199,16 @@ def test_the_core_imports_no_system_tool_nor_the_simulator():
             if _within(target, CORE_MUST_NOT_IMPORT):
                 found.append(f"{module}:{node.lineno} imports {target}")
     assert not found, "the core imports what it must not:\n  " + "\n  ".join(found)
+
+
+def test_no_undefined_or_unused_names():
+    """pyflakes over the product and the tests: an undefined name (e.g. a helper moved without its
+    import) or an unused import fails here, before any process trips over it."""
+    import io
+
+    from pyflakes import api, reporter
+
+    out, err = io.StringIO(), io.StringIO()
+    n = sum(api.checkRecursive([str(REPO_ROOT / p)], reporter.Reporter(out, err))
+            for p in ("roloma_planner", "roloma_sim", "roloma_msgs_py", "bench", "test"))
+    assert n == 0, out.getvalue() + err.getvalue()
