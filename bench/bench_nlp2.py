@@ -9,7 +9,9 @@ configuration (`--replan` plans again). Then it times
 - `nlp2_conic`: `robustness.suf_profile` (one SOCP per mesh point, Clarabel, chunks of 8 points;
   time = Jacobians + problem build + solve, mean/median over --repeat runs after one warm-up);
 - `nlp2_ipopt`: `robustness.suf_profile_nlp`, the paper's formulation as one NLP (CasADi + IPOPT, exact
-  Hessian; time = build + solve).
+  Hessian; time = build + solve);
+- `exact_suf`: `exact_suf.exact_suf_profile`, the exact SUF (no linear-response bound: support LPs with
+  HiGHS and a convex hull per mesh point; time = Jacobians + build + LPs), beside the paper's value.
 Paper (Knitro, L-BFGS, Apple M1, single thread): NLP 2 took 12.40 s at 50 Hz and 23.7 s at 100 Hz, with
 14,800 variables, 7,200 nonlinear equalities, 22,400 nonlinear inequalities and 237,600 Jacobian
 non-zeros at 100 Hz (Table 2).
@@ -83,6 +85,25 @@ def _time(fun, repeat: int, warmup: bool = True):
     return times, cpu, last
 
 
+def _exact_row(robot, traj, rate: float, paper, repeat: int) -> dict:
+    """Time `exact_suf_profile` on `traj` beside the paper's conic SUF `paper` (its result)."""
+    import numpy as np
+
+    from roloma_planner.nlp.exact_suf import exact_suf_profile
+
+    times, cpu, ex = _time(lambda: exact_suf_profile(robot, traj), repeat)
+    ratio = paper.suf / np.maximum(ex.suf, 1e-9)
+    conic = paper.solve_s
+    return {"problem": "exact_suf", "rate_hz": rate, "n_points": int(ex.suf.size), "n_vars": "-",
+            "n_constraints": "-", "jac_nnz": "-", "mean_s": statistics.mean(times),
+            "median_s": statistics.median(times), "min_s": min(times), "cpu_median_s": statistics.median(cpu),
+            "runs": len(times), "lps_per_point": float(ex.lps.mean()), "suf_mean": ex.suf_mean,
+            "suf_min": ex.suf_min, "paper_suf_mean": paper.suf_mean, "ratio_min": float(ratio.min()),
+            "ratio_mean": float(ratio.mean()), "jacobians_s": ex.timings["jacobians_s"],
+            "build_s": ex.timings["build_s"], "solver_s": ex.timings["solve_s"], "conic_mean_s": conic,
+            "paper_s": None, "paper_iterations": None, "speedup": None, "speedup_cpu": None}
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="python -m bench.bench_nlp2", description=__doc__.splitlines()[0])
     ap.add_argument("--json", action="store_true", help="one JSON object per line")
@@ -129,6 +150,9 @@ def main(argv=None) -> int:
         rows.append(row)
         if args.json:
             print(json.dumps(row), flush=True)
+        rows.append(_exact_row(robot, traj, rate, res, max(1, args.repeat)))
+        if args.json:
+            print(json.dumps(rows[-1]), flush=True)
         if not args.no_nlp:
             ntimes, ncpu, nres = _time(lambda: suf_profile_nlp(robot, traj), max(1, args.nlp_repeat),
                                        warmup=False)
@@ -158,7 +182,12 @@ def main(argv=None) -> int:
     print(f"{'rate':>5} {'problem':<11} {'points':>6} {'vars':>7} {'constr':>7} {'nnz':>8} {'mean s':>7} "
           f"{'median s':>8} {'cpu s':>6} {'iters':>10} | {'paper s':>7} {'(iters)':>7} {'speed-up':>9} {'(cpu)':>7}")
     for r in rows:
-        it = (f"{r['iterations_per_problem']:.1f}/SOCP" if r["problem"] == "nlp2_conic" else f"{r['iterations']}")
+        if r["problem"] == "nlp2_conic":
+            it = f"{r['iterations_per_problem']:.1f}/SOCP"
+        elif r["problem"] == "exact_suf":
+            it = f"{r['lps_per_point']:.1f} LP/pt"
+        else:
+            it = f"{r['iterations']}"
         print(f"{r['rate_hz']:>5g} {r['problem']:<11} {r['n_points']:>6} {r['n_vars']:>7} {r['n_constraints']:>7} "
               f"{r['jac_nnz']:>8} {r['mean_s']:>7.3f} {r['median_s']:>8.3f} {r['cpu_median_s']:>6.3f} {it:>10} | "
               f"{fmt(r['paper_s'], '7.2f')} {fmt(r['paper_iterations'], '>7')} "
@@ -170,7 +199,12 @@ def main(argv=None) -> int:
     print(f"Paper Table 2 (100 Hz, 401 knots): {p['n_vars']:,} variables, {p['n_eq']:,} nonlinear equalities, "
           f"{p['n_ineq']:,} nonlinear inequalities, {p['jac_nnz']:,} Jacobian non-zeros.")
     for r in rows:
-        if r["problem"] == "nlp2_ipopt":
+        if r["problem"] == "exact_suf":
+            print(f"Exact SUF at {r['rate_hz']:g} Hz: mean {r['suf_mean']:.2f} N (the paper's {r['paper_suf_mean']:.2f} N, "
+                  f"ratio min {r['ratio_min']:.3f}, mean {r['ratio_mean']:.3f}); {r['lps_per_point']:.1f} LPs per mesh "
+                  f"point; time split: Jacobians {r['jacobians_s']:.3f} s, build {r['build_s']:.3f} s, "
+                  f"LPs + hulls {r['solver_s']:.3f} s; {r['mean_s'] / r['conic_mean_s']:.1f}x the conic SUF's time.")
+        elif r["problem"] == "nlp2_ipopt":
             print(f"Ours, IPOPT NLP at {r['rate_hz']:g} Hz: {r['n_vars']:,} variables, {r['n_eq']:,} equalities "
                   f"(linear: the trajectory is given), {r['n_ineq']:,} inequalities ({r['n_ineq_nonlinear']:,} "
                   f"squared cones, the rest torque bounds linear in ρ), {r['jac_nnz']:,} Jacobian non-zeros; "

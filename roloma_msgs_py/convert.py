@@ -88,6 +88,8 @@ def task_result_to_msg(r: TaskResult, m: TaskRequestSrv.Response | None = None) 
     m.iterations = int(r.iterations)
     m.suf_min = float(r.suf_min)
     m.suf_mean = float(r.suf_mean)
+    m.suf_exact_min = float(r.suf_exact_min)
+    m.suf_exact_mean = float(r.suf_exact_mean)
     m.duration = float(r.duration)
     return m
 
@@ -95,7 +97,8 @@ def task_result_to_msg(r: TaskResult, m: TaskRequestSrv.Response | None = None) 
 def task_result_from_msg(m: TaskRequestSrv.Response) -> TaskResult:
     return TaskResult(success=m.success, reason=m.reason, trajectory_id=m.trajectory_id,
                       solve_time_s=m.solve_time_s, iterations=m.iterations,
-                      suf_min=m.suf_min, suf_mean=m.suf_mean, duration=m.duration)
+                      suf_min=m.suf_min, suf_mean=m.suf_mean, duration=m.duration,
+                      suf_exact_min=m.suf_exact_min, suf_exact_mean=m.suf_exact_mean)
 
 
 def suf_profile_to_msg(p: SufProfile, stamp: float = 0.0) -> SufProfileMsg:
@@ -108,12 +111,15 @@ def suf_profile_to_msg(p: SufProfile, stamp: float = 0.0) -> SufProfileMsg:
     m.binding = list(p.binding)
     m.suf_min = p.suf_min
     m.suf_mean = p.suf_mean
+    m.suf_exact = [float(x) for x in p.suf_exact]
+    m.suf_exact_min = p.suf_exact_min
+    m.suf_exact_mean = p.suf_exact_mean
     return m
 
 
 def suf_profile_from_msg(m: SufProfileMsg) -> SufProfile:
     return SufProfile(time=np.array(m.time), suf=np.array(m.suf), frame=m.frame,
-                      binding=list(m.binding), trajectory_id=m.trajectory_id)
+                      binding=list(m.binding), trajectory_id=m.trajectory_id, suf_exact=np.array(m.suf_exact))
 
 
 def joint_reference_to_msg(s: JointReferenceSample, frame_id: str = "") -> JointReference:

@@ -79,24 +79,37 @@ class TaskResult:
     trajectory_id: str = ""
     solve_time_s: float = 0.0
     iterations: int = 0
-    suf_min: float = math.nan           # [N]
+    suf_min: float = math.nan           # [N] the paper's SUF (a lower bound)
     suf_mean: float = math.nan          # [N]
     duration: float = 0.0               # [s]
+    suf_exact_min: float = math.nan     # [N] the exact SUF
+    suf_exact_mean: float = math.nan    # [N]
 
 
 @dataclass
 class SufProfile:
-    """Smallest unrejectable force per mesh point of a trajectory."""
+    """Smallest unrejectable force per mesh point of a trajectory: the paper's (one linear response, a lower
+    bound) and, if computed, the exact one (the largest ball of forces the robot resists)."""
 
     time: np.ndarray                    # [s] (M,)
     suf: np.ndarray                     # [N] (M,)
     frame: str = ""
     binding: list[str] = field(default_factory=list)
     trajectory_id: str = ""
+    suf_exact: np.ndarray = field(default_factory=lambda: np.zeros(0))   # [N] (M,) or empty
 
     def __post_init__(self) -> None:
         self.time = np.asarray(self.time, dtype=float)
         self.suf = np.asarray(self.suf, dtype=float)
+        self.suf_exact = np.asarray(self.suf_exact, dtype=float)
+
+    @property
+    def suf_exact_min(self) -> float:
+        return float(np.min(self.suf_exact)) if self.suf_exact.size else math.nan
+
+    @property
+    def suf_exact_mean(self) -> float:
+        return float(np.mean(self.suf_exact)) if self.suf_exact.size else math.nan
 
     @property
     def suf_min(self) -> float:

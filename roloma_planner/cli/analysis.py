@@ -1,4 +1,6 @@
-"""`roloma analyze FILE.npz`: the SUF of an existing trajectory (NLP Problem 2, paper Sec. 3.4.2, 4.4).
+"""`roloma analyze FILE.npz`: the SUF of an existing trajectory: the paper's (NLP Problem 2, Sec. 3.4.2,
+4.4: one linear response for every force, a lower bound) and the exact one (any response per force:
+the largest ball of forces the robot resists, `roloma_planner.nlp.exact_suf`), side by side.
 
     roloma analyze out/wheel.npz                      # SUF at the end effector, summary on stdout
     roloma analyze out/wheel.npz --frame base --legs  # at the base, plus one profile per faulted leg
@@ -57,18 +59,18 @@ def _cmd_analyze(args: argparse.Namespace) -> int:
             robot.frame_id(frame)
         except ValueError as e:
             raise _BadInput(str(e)) from None
-        res, lf, elapsed = _solve_suf(args, robot, traj, frame, progress, path)
+        res, lf, exact, elapsed = _solve_suf(args, robot, traj, frame, progress, path)
     except _BadInput as e:
         return _err(str(e))
-    out = _result_dict(args, path, frame, traj.t.shape[0], res, lf, elapsed)
+    out = _result_dict(args, path, frame, traj.t.shape[0], res, lf, exact, elapsed)
     if args.out:
-        _write_outputs(args, path, frame, res, lf, out, progress)
+        _write_outputs(args, path, frame, res, lf, exact, out, progress)
     if args.json:
         import json
 
         print(json.dumps(out))
     else:
-        _print_summary(args, path, frame, res, lf, out)
+        _print_summary(args, path, frame, res, lf, exact, out)
     failed = [k for k, s in enumerate(res.status) if s.startswith("solver")]
     if failed:
         print(f"error: the solver failed at {len(failed)} mesh points (first: {failed[0]}, "
@@ -101,10 +103,11 @@ def _load_trajectory(path):
 
 
 def _solve_suf(args, robot, traj, frame: str, progress, path):
-    """The SUF profile [N] at `frame` (and, with --legs, the leg-fault profiles): (result, leg faults or
-    None, wall time [s]); `_BadInput` if the problem is refused."""
+    """The paper's SUF profile [N] at `frame` (and, with --legs, the leg-fault profiles) and the exact SUF:
+    (result, leg faults or None, exact result, wall time [s]); `_BadInput` if the problem is refused."""
     import time
 
+    from roloma_planner.nlp.exact_suf import exact_suf_profile
     from roloma_planner.nlp.robustness import leg_fault_profiles, suf_profile
 
     progress(f"{path}: {traj.t.shape[0]} mesh points over {traj.duration:.2f} s, disturbance at '{frame}', "
@@ -118,15 +121,20 @@ def _solve_suf(args, robot, traj, frame: str, progress, path):
             res = lf.full
         else:
             res = suf_profile(robot, traj, frame, solver=args.solver)
+        progress(f"paper's SUF in {time.perf_counter() - t0:.3f} s; the exact SUF ...")
+        exact = exact_suf_profile(robot, traj, frame)
+        if lf is not None:
+            exact.legs = {leg: exact_suf_profile(robot, traj, frame, exclude_legs=(leg,)) for leg in lf.legs}
     except ValueError as e:
         raise _BadInput(str(e)) from None
     elapsed = time.perf_counter() - t0
-    progress(f"done in {elapsed:.3f} s")
-    return res, lf, elapsed
+    progress(f"done in {elapsed:.3f} s (exact: {exact.solve_s:.3f} s, {exact.lps.mean():.1f} LPs per mesh point)")
+    return res, lf, exact, elapsed
 
 
-def _result_dict(args, path, frame: str, M: int, res, lf, elapsed: float) -> dict:
-    """The JSON object of `--json`: the profile (t [s], SUF [N]), its summary and, with --legs, the legs."""
+def _result_dict(args, path, frame: str, M: int, res, lf, exact, elapsed: float) -> dict:
+    """The JSON object of `--json`: the profiles (t [s], the paper's SUF and the exact SUF [N], their ratio),
+    summaries, the exact SUF's worst directions and binding constraints and, with --legs, the legs."""
     violated = int(sum(s == "violated" for s in res.status))
     out: dict = {
         "file": str(path), "frame": frame, "solver": args.solver, "n_points": M,
@@ -134,16 +142,27 @@ def _result_dict(args, path, frame: str, M: int, res, lf, elapsed: float) -> dic
         "suf_min": res.suf_min, "suf_mean": res.suf_mean, "suf_max": float(res.suf.max()),
         "binding": list(res.binding), "status": list(res.status), "violated_points": violated,
         "stats": res.stats,
+        "suf_exact": exact.suf.tolist(), "suf_exact_min": exact.suf_min, "suf_exact_mean": exact.suf_mean,
+        "suf_ratio": _ratio(res.suf, exact.suf).tolist(), "exact_direction": exact.direction.tolist(),
+        "exact_binding": list(exact.binding), "exact_solve_s": exact.solve_s,
     }
     if args.legs:
         out["legs"] = {leg: r.suf.tolist() for leg, r in lf.legs.items()}
+        out["legs_exact"] = {leg: r.suf.tolist() for leg, r in exact.legs.items()}
         out["legs_summary"] = lf.summary()
         out["weakest_leg"] = lf.weakest_leg
         out["total_s"] = elapsed
     return out
 
 
-def _write_outputs(args, path, frame: str, res, lf, out: dict, progress) -> None:
+def _ratio(paper, exact):
+    """paper / exact per mesh point (1 where both are 0)."""
+    import numpy as np
+
+    return np.where(exact > 0, paper / np.where(exact > 0, exact, 1.0), 1.0)
+
+
+def _write_outputs(args, path, frame: str, res, lf, exact, out: dict, progress) -> None:
     """suf.csv and suf.png in --out; their paths go to `out["files"]`."""
     from pathlib import Path
 
@@ -151,8 +170,12 @@ def _write_outputs(args, path, frame: str, res, lf, out: dict, progress) -> None
 
     d = Path(args.out)
     legs = {leg: r.suf for leg, r in lf.legs.items()} if args.legs else None
-    csv_path = write_suf_csv(d / "suf.csv", res.t, res.suf, res.binding, legs)
-    profiles = {"full robot" if args.legs else f"SUF at {frame}": (res.t, res.suf)}
+    csv_path = write_suf_csv(d / "suf.csv", res.t, res.suf, res.binding, legs,
+                             {"suf_exact": exact.suf, "ratio": _ratio(res.suf, exact.suf),
+                              "exact_binding": exact.binding,
+                              **{f"suf_exact_{leg}": r.suf for leg, r in exact.legs.items()}})
+    profiles = {"exact SUF": (exact.t, exact.suf),
+                "paper's SUF (full robot)" if args.legs else "paper's SUF": (res.t, res.suf)}
     for leg, s in (legs or {}).items():
         profiles[f"{leg} fault"] = (res.t, s)
     png = plot_suf(profiles, d / "suf.png", title=f"{path.name}: SUF at {frame}")
@@ -160,14 +183,24 @@ def _write_outputs(args, path, frame: str, res, lf, out: dict, progress) -> None
     progress(f"wrote {csv_path} and {png}")
 
 
-def _print_summary(args, path, frame: str, res, lf, out: dict) -> None:
+def _print_summary(args, path, frame: str, res, lf, exact, out: dict) -> None:
     """The human-readable summary on stdout (without --json)."""
     from collections import Counter
 
-    print(f"[analyze] {path.name}: SUF at {frame} over {out['n_points']} mesh points: min {res.suf_min:.2f} N, "
-          f"mean {res.suf_mean:.2f} N, max {out['suf_max']:.2f} N ({args.solver}, {res.solve_s:.3f} s)")
+    import numpy as np
+
+    print(f"[analyze] {path.name}: SUF at {frame} over {out['n_points']} mesh points:")
+    print(f"[analyze]   exact:           min {exact.suf_min:7.2f} N, mean {exact.suf_mean:7.2f} N "
+          f"({exact.solve_s:.3f} s)")
+    print(f"[analyze]   paper's (bound): min {res.suf_min:7.2f} N, mean {res.suf_mean:7.2f} N, max "
+          f"{out['suf_max']:.2f} N ({args.solver}, {res.solve_s:.3f} s); paper / exact: min "
+          f"{min(out['suf_ratio']):.3f}, mean {float(np.mean(out['suf_ratio'])):.3f}")
+    k = int(exact.suf.argmin())
+    d = exact.direction[k]
+    print(f"[analyze] exact lowest at t = {exact.t[k]:.2f} s, direction ({d[0]:+.2f}, {d[1]:+.2f}, {d[2]:+.2f}), "
+          f"limited by {exact.binding[k]}")
     k = int(res.suf.argmin())
-    print(f"[analyze] lowest at t = {res.t[k]:.2f} s, limited by {res.binding[k]}")
+    print(f"[analyze] paper's lowest at t = {res.t[k]:.2f} s, limited by {res.binding[k]}")
     top = ", ".join(f"{b} ({n})" for b, n in Counter(res.binding).most_common(4))
     print(f"[analyze] binding constraints: {top}")
     violated = out["violated_points"]
@@ -175,7 +208,9 @@ def _print_summary(args, path, frame: str, res, lf, out: dict) -> None:
         print(f"[analyze] {violated} mesh points already violate a friction or torque limit (SUF 0)")
     if args.legs:
         for leg, r in lf.legs.items():
-            print(f"[analyze]   {leg} fault: min {r.suf_min:.2f} N, mean {r.suf_mean:.2f} N")
+            x = exact.legs[leg]
+            print(f"[analyze]   {leg} fault: exact min {x.suf_min:.2f} N, mean {x.suf_mean:.2f} N; "
+                  f"paper's min {r.suf_min:.2f} N, mean {r.suf_mean:.2f} N")
         print(f"[analyze] weakest leg (largest SUF loss): {lf.weakest_leg}")
     for f in out.get("files", []):
         print(f"[analyze] wrote {f}")

@@ -152,8 +152,12 @@ def _plot_recorded_suf(bag: Path, path: Path) -> None:
     from roloma_planner.plots import plot_suf
     from roloma_planner.ros.bag import read_messages
 
-    profiles = {}
+    profiles, dashed = {}, set()
     plans = {m.trajectory_id: m.task for _, _, m in read_messages(bag, [T.whole_body_trajectory])}
     for _, _, m in read_messages(bag, [T.suf]):
-        profiles[f"{plans.get(m.trajectory_id, '?')} ({m.trajectory_id})"] = (list(m.time), list(m.suf))
-    plot_suf(profiles, path)
+        name = f"{plans.get(m.trajectory_id, '?')} ({m.trajectory_id})"
+        if len(m.suf_exact):
+            profiles[f"{name} exact"] = (list(m.time), list(m.suf_exact))
+        profiles[f"{name} paper's"] = (list(m.time), list(m.suf))
+        dashed.add(f"{name} paper's")
+    plot_suf(profiles, path, title="SUF: exact (solid) and the paper's bound (dashed)", dashed=dashed)

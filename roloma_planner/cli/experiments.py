@@ -28,6 +28,7 @@ import numpy as np
 
 from roloma_planner.planner import solve_robust
 from roloma_planner.model.robot import RobotDescription, load_robot
+from roloma_planner.nlp.exact_suf import ExactSufResult, exact_suf_profile
 from roloma_planner.nlp.robustness import SufResult, suf_profile
 from roloma_planner.trajectory import Trajectory
 from roloma_planner.nlp.transcription import Problem, SolveResult, solve
@@ -75,6 +76,11 @@ class Run:
     solve_s: float                      # solver wall time of this problem
     total_s: float                      # incl. the warm start (NLP 1 + SUF analysis) for NLP 3
     stats: dict = field(default_factory=dict)
+    suf_exact: ExactSufResult | None = None   # the exact SUF of `trajectory` (same frame)
+
+    @property
+    def exact_values(self) -> np.ndarray:
+        return self.suf_exact.suf if self.suf_exact is not None else np.zeros(0)
 
     @property
     def t(self) -> np.ndarray:
@@ -86,11 +92,14 @@ class Run:
 
     def summary(self) -> dict:
         s = self.suf_values
+        e = self.exact_values
         out = {"label": self.label, "success": self.success, "status": self.status,
                "iterations": self.iterations, "solve_s": self.solve_s, "total_s": self.total_s,
                "suf_mean": float(s.mean()) if s.size else math.nan,
                "suf_min": float(s.min()) if s.size else math.nan,
-               "suf_max": float(s.max()) if s.size else math.nan}
+               "suf_max": float(s.max()) if s.size else math.nan,
+               "suf_exact_mean": float(e.mean()) if e.size else math.nan,
+               "suf_exact_min": float(e.min()) if e.size else math.nan}
         for k in ("eom_rel", "stance_drift", "ee_pos_err", "ee_angle_err", "friction_viol", "tau_viol",
                   "swing_force", "swing_min_height", "swing_max_height"):
             out[k] = self.checks.get(k)
@@ -124,11 +133,13 @@ def _run(robot: RobotDescription, label: str, res: SolveResult, frame: str | Non
     traj = res.trajectory
     try:
         suf = suf_profile(robot, traj, frame) if traj is not None else None
+        exact = exact_suf_profile(robot, traj, frame) if traj is not None else None
         checks = check_trajectory(robot, traj) if traj is not None else {}
     except ValueError:          # a diverged last iterate (NaN): nothing to analyse
-        suf, checks = None, {}
+        suf, exact, checks = None, None, {}
     return Run(label, bool(res.success), res.status, traj, suf, checks, int(res.iterations),
-               float(res.solve_time_s), float(res.solve_time_s if total_s is None else total_s), dict(res.stats))
+               float(res.solve_time_s), float(res.solve_time_s if total_s is None else total_s), dict(res.stats),
+               exact)
 
 
 def baseline_and_proposed(robot: RobotDescription, problem: Problem, *, floor: bool = False,
@@ -220,6 +231,8 @@ def wheel_lever(task: str = "turn_wheel", rate_hz: float = 25.0, start: str = "f
     base, prop = baseline_and_proposed(robot, pb, floor=floor, warm=warm, progress=progress,
                                        solver_options=solver_options, nlp3_options=nlp3_options)
     metrics = comparison_metrics(base.suf_values, prop.suf_values) if prop.success else {}
+    if prop.success:
+        metrics["exact"] = comparison_metrics(base.exact_values, prop.exact_values)
     settings = {"task": task, "rate_hz": rate_hz, "start": start, "floor": floor, "warm": warm,
                 "base_offset": list(base_offset), "params": pr}
     return Experiment(task, {"baseline": base, "proposed": prop}, metrics, PAPER.get(task, {}), settings)

@@ -148,6 +148,12 @@ def table_rows(res: dict) -> list[dict]:
         add(e.name, "mean of per-point increases", m.get("mean_pointwise_increase_pct"), p.get("increase_pct"), "%")
         add(e.name, "smallest per-point margin proposed - baseline", m.get("min_margin"), None)
         add(e.name, "proposed >= baseline at every mesh point", m.get("dominates"), True, "")
+        x = m.get("exact", {})
+        for who in ("baseline", "proposed"):
+            add(e.name, f"{who} exact SUF mean", x.get(f"{who}_mean"))
+            add(e.name, f"{who} exact SUF min", x.get(f"{who}_min"))
+        add(e.name, "mean increase of the exact SUF", x.get("increase_pct"), None, "%")
+        add(e.name, "exact: proposed >= baseline at every mesh point", x.get("dominates"), None, "")
         for who in ("baseline", "proposed"):
             r = e.runs[who]
             add(e.name, f"{who} iterations", r.iterations, None, "")
@@ -262,7 +268,8 @@ def _write_markdown(path: Path, res: dict, rows: list[dict], rate: float, wall_s
     lines = ["# RoLoMa: the paper's experiments re-run", "",
              f"Transcription rate {rate:g} Hz; wall time {wall_s:.0f} s. SUF values are computed "
              "independently on every returned trajectory (conic NLP 2, `robustness.suf_profile`), at the "
-             "gripper. Paper: Ferrolho et al. 2023 (ANYmal B + Kinova, Knitro); ours: example-robot-data "
+             "gripper; the exact SUF (`exact_suf.exact_suf_profile`: the largest ball of forces resisted with "
+             "any response, of which the paper's value is a lower bound) beside it. Paper: Ferrolho et al. 2023 (ANYmal B + Kinova, Knitro); ours: example-robot-data "
              "ANYmal B + Kinova j2s6s200, IPOPT.", ""]
     titles = {"turn_wheel": "Sec. 4.3.1 / Fig. 4c: turning the hand wheel",
               "pull_lever": "Sec. 4.3.2 / Fig. 4c: pulling the lever",
@@ -294,6 +301,8 @@ def _write_markdown(path: Path, res: dict, rows: list[dict], rate: float, wall_s
 
 
 def plot_wheel_lever(exps: list, path: Path) -> Path:
+    import numpy as np
+
     plt = _plt()
     fig, axes = plt.subplots(1, len(exps), figsize=(6.0 * len(exps), 3.8), squeeze=False)
     try:
@@ -306,6 +315,9 @@ def plot_wheel_lever(exps: list, path: Path) -> Path:
                 lab = f"{who} (ours: {m.get(who + '_min', math.nan):.0f}–{m.get(who + '_max', math.nan):.0f} N"
                 lab += f"; paper {e.paper[who + '_min']:.0f}–{e.paper[who + '_max']:.0f} N)" if e.paper else ")"
                 ax.plot(r.t, r.suf_values, color=COLORS[who], lw=2.0, label=lab)
+                if r.suf_exact is not None:
+                    ax.plot(r.t, r.exact_values, "--", color=COLORS[who], lw=1.4,
+                            label=f"{who}, exact SUF (mean {np.mean(r.exact_values):.0f} N)")
                 if e.paper:
                     ax.axhspan(e.paper[who + "_min"], e.paper[who + "_max"], color=COLORS[who], alpha=0.10)
             inc = e.metrics.get("increase_pct")
@@ -316,7 +328,8 @@ def plot_wheel_lever(exps: list, path: Path) -> Path:
             ax.set_ylim(bottom=0.0)
             ax.grid(True, alpha=0.3)
             ax.legend(loc="lower right", fontsize=7)
-        fig.suptitle("Fig. 4c: SUF over time (shaded bands: the paper's ranges)", fontsize=10)
+        fig.suptitle("Fig. 4c: SUF over time, the paper's (solid) and the exact (dashed); shaded bands: the "
+                     "paper's ranges", fontsize=10)
         fig.tight_layout()
         fig.savefig(path, dpi=120)
     finally:

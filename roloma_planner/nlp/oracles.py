@@ -55,8 +55,8 @@ def direction_sweep(robot: RobotDescription, q, tau, lam, stance, frame, dirs, n
 def _sweep_lp(robot, q, tau, lam, stance, frame, normals, mu, tau_max=None, fixed_legs=()):
     """LP data for the direction sweep at one mesh point; returns a function u -> max α.
 
-    Variables z = [Δλ (3 per adaptable stance foot), Δτ (n_j), α]; equalities J_sᵀ Δλ − [0; Δτ]
-    + J_eᵀ u α = 0 (all nv rows of the dynamics), friction rows A (λ + Δλ) ≤ 0, bounds |τ + Δτ| ≤ τ_max."""
+    Variables z = [Δλ (3 per adaptable stance foot), Δτ (n_j), α]; equalities J_sᵀ Δλ + [0; Δτ]
+    + J_eᵀ u α = 0 (all nv rows of the dynamics: Sᵀ Δτ + J_sᵀ Δλ + J_eᵀ f = 0), friction rows A (λ + Δλ) ≤ 0, bounds |τ + Δτ| ≤ τ_max."""
     from scipy.optimize import linprog
 
     tau = np.asarray(tau, dtype=float).reshape(-1)

@@ -112,7 +112,7 @@ class LegFaultResult:
 
 # ---- per mesh point inputs -------------------------------------------------------------------------
 @dataclass
-class _Inputs:
+class SufInputs:
     """Per mesh point data of the SUF (sizes for this robot: nq 25, nv 24, n_tau 18, 4 feet)."""
 
     t: np.ndarray            # (M,)
@@ -177,7 +177,9 @@ def frame_jacobians(robot: RobotDescription, q: np.ndarray, frame: str):
     return Js, Je
 
 
-def _inputs(robot: RobotDescription, traj: Trajectory, frame: str, mu=None, tau_max=None) -> _Inputs:
+def suf_inputs(robot: RobotDescription, traj: Trajectory, frame: str, mu=None, tau_max=None) -> SufInputs:
+    """The per mesh point data of a SUF analysis: τ, λ, stance of the interval, friction pyramids, the feet's
+    and the frame's Jacobians; checks the trajectory (sizes, finite values)."""
     t0 = time.perf_counter()
     M, N = traj.t.shape[0], traj.n_intervals
     if N < 1:
@@ -201,7 +203,7 @@ def _inputs(robot: RobotDescription, traj: Trajectory, frame: str, mu=None, tau_
     tmax = np.asarray(robot.tau_max if tau_max is None else tau_max, dtype=float).reshape(-1)
     if tmax.shape != (robot.nj,):
         raise ValueError(f"tau_max needs {robot.nj} entries, got {tmax.shape}")
-    return _Inputs(traj.t.copy(), traj.q, traj.tau[iv], traj.lam[iv], traj.stance[iv].copy(), A, Js, Je,
+    return SufInputs(traj.t.copy(), traj.q, traj.tau[iv], traj.lam[iv], traj.stance[iv].copy(), A, Js, Je,
                    tmax, Layout.of(robot), time.perf_counter() - t0)
 
 
@@ -259,7 +261,7 @@ class _Group:
                       self.b[sl], self.nface)
 
 
-def _build_group(inp: _Inputs, points: np.ndarray, feet: tuple[int, ...], joints: np.ndarray,
+def _build_group(inp: SufInputs, points: np.ndarray, feet: tuple[int, ...], joints: np.ndarray,
                  joint_foot: np.ndarray, drop_implied: bool = False) -> _Group:
     """Dense blocks of the mesh points `points` (see `_Group`). joint_foot[j]: the foot whose leg
     joint j belongs to (-1 for the arm); `joints`: the joints that get a torque constraint.
@@ -340,7 +342,7 @@ def _clarabel_settings(tol: float):
 
 
 # ---- the SUF ----------------------------------------------------------------------------------------
-def _plan_points(robot: RobotDescription, inp: _Inputs, exclude_legs, violation_tol: float):
+def classify_mesh_points(robot: RobotDescription, inp: SufInputs, exclude_legs, violation_tol: float):
     """Classify the mesh points: violated (current state outside a constraint), faulted frame
     (the frame is moved by a faulted leg's joints), or solvable; group the solvable ones."""
     M, nf = inp.stance.shape
@@ -439,7 +441,7 @@ def _binding_names(robot, out: dict, status: list[str], binding: list[str], tie:
             binding[k] = labels[best[k]] if np.isfinite(rmin[k]) else "none"
 
 
-def _empty_out(inp: _Inputs, nf: int, nj: int, fmargin, tmargin) -> dict:
+def _empty_out(inp: SufInputs, nf: int, nj: int, fmargin, tmargin) -> dict:
     M = inp.t.shape[0]
     return {"suf": np.zeros(M), "K_lambda": np.zeros((M, nf, 3, 3)), "K_tau": np.zeros((M, nj, 3)),
             "friction_margin": fmargin, "friction_slack": np.full((M, nf, PYRAMID_ROWS), np.nan),
@@ -475,9 +477,9 @@ def _prepare(robot: RobotDescription, traj: Trajectory, frame, exclude_legs, mu,
     frame = frame or robot.ee_frame
     robot.frame_id(frame)
     exclude_legs = tuple(exclude_legs)
-    inp = _inputs(robot, traj, frame, mu, tau_max)
+    inp = suf_inputs(robot, traj, frame, mu, tau_max)
     t0 = time.perf_counter()
-    fmargin, tmargin, status, binding, groups, joints = _plan_points(robot, inp, exclude_legs, violation_tol)
+    fmargin, tmargin, status, binding, groups, joints = classify_mesh_points(robot, inp, exclude_legs, violation_tol)
     joint_foot = -np.ones(robot.nj, dtype=int)
     for f, leg in enumerate(robot.legs):
         joint_foot[robot.leg_joint_indices(leg)] = f
@@ -550,7 +552,7 @@ def _chunk_results(grps: list[_Group], batch: str, size: int, settings):
         yield from _solve_group_chunks(g, size, settings)
 
 
-def _solve_clarabel(robot, inp: _Inputs, grps: list[_Group], batch: str, size: int, settings, out: dict,
+def _solve_clarabel(robot, inp: SufInputs, grps: list[_Group], batch: str, size: int, settings, out: dict,
                     status: list[str]) -> tuple[dict, float]:
     """Solve every group with Clarabel, scatter the solutions into `out` and mark the points where the
     solver failed in `status`. Returns (stats, solver-only wall time [s])."""

@@ -99,6 +99,19 @@ def test_proposed_suf_above_baseline_everywhere(robot, name, request):
     assert e.settings["floor"] is False                      # pure NLP 3: no per-point SUF floor
 
 
+@pytest.mark.parametrize("name", ["wheel", "lever"])
+def test_exact_suf_reported_beside_the_papers(name, request):
+    """Every run carries the exact SUF too; it bounds the paper's from above at every mesh point, and the
+    reproduce metrics compare it between baseline and proposed (how much of the gain is the bound's slack)."""
+    e = request.getfixturevalue(name)
+    for r in e.runs.values():
+        assert r.exact_values.shape == r.suf_values.shape and np.all(r.exact_values >= r.suf_values - 1e-6)
+    x = e.metrics["exact"]
+    print(f"{name}: paper's SUF +{e.metrics['increase_pct']:.1f} %, exact SUF {x['baseline_mean']:.1f} -> "
+          f"{x['proposed_mean']:.1f} N (+{x['increase_pct']:.1f} %)")
+    assert x["baseline_mean"] == pytest.approx(float(np.mean(e.runs["baseline"].exact_values)))
+
+
 def test_wheel_both_trajectories_physical_and_on_the_rim(robot, wheel):
     for who in ("baseline", "proposed"):
         traj = wheel.runs[who].trajectory

@@ -133,7 +133,16 @@ def test_analyze_command(robot, wheel_10hz, wheel_suf, tmp_path, capsys):
     assert data["weakest_leg"] in robot.legs
     assert (out_dir / "suf.png").stat().st_size > 1000
     lines = (out_dir / "suf.csv").read_text().splitlines()
-    assert lines[0] == "t,suf,binding,suf_LF,suf_LH,suf_RF,suf_RH" and len(lines) == M + 1
+    assert lines[0] == ("t,suf,binding,suf_LF,suf_LH,suf_RF,suf_RH,suf_exact,ratio,exact_binding,"
+                        "suf_exact_LF,suf_exact_LH,suf_exact_RF,suf_exact_RH")
+    assert len(lines) == M + 1
+    # the exact SUF beside the paper's: one value per mesh point, never below it, with the ratio
+    exact = np.array(data["suf_exact"])
+    assert exact.shape == (M,) and np.all(exact >= np.array(data["suf"]) - 1e-6)
+    assert np.allclose(data["suf_ratio"], np.array(data["suf"]) / exact)
+    assert data["suf_exact_min"] == pytest.approx(exact.min()) and len(data["exact_binding"]) == M
+    for leg in robot.legs:                      # a faulted leg: the exact value bounds the paper's too
+        assert np.all(np.array(data["legs_exact"][leg]) >= np.array(data["legs"][leg]) - 1e-6)
 
     rc = main(["analyze", str(path), "--frame", "base", "--json", "--quiet"])
     cap = capsys.readouterr()
@@ -148,3 +157,39 @@ def test_analyze_command(robot, wheel_10hz, wheel_suf, tmp_path, capsys):
     assert main(["analyze", str(path), "--frame", "nope"]) == 2
     err = capsys.readouterr().err
     assert "unknown frame 'nope'" in err and "Traceback" not in err
+
+
+# ---- the exact SUF --------------------------------------------------------------------------------------
+@pytest.fixture(scope="module")
+def wheel_exact(robot, wheel_10hz):
+    from roloma_planner.nlp.exact_suf import exact_suf_profile
+
+    return exact_suf_profile(robot, wheel_10hz)
+
+
+def test_exact_suf_against_a_2000_direction_sweep(robot, wheel_10hz, wheel_exact):
+    """The exact SUF is the minimum over all directions of the largest force the robot resists: never above
+    a sweep's minimum (its directions are a subset), and within 0.5 % of it with 2,000 directions. The
+    sweep in the returned worst direction gives the exact value."""
+    M = wheel_10hz.t.shape[0]
+    dirs = O.fibonacci_sphere(2000)
+    for k in (0, M // 3, M // 2, M - 1):
+        args = O.mesh_point_inputs(robot, wheel_10hz, k)
+        q, tau, lam, stance, normals, mu = args
+        sweep = O.direction_sweep(robot, q, tau, lam, stance, wheel_exact.frame, dirs, normals, mu)
+        exact = float(wheel_exact.suf[k])
+        print(f"mesh point {k}: exact {exact:.3f} N, sweep min {sweep.min():.3f} N")
+        assert exact <= sweep.min() + 1e-6
+        assert sweep.min() <= 1.005 * exact
+        along = O.direction_sweep_max_force(robot, q, tau, lam, stance, wheel_exact.frame,
+                                            wheel_exact.direction[k], normals, mu)
+        assert along == pytest.approx(exact, rel=1e-6)
+
+
+def test_exact_suf_bounds_the_papers_from_above(wheel_suf, wheel_exact):
+    """One linear response for all forces (the paper's K̄λ) can do no better than any response per force."""
+    assert np.all(wheel_exact.suf >= wheel_suf.suf - 1e-6)
+    ratio = wheel_suf.suf / wheel_exact.suf
+    print(f"paper / exact: min {ratio.min():.3f}, mean {ratio.mean():.3f}")
+    assert all(s == "optimal" for s in wheel_exact.status) and all(wheel_exact.binding)
+    assert np.allclose(np.linalg.norm(wheel_exact.direction, axis=1), 1.0)

@@ -22,7 +22,6 @@ from __future__ import annotations
 
 import contextlib
 import json
-import math
 import os
 import threading
 import time
@@ -53,6 +52,7 @@ from roloma_planner.tasks import TASKS
 from roloma_planner.trajectory import Trajectory
 from roloma_planner.nlp.transcription import PlanningError
 from roloma_planner.requests import Pose, TaskResult
+from roloma_planner.requests import SufProfile as SufProfileData
 from roloma_planner.validation import ValidationError, check_solver_options, check_string, load_trajectory_checked
 
 def rss_mb() -> float:
@@ -334,9 +334,10 @@ class PlannerNode(GuardedNode):
         traj = res.trajectory
         tid = uuid.uuid4().hex[:8]
         traj.meta["trajectory_id"] = tid
-        suf_min, suf_mean = self._publish_plan(traj, tid)
+        prof = self._publish_plan(traj, tid)
         self.last = traj
-        return TaskResult(True, "", tid, res.solve_time_s, res.iterations, suf_min, suf_mean, traj.duration), traj
+        return TaskResult(True, "", tid, res.solve_time_s, res.iterations, prof.suf_min, prof.suf_mean, traj.duration,
+                          prof.suf_exact_min, prof.suf_exact_mean), traj
 
     def _solve(self, request, q0, target, params, solver_options=None):
         every = self.pcfg.progress_every
@@ -372,8 +373,10 @@ class PlannerNode(GuardedNode):
         self.pub_progress.publish(done)
         return res
 
-    def _publish_plan(self, traj: Trajectory, tid: str) -> tuple[float, float]:
-        """Latched JointTrajectory, SUF profile and SUF spheres; returns (SUF min, mean) [N]."""
+    def _publish_plan(self, traj: Trajectory, tid: str) -> SufProfileData:
+        """Latched JointTrajectory, SUF profile (the paper's and the exact) and SUF spheres (exact);
+        returns the profile (empty where the analysis failed)."""
+        from roloma_planner.nlp.exact_suf import exact_suf_profile
         from roloma_planner.nlp.robustness import suf_profile
         from roloma_planner.nlp.verify import frame_positions
 
@@ -381,18 +384,21 @@ class PlannerNode(GuardedNode):
         self.pub_traj.publish(jt)
         try:
             s = suf_profile(self.robot, traj)
+            exact = exact_suf_profile(self.robot, traj)
         except Exception as e:     # analysis must not stop execution of a valid plan
             self.get_logger().warn(f"SUF analysis failed: {e!r}")
             self.pub_wbt.publish(trajectory_to_msg(traj, tid, time.time()))
-            return math.nan, math.nan
+            return SufProfileData(np.zeros(0), np.zeros(0))
         prof = s.to_profile(tid)
+        prof.suf_exact = exact.suf
         self.pub_suf.publish(suf_profile_to_msg(prof, time.time()))
         ee = frame_positions(self.robot, traj, self.robot.ee_frame)
-        ma = suf_markers_to_msg(ee, s.suf, max(1, len(traj.t) // 20))
+        ma = suf_markers_to_msg(ee, exact.suf, max(1, len(traj.t) // 20))
         self.pub_markers.publish(ma)
         traj.meta["suf"] = s.suf.tolist()
+        traj.meta["suf_exact"] = exact.suf.tolist()
         self.pub_wbt.publish(trajectory_to_msg(traj, tid, time.time()))
-        return prof.suf_min, prof.suf_mean
+        return prof
 
     def _on_analyze(self, req, res):
         from roloma_planner.nlp.robustness import leg_fault_profiles, suf_profile

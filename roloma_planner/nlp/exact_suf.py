@@ -1,0 +1,249 @@
+"""The exact SUF: the smallest force, from any direction, that the robot cannot counteract (paper
+Sec. 3.4.2 in words), without the paper's linear-response bound.
+
+At one mesh point the forces f (world, N, on the origin of a frame) that the robot can resist form a
+polytope F: the projection onto f of {(f, Δλ, Δτ): the equations of motion with v̇ kept (base rows
+J_sbᵀ Δλ + J_ebᵀ f = 0, joint rows Δτ = −(J_sjᵀ Δλ + J_ejᵀ f)), the torque bounds |τ + Δτ| ≤ τ_max, the
+friction pyramids A (λ + Δλ) ≤ 0 of the stance feet, zero force on swing feet}. Any admissible response
+is allowed, one per force. The exact SUF is F's inradius about the origin: the radius of the largest
+ball of forces the robot resists. (The paper's NLP 2, `robustness.suf_profile`, asks one linear response
+Δλ = K̄ f for every force of the ball: a lower bound of this value.)
+
+Method (exact up to the LP tolerance): support-function LPs h(u) = max u·f over F (HiGHS simplex,
+warm-started, only the objective changes) give points of F; their convex hull H ⊂ F. Take H's facet
+nearest to the origin (unit normal n, distance d). If h(n) = d, that facet lies on F's boundary, so
+F's inradius is d exactly (H ⊂ F gives ≥ d; the supporting plane at d gives ≤ d); otherwise the LP's
+point joins the hull and the step repeats. The certificate is the worst direction n and the
+constraints binding in the LP of direction n (their duals).
+"""
+from __future__ import annotations
+
+import math
+import os
+import sys
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from roloma_planner.model.contacts import PYRAMID_ROWS
+from roloma_planner.model.robot import RobotDescription
+from roloma_planner.nlp.robustness import FACE_NAMES, VIOLATION_TOL, classify_mesh_points, suf_inputs
+from roloma_planner.trajectory import Trajectory
+
+FORCE_BOUND = 1e5            # [N] box on f in the LPs (only to keep them bounded; never binding)
+TETRAHEDRON = np.array([[1, 1, 1], [1, -1, -1], [-1, 1, -1], [-1, -1, 1]]) / math.sqrt(3)
+START_DIRECTIONS = np.vstack([np.eye(3), -np.eye(3),
+                              np.array([[a, b, c] for a in (1, -1) for b in (1, -1) for c in (1, -1)]) / math.sqrt(3)])
+
+
+@dataclass
+class ExactSufResult:
+    """The exact SUF per mesh point: value [N], worst direction (unit, world) and binding constraints."""
+
+    t: np.ndarray                       # (M,) [s]
+    suf: np.ndarray                     # (M,) [N]
+    frame: str
+    direction: np.ndarray               # (M, 3) the force direction the robot is weakest in
+    binding: list[str]                  # per point: the constraints binding in that direction
+    status: list[str]                   # "optimal", "violated", "faulted frame"
+    lps: np.ndarray                     # (M,) support LPs solved per point
+    solve_s: float                      # [s] wall time of the whole profile
+    exclude_legs: tuple[str, ...] = ()
+    timings: dict = field(default_factory=dict)
+    legs: dict = field(default_factory=dict)          # leg -> ExactSufResult with that leg faulted (if asked)
+
+    @property
+    def suf_min(self) -> float:
+        return float(np.min(self.suf)) if self.suf.size else math.nan
+
+    @property
+    def suf_mean(self) -> float:
+        return float(np.mean(self.suf)) if self.suf.size else math.nan
+
+
+_HIGHS_STARTED = False
+
+
+def _new_highs():
+    """A silent HiGHS instance. HiGHS prints a banner to the process's stdout (file descriptor 1) when the
+    first instance is created; that would corrupt a command's JSON output, so fd 1 points to /dev/null then."""
+    global _HIGHS_STARTED
+    import highspy
+
+    if _HIGHS_STARTED:
+        h = highspy.Highs()
+    else:
+        sys.stdout.flush()
+        saved, null = os.dup(1), os.open(os.devnull, os.O_WRONLY)
+        try:
+            os.dup2(null, 1)
+            h = highspy.Highs()
+        finally:
+            os.dup2(saved, 1)
+            os.close(saved)
+            os.close(null)
+        _HIGHS_STARTED = True
+    for key, val in (("output_flag", False), ("presolve", "off"), ("simplex_strategy", 4)):
+        h.setOptionValue(key, val)
+    return h
+
+
+class SupportLP:
+    """h(u) = max u·x[-3:] subject to row_lo <= A x <= row_hi, col_lo <= x <= col_hi (HiGHS, simplex
+    warm-started from the previous basis: only the objective changes between calls). The last three
+    variables are the force f."""
+
+    def __init__(self, A: np.ndarray, row_lo, row_hi, col_lo, col_hi):
+        import highspy
+        import scipy.sparse as sp
+
+        n = A.shape[1]
+        lp = highspy.HighsLp()
+        lp.num_col_, lp.num_row_ = n, A.shape[0]
+        lp.col_cost_ = np.zeros(n)
+        lp.col_lower_, lp.col_upper_ = np.asarray(col_lo, float), np.asarray(col_hi, float)
+        lp.row_lower_, lp.row_upper_ = np.asarray(row_lo, float), np.asarray(row_hi, float)
+        M = sp.csc_matrix(A)
+        lp.a_matrix_.format_ = highspy.MatrixFormat.kColwise
+        lp.a_matrix_.start_, lp.a_matrix_.index_, lp.a_matrix_.value_ = M.indptr, M.indices, M.data
+        lp.sense_ = highspy.ObjSense.kMaximize
+        self.h = _new_highs()
+        self.h.passModel(lp)
+        self.f_cols = np.arange(n - 3, n, dtype=np.int32)
+        self.calls = 0
+
+    def __call__(self, u: np.ndarray) -> tuple[float, np.ndarray]:
+        """(h(u), the maximiser's force f) for a unit direction u."""
+        self.h.changeColsCost(3, self.f_cols, np.asarray(u, dtype=float))
+        self.h.run()
+        self.calls += 1
+        f = np.array(self.h.getSolution().col_value[-3:])
+        return float(np.dot(u, f)), f
+
+    def row_duals(self) -> np.ndarray:
+        return np.array(self.h.getSolution().row_dual)
+
+
+def inradius(support, tol: float = 1e-7, max_lps: int = 400,
+             hint: np.ndarray | None = None) -> tuple[float, np.ndarray, np.ndarray]:
+    """(r, n, key directions): the radius of the largest ball about the origin inside the convex polytope
+    whose support function is `support(u) -> (h(u), maximiser)`, the unit normal n of the facet at
+    distance r, and the directions whose maximisers span that facet (a good `hint` for a neighbouring
+    polytope: tried first, with the four directions of a regular tetrahedron). r = 0 if the origin is not
+    strictly inside. Exact up to `tol` (relative, at least absolute 1e-9 N)."""
+    from scipy.spatial import ConvexHull, QhullError
+
+    points, dirs = [], []
+
+    def add(directions) -> bool:
+        """Support points of `directions`; False if one has h(u) <= tol (the origin is not inside)."""
+        for u in directions:
+            hu, p = support(u)
+            if hu <= tol:
+                dirs[:] = [u]
+                return False
+            points.append(p)
+            dirs.append(u)
+        return True
+
+    widened = hint is None
+    if not add(START_DIRECTIONS if hint is None else np.vstack([TETRAHEDRON, hint])):
+        return 0.0, dirs[0].copy(), np.array(dirs)
+    hull = None
+    while len(points) < max_lps:
+        try:
+            if hull is None:
+                hull = ConvexHull(np.array(points), incremental=True)   # n·x + e <= 0 inside, |n| = 1
+            eq = hull.equations
+            i = int(np.argmin(-eq[:, 3]))
+            n, d = eq[i, :3].copy(), float(-eq[i, 3])
+        except QhullError:                                       # flat: too few points, or F has no interior
+            n, d = START_DIRECTIONS[0].copy(), 0.0
+        if d <= 0.0:                                             # the hull does not enclose the origin yet
+            if widened:
+                return 0.0, n, n[None, :]
+            widened, hull = True, None
+            if not add(START_DIRECTIONS):
+                return 0.0, dirs[0].copy(), np.array(dirs)
+            continue
+        hn, p = support(n)
+        if hn <= d + tol * max(1.0, d):
+            return d, n, np.vstack([np.array(dirs)[hull.simplices[i]], n])
+        points.append(p)
+        dirs.append(n)
+        hull.add_points(p[None, :])
+    raise RuntimeError(f"exact SUF: no convergence after {max_lps} LPs")
+
+
+def _point_lp(robot: RobotDescription, inp, k: int, adapt: np.ndarray, joints_free: np.ndarray):
+    """The support LP of mesh point k over x = [Δλ of the adaptable feet (3 each), f (3)] and its row
+    names: base rows = 0, joint rows (Δτ) within the torque bounds (= 0 for a faulted leg's joints),
+    friction rows A Δλ <= -A λ (margins clamped at 0)."""
+    nb, nv = robot.n_base, robot.nv
+    feet = [int(f) for f in np.flatnonzero(adapt)]
+    ns = len(feet)
+    G = np.hstack([inp.Js[k][feet].reshape(3 * ns, nv).T, inp.Je[k].T]) if ns else inp.Je[k].T.copy()
+    tau, tmax = inp.tau[k], inp.tau_max
+    dtau_lo = np.where(joints_free, np.minimum(-tmax - tau, 0.0), 0.0)      # bounds of Δτ
+    dtau_hi = np.where(joints_free, np.maximum(tmax - tau, 0.0), 0.0)
+    # Δτ = −(J_sjᵀ Δλ + J_ejᵀ f) (Sᵀ Δτ + J_sᵀ Δλ + J_eᵀ f = 0): the joint rows lie in [−Δτ_hi, −Δτ_lo]
+    rows, his, names = [G], [np.zeros(nb), -dtau_lo], [f"base {i}" for i in range(nb)]
+    names += [f"torque {j}" for j in robot.joint_names]
+    for p, f in enumerate(feet):
+        A = inp.A[k, f]
+        r = np.zeros((PYRAMID_ROWS, 3 * ns + 3))
+        r[:, 3 * p:3 * p + 3] = A
+        rows.append(r)
+        his.append(np.maximum(-A @ inp.lam[k, f], 0.0))
+        names += [f"friction {robot.legs[f]} {face}" for face in FACE_NAMES]
+    A = np.vstack(rows)
+    nfr = A.shape[0] - nv
+    lo = np.concatenate([np.zeros(nb), -dtau_hi, np.full(nfr, -np.inf)])
+    hi = np.concatenate(his)
+    col = np.full(3 * ns + 3, np.inf)
+    col[-3:] = FORCE_BOUND
+    return SupportLP(A, lo, hi, -col, col), names
+
+
+def _binding(lp: SupportLP, names: list[str], nb: int, tol: float = 1e-9) -> str:
+    """The constraints with a nonzero dual in the last LP (the worst direction's), strongest first."""
+    y = np.abs(lp.row_duals())
+    y[:nb] = 0.0                                  # the base rows are equalities: always active
+    order = [int(i) for i in np.argsort(-y) if y[i] > tol * max(1.0, y.max())]
+    return ", ".join(names[i] for i in order)
+
+
+def exact_suf_profile(robot: RobotDescription, traj: Trajectory, frame: str | None = None, exclude_legs=(),
+                      *, mu: float | None = None, tau_max=None, tol: float = 1e-7,
+                      violation_tol: float = VIOLATION_TOL) -> ExactSufResult:
+    """The exact SUF [N] at every mesh point of `traj` for a force on the origin of `frame` (default the
+    end effector). exclude_legs: legs whose contact force and motors cannot adapt (a leg fault). Mesh
+    points whose current λ or τ violate a constraint, or whose frame a faulted leg moves, get 0 (status
+    and binding as `robustness.suf_profile`). Raises ValueError for an unknown frame or leg."""
+    t0 = time.perf_counter()
+    frame = frame or robot.ee_frame
+    robot.frame_id(frame)
+    inp = suf_inputs(robot, traj, frame, mu, tau_max)
+    _, _, status, binding, groups, joints = classify_mesh_points(robot, inp, exclude_legs, violation_tol)
+    M = traj.t.shape[0]
+    suf, direction, lps = np.zeros(M), np.zeros((M, 3)), np.zeros(M, dtype=int)
+    joints_free = np.zeros(robot.nj, dtype=bool)
+    joints_free[joints] = True
+    t_build = t_solve = 0.0
+    for feet, points in groups.items():
+        adapt = np.zeros(len(robot.legs), dtype=bool)
+        adapt[list(feet)] = True
+        hint = None
+        for k in points:
+            tb = time.perf_counter()
+            lp, names = _point_lp(robot, inp, k, adapt, joints_free)
+            ts = time.perf_counter()
+            suf[k], direction[k], hint = inradius(lp, tol, hint=hint)   # neighbours share their worst facet
+            binding[k] = _binding(lp, names, robot.n_base)
+            lps[k] = lp.calls
+            t_build += ts - tb
+            t_solve += time.perf_counter() - ts
+    timings = {"jacobians_s": inp.jacobian_s, "build_s": t_build, "solve_s": t_solve}
+    return ExactSufResult(traj.t.copy(), suf, frame, direction, binding, status, lps,
+                          time.perf_counter() - t0, tuple(exclude_legs), timings)

@@ -1,0 +1,94 @@
+"""The exact SUF (roloma_planner/nlp/exact_suf.py) on cases with a known answer: polytopes given by their
+support LPs (an octahedron, a Minkowski sum of boxes through lifted variables, the origin outside), and a
+standing robot whose weakest link is one arm joint's torque. The planned wheel is checked against a
+brute-force direction sweep in test/integration/test_robustness_wheel.py."""
+import math
+
+import numpy as np
+import pytest
+
+from roloma_planner.nlp import exact_suf as E
+from roloma_planner.nlp import robustness as R
+from test.unit.nlp.test_robustness import _static
+
+
+def _octahedron(scale: float, centre=(0.0, 0.0, 0.0)) -> E.SupportLP:
+    """{f : ±f_x ± f_y ± f_z <= scale} shifted by `centre`, as rows over f alone."""
+    A = np.array([[a, b, c] for a in (1, -1) for b in (1, -1) for c in (1, -1)], dtype=float)
+    hi = scale + A @ np.asarray(centre, dtype=float)
+    return E.SupportLP(A, np.full(8, -np.inf), hi, np.full(3, -1e5), np.full(3, 1e5))
+
+
+def test_octahedron_inradius_and_worst_direction():
+    lp = _octahedron(2.0)
+    r, n, _ = E.inradius(lp)
+    assert r == pytest.approx(2.0 / math.sqrt(3), rel=1e-9)
+    assert np.allclose(np.abs(n), 1 / math.sqrt(3), atol=1e-9)          # a facet normal (±1, ±1, ±1)/√3
+
+
+def test_minkowski_sum_of_boxes_through_lifted_variables():
+    """f = z + w, z in box a (column bounds), w = f - z in box b (rows): F = a + b, a box whose nearest face
+    to the origin is at min over axes of (-lo, hi) of the sum."""
+    lo_a, hi_a = np.array([-1.0, -2.0, -3.0]), np.array([1.5, 2.0, 0.5])
+    lo_b, hi_b = np.array([-0.5, -0.1, -0.2]), np.array([0.25, 0.3, 0.1])
+    A = np.hstack([-np.eye(3), np.eye(3)])                               # w = f - z
+    col_lo = np.concatenate([lo_a, np.full(3, -1e5)])
+    col_hi = np.concatenate([hi_a, np.full(3, 1e5)])
+    r, n, _ = E.inradius(E.SupportLP(A, lo_b, hi_b, col_lo, col_hi))
+    expected = min(np.min(-(lo_a + lo_b)), np.min(hi_a + hi_b))          # z: hi 0.5 + 0.1 = 0.6
+    assert r == pytest.approx(expected, rel=1e-9) and expected == pytest.approx(0.6)
+    assert np.allclose(n, [0.0, 0.0, 1.0], atol=1e-9)
+
+
+def test_origin_outside_gives_zero():
+    r, _, _ = E.inradius(_octahedron(1.0, centre=(3.0, 0.0, 0.0)))
+    assert r == 0.0
+
+
+def test_torque_bottleneck_matches_hand_computation(robot):
+    """Standing, generous leg torques and friction, a tight limit on the elbow: the forces the robot resists
+    are the slab |J_e[:, j3]ᵀ f| <= margin of that joint (intersected with looser ones), so the exact SUF is
+    margin / ‖J_e[:, j3]‖ too (as the paper's bound, `test_robustness`), binding the elbow's torque."""
+    traj = _static(robot, np.ones((4, 4), dtype=bool))
+    tau = traj.tau[0]
+    j3 = robot.joint_index("j2s6s200_joint_3")
+    tmax = robot.tau_max.copy()
+    tmax[:12] = 1e4
+    tmax[j3] = abs(tau[j3]) + 0.5
+    _, Je = R.frame_jacobians(robot, robot.q_standing, robot.ee_frame)
+    col = np.linalg.norm(Je[0][:, 6:], axis=0)
+    bounds = {j: (tmax[j] - abs(tau[j])) / col[j] for j in robot.arm_joint_indices if col[j] > 1e-12}
+    res = E.exact_suf_profile(robot, traj, tau_max=tmax, mu=50.0)
+    assert np.allclose(res.suf, min(bounds.values()), rtol=1e-6)
+    assert all(b.startswith("torque j2s6s200_joint_3") for b in res.binding), res.binding
+    u = Je[0][:, 6 + j3] / col[j3]                                       # the slab's normal
+    assert np.allclose(np.abs(res.direction @ u), 1.0, atol=1e-6)
+
+
+def test_never_below_the_papers_bound_and_zero_where_violated(robot):
+    """The paper's SUF asks one linear response for every force: a lower bound of the exact value at every
+    mesh point. A state that violates a torque limit resists nothing: 0, status 'violated' as the paper's."""
+    traj = _static(robot, np.ones((3, 4), dtype=bool))
+    tmax = robot.tau_max.copy()
+    tmax[robot.joint_index("LF_KFE")] = 0.5 * abs(traj.tau[1, robot.joint_index("LF_KFE")])
+    paper, exact = R.suf_profile(robot, traj), E.exact_suf_profile(robot, traj)
+    assert np.all(exact.suf >= paper.suf - 1e-6) and np.all(exact.suf > 0)
+    bad = E.exact_suf_profile(robot, traj, tau_max=tmax)
+    assert np.all(bad.suf == 0.0) and set(bad.status) == {"violated"}
+
+
+def test_analyze_json_is_the_only_output_on_stdout(robot, tmp_path):
+    """`roloma analyze --json` in its own process: stdout is exactly one JSON object with the exact SUF
+    (the LP solver's banner, printed by C++ to file descriptor 1, must not reach it)."""
+    import json
+    import subprocess
+    import sys
+
+    from test.conftest import REPO_ROOT
+
+    path = _static(robot, np.ones((3, 4), dtype=bool)).save(tmp_path / "stand.npz")
+    p = subprocess.run([sys.executable, "-m", "roloma_planner.cli.main", "analyze", str(path), "--json", "--quiet"],
+                       capture_output=True, text=True, timeout=120, cwd=REPO_ROOT)
+    assert p.returncode == 0, p.stderr
+    data = json.loads(p.stdout)
+    assert len(data["suf_exact"]) == 4 and min(data["suf_exact"]) >= min(data["suf"]) - 1e-6
