@@ -32,7 +32,6 @@ from roloma_planner.nlp.robustness import FACE_NAMES, VIOLATION_TOL, classify_me
 from roloma_planner.trajectory import Trajectory
 
 FORCE_BOUND = 1e5            # [N] box on f in the LPs (only to keep them bounded; never binding)
-TETRAHEDRON = np.array([[1, 1, 1], [1, -1, -1], [-1, 1, -1], [-1, -1, 1]]) / math.sqrt(3)
 START_DIRECTIONS = np.vstack([np.eye(3), -np.eye(3),
                               np.array([[a, b, c] for a in (1, -1) for b in (1, -1) for c in (1, -1)]) / math.sqrt(3)])
 
@@ -96,7 +95,6 @@ class SupportLP:
 
     def __init__(self, A: np.ndarray, row_lo, row_hi, col_lo, col_hi):
         import highspy
-        import scipy.sparse as sp
 
         n = A.shape[1]
         lp = highspy.HighsLp()
@@ -104,9 +102,11 @@ class SupportLP:
         lp.col_cost_ = np.zeros(n)
         lp.col_lower_, lp.col_upper_ = np.asarray(col_lo, float), np.asarray(col_hi, float)
         lp.row_lower_, lp.row_upper_ = np.asarray(row_lo, float), np.asarray(row_hi, float)
-        M = sp.csc_matrix(A)
+        col, row = np.nonzero(A.T)                      # column-wise (CSC) non-zeros of the dense A
         lp.a_matrix_.format_ = highspy.MatrixFormat.kColwise
-        lp.a_matrix_.start_, lp.a_matrix_.index_, lp.a_matrix_.value_ = M.indptr, M.indices, M.data
+        lp.a_matrix_.start_ = np.searchsorted(col, np.arange(n + 1)).astype(np.int32)
+        lp.a_matrix_.index_ = row.astype(np.int32)
+        lp.a_matrix_.value_ = A[row, col]
         lp.sense_ = highspy.ObjSense.kMaximize
         self.h = _new_highs()
         self.h.passModel(lp)
@@ -129,9 +129,10 @@ def inradius(support, tol: float = 1e-7, max_lps: int = 400,
              hint: np.ndarray | None = None) -> tuple[float, np.ndarray, np.ndarray]:
     """(r, n, key directions): the radius of the largest ball about the origin inside the convex polytope
     whose support function is `support(u) -> (h(u), maximiser)`, the unit normal n of the facet at
-    distance r, and the directions whose maximisers span that facet (a good `hint` for a neighbouring
-    polytope: tried first, with the four directions of a regular tetrahedron). r = 0 if the origin is not
-    strictly inside. Exact up to `tol` (relative, at least absolute 1e-9 N)."""
+    distance r, and the directions whose maximisers are the final hull's vertices (the `hint` for a
+    neighbouring polytope: its first LPs, warm and already spread where it matters; without a hint the 14
+    start directions). r = 0 if the origin is not strictly inside. Exact up to `tol` (relative, at least
+    absolute 1e-9 N)."""
     from scipy.spatial import ConvexHull, QhullError
 
     points, dirs = [], []
@@ -148,7 +149,7 @@ def inradius(support, tol: float = 1e-7, max_lps: int = 400,
         return True
 
     widened = hint is None
-    if not add(START_DIRECTIONS if hint is None else np.vstack([TETRAHEDRON, hint])):
+    if not add(START_DIRECTIONS if hint is None else hint):
         return 0.0, dirs[0].copy(), np.array(dirs)
     hull = None
     while len(points) < max_lps:
@@ -169,7 +170,7 @@ def inradius(support, tol: float = 1e-7, max_lps: int = 400,
             continue
         hn, p = support(n)
         if hn <= d + tol * max(1.0, d):
-            return d, n, np.vstack([np.array(dirs)[hull.simplices[i]], n])
+            return d, n, np.array(dirs)[hull.vertices]
         points.append(p)
         dirs.append(n)
         hull.add_points(p[None, :])
@@ -227,23 +228,33 @@ def exact_suf_profile(robot: RobotDescription, traj: Trajectory, frame: str | No
     inp = suf_inputs(robot, traj, frame, mu, tau_max)
     _, _, status, binding, groups, joints = classify_mesh_points(robot, inp, exclude_legs, violation_tol)
     M = traj.t.shape[0]
-    suf, direction, lps = np.zeros(M), np.zeros((M, 3)), np.zeros(M, dtype=int)
+    out = {"suf": np.zeros(M), "direction": np.zeros((M, 3)), "lps": np.zeros(M, dtype=int), "binding": binding,
+           "build_s": 0.0, "solve_s": 0.0}
     joints_free = np.zeros(robot.nj, dtype=bool)
     joints_free[joints] = True
-    t_build = t_solve = 0.0
-    for feet, points in groups.items():
-        adapt = np.zeros(len(robot.legs), dtype=bool)
-        adapt[list(feet)] = True
-        hint = None
-        for k in points:
-            tb = time.perf_counter()
-            lp, names = _point_lp(robot, inp, k, adapt, joints_free)
-            ts = time.perf_counter()
-            suf[k], direction[k], hint = inradius(lp, tol, hint=hint)   # neighbours share their worst facet
-            binding[k] = _binding(lp, names, robot.n_base)
-            lps[k] = lp.calls
-            t_build += ts - tb
-            t_solve += time.perf_counter() - ts
-    timings = {"jacobians_s": inp.jacobian_s, "build_s": t_build, "solve_s": t_solve}
-    return ExactSufResult(traj.t.copy(), suf, frame, direction, binding, status, lps,
+    for run in groups.items():      # the consecutive mesh points of one stance: one warm-started chain
+        _solve_run(robot, inp, run, joints_free, tol, out)
+    timings = {"jacobians_s": inp.jacobian_s, "build_s": out["build_s"], "solve_s": out["solve_s"]}
+    return ExactSufResult(traj.t.copy(), out["suf"], frame, out["direction"], binding, status, out["lps"],
                           time.perf_counter() - t0, tuple(exclude_legs), timings)
+
+
+def _solve_run(robot, inp, run, joints_free, tol: float, out: dict) -> None:
+    """The exact SUF at the consecutive mesh points of `run` (stance feet, points), each warm-started with
+    its predecessor's worst facet; results written into `out`."""
+    feet, points = run
+    adapt = np.zeros(len(robot.legs), dtype=bool)
+    adapt[list(feet)] = True
+    hint = basis = None
+    for k in points:
+        tb = time.perf_counter()
+        lp, names = _point_lp(robot, inp, k, adapt, joints_free)
+        if basis is not None:           # the neighbour's optimal basis: same structure, a warm first solve
+            lp.h.setBasis(basis)
+        ts = time.perf_counter()
+        out["suf"][k], out["direction"][k], hint = inradius(lp, tol, hint=hint)   # neighbours share their worst facet
+        out["binding"][k] = _binding(lp, names, robot.n_base)
+        out["lps"][k] = lp.calls
+        basis = lp.h.getBasis()
+        out["build_s"] += ts - tb
+        out["solve_s"] += time.perf_counter() - ts
