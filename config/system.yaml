@@ -35,6 +35,7 @@ services:
   task: /roloma/{task}                   # roloma_msgs/TaskRequest, one per task
   plan: /roloma/plan                     # roloma_msgs/TaskRequest, task named in the request
   analyze: /roloma/analyze               # roloma_msgs/AnalyzeTrajectory
+  run_task: /roloma/run_task             # action roloma_msgs/RunTask: a task with feedback and cancel
   set_autonomous: /roloma/sim/set_autonomous   # std_srvs/SetBool
   start_task: /roloma/sim/start_task     # std_srvs/Trigger
   abort: /roloma/sim/abort               # std_srvs/Trigger

@@ -49,7 +49,7 @@ fi
 build_interfaces() {
   local NAME=$1 SRC=roloma_msgs_py/$1
   local h
-  h=$(hash_of $SRC/CMakeLists.txt roloma_msgs_py/cmake/*.cmake $SRC/package.xml $SRC/msg/* $SRC/srv/* requirements.txt)
+  h=$(hash_of $SRC/CMakeLists.txt roloma_msgs_py/cmake/*.cmake $SRC/package.xml $SRC/msg/* $SRC/srv/* $SRC/action/* requirements.txt)
   if stamp_ok "msgs_$NAME" "$h" && "$VENV/bin/python" -c "import $NAME.msg" 2>/dev/null; then
     return 0
   fi

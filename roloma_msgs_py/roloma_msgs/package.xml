@@ -3,7 +3,7 @@
 <package format="3">
   <name>roloma_msgs</name>
   <version>0.1.0</version>
-  <description>ROS 2 interfaces of roloma: task requests, SUF profiles, joint references, solver progress.</description>
+  <description>ROS 2 interfaces of roloma: task requests (service and action), SUF profiles, joint references, solver progress.</description>
   <maintainer email="roloma@example.com">roloma developers</maintainer>
   <license>BSD-3-Clause</license>
   <buildtool_depend>ament_cmake</buildtool_depend>
@@ -11,6 +11,7 @@
   <depend>builtin_interfaces</depend>
   <depend>std_msgs</depend>
   <depend>geometry_msgs</depend>
+  <depend>action_msgs</depend>
   <exec_depend>rosidl_default_runtime</exec_depend>
   <member_of_group>rosidl_interface_packages</member_of_group>
   <export>

@@ -19,18 +19,35 @@ def _launch(args) -> int:
 
 
 def _call(args) -> int:
+    from roloma_planner.cli.progress import Progress
+    from roloma_planner.ros.client import run_task
     from roloma_planner.tasks import TASKS
-    from roloma_planner.ros.client import call_task
 
     if args.task not in TASKS:
         raise UsageError(f"unknown task '{args.task}' (available: {', '.join(sorted(TASKS))})")
     target = parse_pose(args.target)
     params = parse_json_object(args.params)
-    res = call_task(args.task, target, args.objective, not args.no_execute, args.duration or 0.0,
-                    args.rate_hz or 0.0, params, wait=args.wait, timeout=args.timeout)
+    bar = Progress(args.task)
+
+    def feedback(fb) -> None:
+        if fb.phase == "solving":
+            bar.update("solving", None, f"iteration {fb.iteration}, constraint violation {fb.constraint_violation:.1e}")
+        elif fb.phase == "executing":
+            bar.update("executing", fb.progress)
+        else:
+            bar.update(fb.phase)
+
+    try:
+        res = run_task(args.task, target, args.objective, not args.no_execute, args.duration or 0.0,
+                       args.rate_hz or 0.0, params, timeout=args.timeout, on_feedback=feedback)
+    finally:
+        bar.close()
     print(json.dumps(res))
-    if args.wait and res.get("success") and not args.no_execute:
-        o = res.get("outcome") or {}
+    if res.get("cancelled"):
+        print(f"{args.task}: cancelled: {res.get('reason') or 'stopped'}", file=sys.stderr)
+        return 130
+    o = res.get("outcome")
+    if o is not None:
         if o.get("done"):
             print(f"{args.task}: done", file=sys.stderr)
         else:
@@ -72,7 +89,8 @@ def register(sub) -> None:
     s.add_argument("--rate-hz", type=positive_float, help="discretisation rate [Hz] (task default)")
     s.add_argument("--params", help="task parameters as JSON")
     s.add_argument("--wait", action="store_true",
-                   help="wait until the robot has done the motion; print its outcome, exit 1 if it was not done")
+                   help="(the default: the RunTask action always reports what the robot did; exit 1 if it was "
+                        "not done; Ctrl-C cancels the solve or stops the robot, exit 130)")
     s.add_argument("--timeout", type=float, default=600.0)
     s.set_defaults(func=_call)
 

@@ -133,7 +133,7 @@ def inradius(support, tol: float = 1e-7, max_lps: int = 400,
     neighbouring polytope: its first LPs, warm and already spread where it matters; without a hint the 14
     start directions). r = 0 if the origin is not strictly inside. Exact up to `tol` (relative, at least
     absolute 1e-9 N)."""
-    from scipy.spatial import ConvexHull, QhullError
+    from scipy.spatial import QhullError
 
     points, dirs = [], []
 
@@ -151,16 +151,21 @@ def inradius(support, tol: float = 1e-7, max_lps: int = 400,
     widened = hint is None
     if not add(START_DIRECTIONS if hint is None else hint):
         return 0.0, dirs[0].copy(), np.array(dirs)
-    hull = None
+    hull, joggle = None, False
     while len(points) < max_lps:
         try:
-            if hull is None:
-                hull = ConvexHull(np.array(points), incremental=True)   # n·x + e <= 0 inside, |n| = 1
+            if hull is None:                                     # n·x + e <= 0 inside, |n| = 1
+                hull = _hull(np.array(points), joggle)
             eq = hull.equations
             i = int(np.argmin(-eq[:, 3]))
             n, d = eq[i, :3].copy(), float(-eq[i, 3])
-        except QhullError:                                       # flat: too few points, or F has no interior
-            n, d = START_DIRECTIONS[0].copy(), 0.0
+        except QhullError:
+            if not joggle and len(points) >= 4:
+                # support points of one facet of F are coplanar: qhull's incremental merging can fail on
+                # them; joggled input (perturbed ~1e-11 relative, far below `tol`) always gives a hull
+                joggle, hull = True, None
+                continue
+            n, d = START_DIRECTIONS[0].copy(), 0.0               # flat: too few points, or F has no interior
         if d <= 0.0:                                             # the hull does not enclose the origin yet
             if widened:
                 return 0.0, n, n[None, :]
@@ -173,8 +178,20 @@ def inradius(support, tol: float = 1e-7, max_lps: int = 400,
             return d, n, np.array(dirs)[hull.vertices]
         points.append(p)
         dirs.append(n)
-        hull.add_points(p[None, :])
+        if joggle:
+            hull = None                                          # rebuilt (joggled hulls are not incremental)
+        else:
+            try:
+                hull.add_points(p[None, :])
+            except QhullError:
+                joggle, hull = True, None
     raise RuntimeError(f"exact SUF: no convergence after {max_lps} LPs")
+
+
+def _hull(points: np.ndarray, joggle: bool):
+    from scipy.spatial import ConvexHull
+
+    return ConvexHull(points, qhull_options="QJ") if joggle else ConvexHull(points, incremental=True)
 
 
 def _point_lp(robot: RobotDescription, inp, k: int, adapt: np.ndarray, joints_free: np.ndarray):

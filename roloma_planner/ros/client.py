@@ -63,6 +63,85 @@ def call_task(task: str, target=None, objective: str = "baseline", execute: bool
         ctx.try_shutdown()
 
 
+CANCEL_WAIT_S = 60.0     # [s] after Ctrl-C: wait this long for the planner to confirm the cancel
+
+
+def run_task(task: str, target=None, objective: str = "baseline", execute: bool = True, duration: float = 0.0,
+             rate_hz: float = 0.0, params: dict | None = None, timeout: float = 600.0, domain: int | None = None,
+             on_feedback=None, cancel=None) -> dict:
+    """The RunTask action (`roloma call`): plan, and execute if asked, with feedback (`on_feedback(fb)`
+    for each roloma_msgs/action/RunTask feedback) until the result. Returns the result as a dict, with
+    `outcome` (the judged task outcome when executed) and `executed`; Ctrl-C (KeyboardInterrupt), or
+    `cancel` (a threading.Event) set, cancels the goal, waits for the planner to stop the solve or the
+    robot, and returns with `cancelled` True."""
+    import os
+
+    os.environ.update({k: v for k, v in isolated_ros_env(0).items() if k == "ROS_AUTOMATIC_DISCOVERY_RANGE"})
+    rclpy, ctx = init_context(domain)
+    from rclpy.action import ActionClient
+    from rclpy.executors import SingleThreadedExecutor
+    from roloma_msgs.action import RunTask
+
+    from roloma_msgs_py.convert import task_request_to_msg
+    from roloma_planner.requests import TaskRequest
+
+    cfg = load_system_settings()
+    node = rclpy.create_node("roloma_call", context=ctx)
+    ex = SingleThreadedExecutor(context=ctx)
+    ex.add_node(node)
+    try:
+        client = ActionClient(node, RunTask, cfg.services.run_task)
+        if not client.wait_for_server(timeout_sec=30.0):
+            return {"success": False, "reason": f"action {cfg.services.run_task} not available (is the system running?)"}
+        req = task_request_to_msg(TaskRequest(task, target, duration, rate_hz, objective, execute, params or {}))
+        goal = RunTask.Goal()
+        for name in RunTask.Goal.get_fields_and_field_types():
+            setattr(goal, name, getattr(req, name))
+        return _follow_goal(ex, client, goal, timeout, on_feedback, cancel)
+    finally:
+        ex.shutdown()
+        node.destroy_node()
+        ctx.try_shutdown()
+
+
+def _follow_goal(ex, client, goal, timeout: float, on_feedback, cancel=None) -> dict:
+    """Send `goal` and spin until its result (or `timeout` [s]); on Ctrl-C cancel it and wait (at most
+    CANCEL_WAIT_S) for the result, which then tells what the planner stopped."""
+    fb = (lambda m: on_feedback(m.feedback)) if on_feedback is not None else None
+    future = client.send_goal_async(goal, feedback_callback=fb)
+    deadline = time.monotonic() + timeout
+    handle, cancelled = None, False
+    while True:
+        try:
+            while not future.done() and time.monotonic() < deadline:
+                ex.spin_once(timeout_sec=0.1)
+                if cancel is not None and cancel.is_set() and handle is not None and not cancelled:
+                    raise KeyboardInterrupt          # (handled below: the same path as Ctrl-C)
+            if not future.done():
+                return {"success": False, "reason": f"no answer within {timeout:g} s", "cancelled": cancelled}
+            if handle is not None:
+                return _result_dict(future.result().result, cancelled)
+            handle = future.result()
+            if not handle.accepted:
+                return {"success": False, "reason": "the planner refused the goal", "cancelled": False}
+            future = handle.get_result_async()
+        except KeyboardInterrupt:
+            if handle is None or cancelled:
+                raise
+            cancelled, timeout = True, CANCEL_WAIT_S
+            handle.cancel_goal_async()
+            deadline = time.monotonic() + CANCEL_WAIT_S
+
+
+def _result_dict(r, cancelled: bool) -> dict:
+    """A RunTask result as the dict `call_task` returns (plus `cancelled`)."""
+    out = {k: getattr(r, k) for k in r.get_fields_and_field_types() if k != "outcome_json"}
+    out["outcome"] = json.loads(r.outcome_json) if r.outcome_json else None
+    out["executed"] = bool(out["outcome"] and out["outcome"].get("done"))
+    out["cancelled"] = cancelled
+    return out
+
+
 class _PlannerWatch:
     """What `call_task` hears from the planner: its process ids (`boots`, from its latched status) and the
     task outcomes (by trajectory id); `planner_gone` tells when it will never answer."""

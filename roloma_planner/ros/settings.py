@@ -47,11 +47,12 @@ class Topics:
 
 @dataclass(frozen=True)
 class Services:
-    """Service names ({task} is a task's name)."""
+    """Service and action names ({task} is a task's name)."""
 
     task: str
     plan: str
     analyze: str
+    run_task: str              # the action (roloma_msgs/action/RunTask)
     set_autonomous: str
     start_task: str
     abort: str

@@ -37,9 +37,11 @@ from rclpy.executors import MultiThreadedExecutor, SingleThreadedExecutor
 from roloma_planner.ros.qos import LATCHED, LATCHED_OUTCOMES
 from roloma_planner.ros.runtime import GuardedNode
 from roloma_msgs.msg import SolverProgress, SufProfile, WholeBodyTrajectory
+from roloma_msgs.action import RunTask
 from roloma_msgs.srv import AnalyzeTrajectory, TaskRequest
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
+from std_srvs.srv import SetBool, Trigger
 from trajectory_msgs.msg import JointTrajectory
 from visualization_msgs.msg import MarkerArray
 
@@ -92,6 +94,13 @@ class PlannerNode(GuardedNode):
         self.stream_started = threading.Event()
         self.stream_done = threading.Event()
         self.stream_refused = ""
+        self.last_status: dict = {}
+        self._init_interfaces(T, S)
+        self._status("idle")
+        self.get_logger().info(f"planner ready: tasks {', '.join(TASKS)}")
+
+    def _init_interfaces(self, T, S) -> None:
+        """Subscriptions, publishers, services, the action and the clients of the streamer and simulator."""
         state = MutuallyExclusiveCallbackGroup()
         services = ReentrantCallbackGroup()
         self.state_node = rclpy.create_node("roloma_planner_state", context=self.context)   # see watching_state
@@ -121,10 +130,15 @@ class PlannerNode(GuardedNode):
         self.create_service(TaskRequest, S.plan, lambda req, res: self._on_task(req, res, None),
                             callback_group=services)
         self.create_service(AnalyzeTrajectory, S.analyze, self._on_analyze, callback_group=services)
-        self.last_status: dict = {}
-        self._status("idle")
+        self.hooks: _GoalHooks | None = None        # the running action goal's feedback and cancel
+        self.judged: dict[str, dict] = {}           # trajectory id -> the judged outcome of its execution
+        self.cli_stop = self.create_client(Trigger, S.stream_stop, callback_group=services)
+        self.cli_mode = self.create_client(SetBool, S.set_autonomous, callback_group=services)
+        from rclpy.action import ActionServer, CancelResponse
+
+        self.action = ActionServer(self, RunTask, S.run_task, execute_callback=self._on_action,
+                                   cancel_callback=lambda _: CancelResponse.ACCEPT, callback_group=services)
         self.create_timer(1.0, self._diagnostics, callback_group=state)
-        self.get_logger().info(f"planner ready: tasks {', '.join(TASKS)}")
 
     # ---- state ------------------------------------------------------------------------------------
     def _on_js(self, raw: bytes) -> None:
@@ -231,26 +245,33 @@ class PlannerNode(GuardedNode):
         return q, speed, js.header.stamp.sec + js.header.stamp.nanosec * 1e-9
 
     # ---- services -----------------------------------------------------------------------------------
-    def _fail(self, res, reason: str):
-        self.get_logger().warn(f"request rejected: {reason}")
-        return task_result_to_msg(TaskResult(False, reason), res)
-
     def _on_task(self, req, res, task: str | None):
+        result, _ = self._run(req, task)
+        return task_result_to_msg(result, res)
+
+    def _reject(self, reason: str) -> tuple[TaskResult, None]:
+        self.get_logger().warn(f"request rejected: {reason}")
+        return TaskResult(False, reason), None
+
+    def _run(self, req, task: str | None, hooks: "_GoalHooks | None" = None) -> tuple[TaskResult, Trajectory | None]:
+        """Validate, plan and, if asked, start executing a request (a TaskRequest or a RunTask goal):
+        (the result, the trajectory being executed or None). `hooks`: an action goal's feedback and cancel."""
         try:
             request = task_request_from_msg(req, task)
         except ValueError as e:
-            return self._fail(res, str(e))
+            return self._reject(str(e))
         if not request.task:
-            return self._fail(res, "no task named in the request")
+            return self._reject("no task named in the request")
         if request.task not in TASKS:
-            return self._fail(res, f"unknown task '{request.task}' (available: {', '.join(sorted(TASKS))})")
+            return self._reject(f"unknown task '{request.task}' (available: {', '.join(sorted(TASKS))})")
         reason = request.validate()
         if reason:
-            return self._fail(res, reason)
+            return self._reject(reason)
         with self.lock:
             if self.busy:
-                return self._fail(res, f"busy: another motion is {self.busy}")
+                return self._reject(f"busy: another motion is {self.busy}")
             self.busy = "planning"
+            self.hooks = hooks
         self._status("preparing", task=request.task)      # start state, rest, targets (sim time)
         try:
             result, traj = self._plan(request)
@@ -260,18 +281,66 @@ class PlannerNode(GuardedNode):
             self.get_logger().error(f"unexpected error while planning: {e!r}\n{traceback.format_exc()}")
             result, traj = TaskResult(False, f"unexpected error (logged; the planner keeps serving): "
                                              f"{type(e).__name__}: {e}"), None
+        if hooks is not None and hooks.cancelled() and result.success:
+            result.success, result.reason = False, "cancelled before execution"
+        elif hooks is not None and hooks.cancelled():
+            result.reason = f"cancelled while planning ({result.reason})"
         if not result.success or not request.execute:
-            with self.lock:
-                self.busy = ""
-            self._status("idle", last=result.reason or "planned")
-            return task_result_to_msg(result, res)
+            self._idle(result.reason or "planned")
+            return result, None
         ok, why = self._start_execution(request.task, traj)
         if not ok:
-            with self.lock:
-                self.busy = ""
             result.success, result.reason = False, f"planned but not executed: {why}"
-            self._status("idle", last=result.reason)
-        return task_result_to_msg(result, res)
+            self._idle(result.reason)
+            return result, None
+        return result, traj
+
+    def _idle(self, last: str) -> None:
+        with self.lock:
+            self.busy, self.hooks = "", None
+        self._status("idle", last=last)
+
+    # ---- the action: feedback, cancel in every phase ---------------------------------------------
+    def _on_action(self, goal_handle):
+        """A RunTask goal: plan with feedback (IPOPT's iterations), execute with progress, and the judged
+        outcome in the result. Cancel stops IPOPT through its intermediate callback, or stops the stream
+        and returns the robot to teleop (standing)."""
+        hooks = _GoalHooks(goal_handle)
+        hooks.feedback("preparing")
+        result, traj = self._run(goal_handle.request, None, hooks)
+        outcome = self._follow_execution(traj, hooks) if traj is not None else None
+        if outcome is not None:
+            if hooks.cancelled():
+                result.success, result.reason = False, "cancelled while executing: the robot was stopped"
+            elif not outcome.get("done"):
+                result.success, result.reason = False, "; ".join(outcome.get("why_not") or ["not done"])
+        res = task_result_to_msg(result, RunTask.Result())
+        res.outcome_json = json.dumps(outcome, default=str) if outcome is not None else ""
+        hooks.feedback("done")
+        if hooks.cancelled():
+            goal_handle.canceled()
+        elif result.success:
+            goal_handle.succeed()
+        else:
+            goal_handle.abort()
+        return res
+
+    def _follow_execution(self, traj: Trajectory, hooks: "_GoalHooks") -> dict | None:
+        """Feedback while the trajectory plays (fraction of its duration in sim time); on cancel, stop the
+        stream and switch to teleop. Returns the judged outcome (None if the node is closing)."""
+        tid = traj.meta.get("trajectory_id", "")
+        t0 = self.sim_time
+        stopped = False
+        while tid not in self.judged and not self.closing:
+            if hooks.cancelled() and not stopped:
+                hooks.feedback("stopping")
+                self.cli_stop.call_async(Trigger.Request())
+                self.cli_mode.call_async(SetBool.Request(data=False))     # teleop: the gait stands the robot
+                stopped = True
+            elif not stopped and t0 is not None and self.sim_time is not None:
+                hooks.feedback("executing", progress=min(1.0, max(0.0, (self.sim_time - t0) / traj.duration)))
+            time.sleep(0.1)
+        return self.judged.get(tid)
 
     def _plan(self, request) -> tuple[TaskResult, Trajectory | None]:
         with self.watching_state():
@@ -290,6 +359,8 @@ class PlannerNode(GuardedNode):
             wall_deadline = time.monotonic() + 20.0 * self.pcfg.rest_timeout
             while speed > float(self.pcfg.max_start_speed) and t_sim < sim_deadline \
                     and time.monotonic() < wall_deadline:
+                if self.hooks is not None and self.hooks.cancelled():
+                    raise PlanningError("cancelled while waiting for the robot to come to rest")
                 self._pump(0.05)
                 q0, speed, t_sim = self.current_state()
             if speed > float(self.pcfg.max_start_speed):
@@ -346,10 +417,16 @@ class PlannerNode(GuardedNode):
         limit_mb = float(self.pcfg.solve_memory_limit_mb)
         guard = {"rss_mb": 0.0}
 
+        hooks = self.hooks
+
         def progress(it, f, viol, elapsed):
             guard["rss_mb"] = rss_mb()
             if guard["rss_mb"] > limit_mb:           # the memory guard: stop this solve, keep the node
                 return True
+            if hooks is not None:
+                if hooks.cancelled():                # the goal was cancelled: IPOPT stops (User_Requested_Stop)
+                    return True
+                hooks.feedback("solving", iteration=it, objective=f, constraint_violation=viol)
             if it % every == 0:
                 m = SolverProgress(task=request.task, objective=request.objective, iteration=it, objective_value=f,
                                    constraint_violation=viol, elapsed_s=time.perf_counter() - t_start,
@@ -491,13 +568,37 @@ class PlannerNode(GuardedNode):
             self.get_logger().info(f"{task} {tid}: done")
         else:
             self.get_logger().warning(f"{task} {tid}: NOT done: {'; '.join(outcome['why_not'])}")
+        self.judged[tid] = outcome
         with self.lock:
-            self.busy, self.executing = "", ""
+            self.busy, self.executing, self.hooks = "", "", None
         self._status("idle", last=f"executed {tid}", outcome=outcome)
 
     def shutdown(self) -> None:
         self.closing = True
         self.worker.shutdown(wait=False, cancel_futures=True)
+
+
+class _GoalHooks:
+    """An action goal's side of a request: `feedback(phase, **fields)` (at most 10 per second, every phase
+    change) and `cancelled()`."""
+
+    def __init__(self, goal_handle):
+        self.goal = goal_handle
+        self.t0 = time.monotonic()
+        self._last = (None, 0.0)
+
+    def cancelled(self) -> bool:
+        return bool(self.goal.is_cancel_requested)
+
+    def feedback(self, phase: str, **fields) -> None:
+        now = time.monotonic()
+        if phase == self._last[0] and now - self._last[1] < 0.1:
+            return
+        self._last = (phase, now)
+        fb = RunTask.Feedback(phase=phase, elapsed_s=now - self.t0)
+        for k, v in fields.items():
+            setattr(fb, k, type(getattr(fb, k))(v))
+        self.goal.publish_feedback(fb)
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -92,3 +92,16 @@ def test_analyze_json_is_the_only_output_on_stdout(robot, tmp_path):
     assert p.returncode == 0, p.stderr
     data = json.loads(p.stdout)
     assert len(data["suf_exact"]) == 4 and min(data["suf_exact"]) >= min(data["suf"]) - 1e-6
+
+
+def test_near_coplanar_facets():
+    """Many nearly parallel facets (a cap of 40 normals within 1e-3 rad of +z, offsets within 1e-9): the
+    support points lie almost on one plane, where qhull's incremental merging can fail; the result is still
+    the nearest facet's distance, min_i b_i / |a_i|."""
+    rng = np.random.default_rng(1)
+    for _ in range(20):
+        cap = np.column_stack([rng.normal(scale=1e-3, size=(40, 2)), np.ones(40)])
+        A = np.vstack([np.eye(3), -np.eye(3), cap / np.linalg.norm(cap, axis=1)[:, None]])
+        hi = np.concatenate([[1.0, 2.0, 3.0], [1.5, 2.5, 0.8], 0.79 + rng.normal(scale=1e-9, size=40)])
+        r, _, _ = E.inradius(E.SupportLP(A, np.full(len(hi), -np.inf), hi, np.full(3, -1e5), np.full(3, 1e5)))
+        assert r == pytest.approx(np.min(hi / np.linalg.norm(A, axis=1)), rel=1e-6)

@@ -1,0 +1,38 @@
+"""A progress line on stderr for long commands: a bar redrawn in place on a terminal, one line per phase
+(and every 10 s) otherwise, so logs stay readable. No dependency beyond the standard library."""
+from __future__ import annotations
+
+import sys
+import time
+
+
+class Progress:
+    """`update(phase, fraction=None, detail="")`; `close()` ends the line. fraction in [0, 1] or None."""
+
+    def __init__(self, label: str, stream=None, width: int = 24):
+        self.label, self.stream, self.width = label, stream or sys.stderr, width
+        self.tty = bool(getattr(self.stream, "isatty", lambda: False)())
+        self.t0 = time.monotonic()
+        self.phase, self.last_line, self.open = None, 0.0, False
+
+    def update(self, phase: str, fraction: float | None = None, detail: str = "") -> None:
+        now = time.monotonic()
+        bar = ""
+        if fraction is not None:
+            n = int(round(max(0.0, min(1.0, fraction)) * self.width))
+            bar = f" [{'#' * n}{'.' * (self.width - n)}] {100 * fraction:3.0f} %"
+        text = f"[{self.label}] {phase}{bar} {detail} ({now - self.t0:.0f} s)".rstrip()
+        if self.tty:
+            self.stream.write("\r\033[K" + text)
+            self.open = True
+        elif phase != self.phase or now - self.last_line >= 10.0:
+            self.stream.write(text + "\n")
+            self.last_line = now
+        self.stream.flush()
+        self.phase = phase
+
+    def close(self) -> None:
+        if self.open:
+            self.stream.write("\n")
+            self.stream.flush()
+            self.open = False
