@@ -86,8 +86,20 @@ class TaskResult:
     suf_exact_mean: float = math.nan    # [N]
 
 
+def profile_stat(values: np.ndarray, reduce) -> float:
+    """`reduce` (np.min, np.mean) of a profile [N]; NaN if it is empty."""
+    return float(reduce(values)) if values.size else math.nan
+
+
+class SufStats:
+    """suf_min and suf_mean [N] of a result with a per-mesh-point array `suf` (NaN when empty)."""
+
+    suf_min = property(lambda self: profile_stat(self.suf, np.min))
+    suf_mean = property(lambda self: profile_stat(self.suf, np.mean))
+
+
 @dataclass
-class SufProfile:
+class SufProfile(SufStats):
     """Smallest unrejectable force per mesh point of a trajectory: the paper's (one linear response, a lower
     bound) and, if computed, the exact one (the largest ball of forces the robot resists)."""
 
@@ -103,18 +115,5 @@ class SufProfile:
         self.suf = np.asarray(self.suf, dtype=float)
         self.suf_exact = np.asarray(self.suf_exact, dtype=float)
 
-    @property
-    def suf_exact_min(self) -> float:
-        return float(np.min(self.suf_exact)) if self.suf_exact.size else math.nan
-
-    @property
-    def suf_exact_mean(self) -> float:
-        return float(np.mean(self.suf_exact)) if self.suf_exact.size else math.nan
-
-    @property
-    def suf_min(self) -> float:
-        return float(np.min(self.suf)) if self.suf.size else math.nan
-
-    @property
-    def suf_mean(self) -> float:
-        return float(np.mean(self.suf)) if self.suf.size else math.nan
+    suf_exact_min = property(lambda self: profile_stat(self.suf_exact, np.min), doc="[N] NaN if not computed")
+    suf_exact_mean = property(lambda self: profile_stat(self.suf_exact, np.mean), doc="[N] NaN if not computed")

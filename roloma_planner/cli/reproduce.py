@@ -131,6 +131,30 @@ def _fmt(v, nd=1, unit: str = "", quantity: str = "") -> str:
     return str(v)
 
 
+def _wheel_lever_rows(add, e) -> None:
+    """Rows of one wheel or lever experiment: the paper's SUF and the exact SUF of both plans, solve stats."""
+    m, p = e.metrics, e.paper
+    for who in ("baseline", "proposed"):
+        add(e.name, f"{who} SUF min", m.get(f"{who}_min"), p.get(f"{who}_min"))
+        add(e.name, f"{who} SUF max", m.get(f"{who}_max"), p.get(f"{who}_max"))
+        add(e.name, f"{who} SUF mean", m.get(f"{who}_mean"))
+    add(e.name, "mean increase (of the mean SUF)", m.get("increase_pct"), p.get("increase_pct"), "%")
+    add(e.name, "mean of per-point increases", m.get("mean_pointwise_increase_pct"), p.get("increase_pct"), "%")
+    add(e.name, "smallest per-point margin proposed - baseline", m.get("min_margin"), None)
+    add(e.name, "proposed >= baseline at every mesh point", m.get("dominates"), True, "")
+    x = m.get("exact", {})
+    for who in ("baseline", "proposed"):
+        add(e.name, f"{who} exact SUF mean", x.get(f"{who}_mean"))
+        add(e.name, f"{who} exact SUF min", x.get(f"{who}_min"))
+    add(e.name, "mean increase of the exact SUF", x.get("increase_pct"), None, "%")
+    add(e.name, "exact: proposed >= baseline at every mesh point", x.get("dominates"), None, "")
+    for who in ("baseline", "proposed"):
+        r = e.runs[who]
+        add(e.name, f"{who} iterations", r.iterations, None, "")
+        add(e.name, f"{who} solve time", r.solve_s, None, "s")
+        add(e.name, f"{who} EoM residual / mg", r.checks.get("eom_rel"), None, "")
+
+
 def table_rows(res: dict) -> list[dict]:
     """Flat rows (experiment, quantity, ours, paper, unit) for results.csv / results.md."""
     rows = []
@@ -139,26 +163,7 @@ def table_rows(res: dict) -> list[dict]:
         rows.append({"experiment": exp, "quantity": q, "ours": ours, "paper": paper, "unit": unit})
 
     for e in res.get("wheel_lever", []) if isinstance(res.get("wheel_lever"), list) else []:
-        m, p = e.metrics, e.paper
-        for who in ("baseline", "proposed"):
-            add(e.name, f"{who} SUF min", m.get(f"{who}_min"), p.get(f"{who}_min"))
-            add(e.name, f"{who} SUF max", m.get(f"{who}_max"), p.get(f"{who}_max"))
-            add(e.name, f"{who} SUF mean", m.get(f"{who}_mean"))
-        add(e.name, "mean increase (of the mean SUF)", m.get("increase_pct"), p.get("increase_pct"), "%")
-        add(e.name, "mean of per-point increases", m.get("mean_pointwise_increase_pct"), p.get("increase_pct"), "%")
-        add(e.name, "smallest per-point margin proposed - baseline", m.get("min_margin"), None)
-        add(e.name, "proposed >= baseline at every mesh point", m.get("dominates"), True, "")
-        x = m.get("exact", {})
-        for who in ("baseline", "proposed"):
-            add(e.name, f"{who} exact SUF mean", x.get(f"{who}_mean"))
-            add(e.name, f"{who} exact SUF min", x.get(f"{who}_min"))
-        add(e.name, "mean increase of the exact SUF", x.get("increase_pct"), None, "%")
-        add(e.name, "exact: proposed >= baseline at every mesh point", x.get("dominates"), None, "")
-        for who in ("baseline", "proposed"):
-            r = e.runs[who]
-            add(e.name, f"{who} iterations", r.iterations, None, "")
-            add(e.name, f"{who} solve time", r.solve_s, None, "s")
-            add(e.name, f"{who} EoM residual / mg", r.checks.get("eom_rel"), None, "")
+        _wheel_lever_rows(add, e)
     e = res.get("contact_switching")
     if e is not None and not isinstance(e, str):
         for who in ("baseline", "proposed"):

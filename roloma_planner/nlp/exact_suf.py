@@ -29,6 +29,7 @@ import numpy as np
 from roloma_planner.model.contacts import PYRAMID_ROWS
 from roloma_planner.model.robot import RobotDescription
 from roloma_planner.nlp.robustness import FACE_NAMES, VIOLATION_TOL, classify_mesh_points, suf_inputs
+from roloma_planner.requests import SufStats
 from roloma_planner.trajectory import Trajectory
 
 FORCE_BOUND = 1e5            # [N] box on f in the LPs (only to keep them bounded; never binding)
@@ -37,7 +38,7 @@ START_DIRECTIONS = np.vstack([np.eye(3), -np.eye(3),
 
 
 @dataclass
-class ExactSufResult:
+class ExactSufResult(SufStats):
     """The exact SUF per mesh point: value [N], worst direction (unit, world) and binding constraints."""
 
     t: np.ndarray                       # (M,) [s]
@@ -51,14 +52,6 @@ class ExactSufResult:
     exclude_legs: tuple[str, ...] = ()
     timings: dict = field(default_factory=dict)
     legs: dict = field(default_factory=dict)          # leg -> ExactSufResult with that leg faulted (if asked)
-
-    @property
-    def suf_min(self) -> float:
-        return float(np.min(self.suf)) if self.suf.size else math.nan
-
-    @property
-    def suf_mean(self) -> float:
-        return float(np.mean(self.suf)) if self.suf.size else math.nan
 
 
 _HIGHS_STARTED = False
@@ -136,18 +129,7 @@ def inradius(support, tol: float = 1e-7, max_lps: int = 400,
     from scipy.spatial import QhullError
 
     points, dirs = [], []
-
-    def add(directions) -> bool:
-        """Support points of `directions`; False if one has h(u) <= tol (the origin is not inside)."""
-        for u in directions:
-            hu, p = support(u)
-            if hu <= tol:
-                dirs[:] = [u]
-                return False
-            points.append(p)
-            dirs.append(u)
-        return True
-
+    add = _support_points(support, tol, points, dirs)
     widened = hint is None
     if not add(START_DIRECTIONS if hint is None else hint):
         return 0.0, dirs[0].copy(), np.array(dirs)
@@ -186,6 +168,22 @@ def inradius(support, tol: float = 1e-7, max_lps: int = 400,
             except QhullError:
                 joggle, hull = True, None
     raise RuntimeError(f"exact SUF: no convergence after {max_lps} LPs")
+
+
+def _support_points(support, tol: float, points: list, dirs: list):
+    """add(directions) -> bool: append the support points of `directions` (and the directions) to the
+    lists; False, with `dirs` = [that direction], at the first u with h(u) <= tol (origin not inside)."""
+    def add(directions) -> bool:
+        for u in directions:
+            hu, p = support(u)
+            if hu <= tol:
+                dirs[:] = [u]
+                return False
+            points.append(p)
+            dirs.append(u)
+        return True
+
+    return add
 
 
 def _hull(points: np.ndarray, joggle: bool):

@@ -34,7 +34,6 @@ Naming of the binding constraint: "friction <leg> face <i>" (i = 0..3: the ±t, 
 """
 from __future__ import annotations
 
-import math
 import time
 from dataclasses import dataclass, field
 
@@ -44,7 +43,7 @@ from roloma_planner.model.contacts import PYRAMID_ROWS, friction_pyramid
 from roloma_planner.model.robot import RobotDescription
 from roloma_planner.nlp.layout import Layout
 from roloma_planner.trajectory import Trajectory
-from roloma_planner.requests import SufProfile
+from roloma_planner.requests import SufProfile, SufStats
 
 VIOLATION_TOL = 1e-6         # [N], [N m]: a current margin below -tol is a violated constraint
 FACE_NAMES = ("face 0", "face 1", "face 2", "face 3", "normal")
@@ -52,7 +51,7 @@ FACE_NAMES = ("face 0", "face 1", "face 2", "face 3", "normal")
 
 # ---- results -------------------------------------------------------------------------------------
 @dataclass
-class SufResult:
+class SufResult(SufStats):
     """SUF per mesh point of a trajectory and the optimal gains.
 
     Arrays over the M mesh points. Friction arrays are (M, 4, 5) per foot and pyramid row (NaN where
@@ -80,14 +79,6 @@ class SufResult:
     timings: dict = field(default_factory=dict)    # jacobians_s, build_s, solve_s (solver only)
     stats: dict = field(default_factory=dict)      # n_vars, n_constraints, nnz, iterations, ...
     exclude_legs: tuple[str, ...] = ()
-
-    @property
-    def suf_min(self) -> float:
-        return float(np.min(self.suf)) if self.suf.size else math.nan
-
-    @property
-    def suf_mean(self) -> float:
-        return float(np.mean(self.suf)) if self.suf.size else math.nan
 
     @property
     def violated(self) -> np.ndarray:

@@ -1,6 +1,7 @@
 """Operator tools: `roloma call TASK` (the `ros2 service call` equivalent) and `roloma joy`."""
 from __future__ import annotations
 
+import contextlib
 import json
 import sys
 import time
@@ -31,21 +32,12 @@ def call_task(task: str, target=None, objective: str = "baseline", execute: bool
     judged what it did (/roloma/task_outcome, measured in the simulator). Returns the response as a dict,
     plus when waiting `outcome` (done, why_not, prop motion achieved vs planned, grasp, fall, tracking
     error) and `executed` (= the task was done)."""
-    import os
-
-    os.environ.update({k: v for k, v in isolated_ros_env(0).items() if k == "ROS_AUTOMATIC_DISCOVERY_RANGE"})
-    rclpy, ctx = init_context(domain)
-    from rclpy.executors import SingleThreadedExecutor
     from roloma_msgs.srv import TaskRequest as Srv
 
     from roloma_planner.requests import TaskRequest
 
-    cfg = load_system_settings()
-    node = rclpy.create_node("roloma_call", context=ctx)
-    ex = SingleThreadedExecutor(context=ctx)
-    ex.add_node(node)
-    watch = _PlannerWatch(node, cfg)
-    try:
+    with _client_node(domain) as (node, ex, cfg):
+        watch = _PlannerWatch(node, cfg)
         client = node.create_client(Srv, cfg.services.task.format(task=task))
         if not client.wait_for_service(timeout_sec=30.0):
             return {"success": False, "reason": f"service for task '{task}' not available (is the system running?)"}
@@ -57,6 +49,22 @@ def call_task(task: str, target=None, objective: str = "baseline", execute: bool
         if wait and res["success"] and execute:
             _await_outcome(ex, client, res, deadline, timeout, watch)
         return res
+
+
+@contextlib.contextmanager
+def _client_node(domain: int | None):
+    """(node, executor, system settings) of an operator tool on `domain`, local discovery; shut down after."""
+    import os
+
+    os.environ.update({k: v for k, v in isolated_ros_env(0).items() if k == "ROS_AUTOMATIC_DISCOVERY_RANGE"})
+    rclpy, ctx = init_context(domain)
+    from rclpy.executors import SingleThreadedExecutor
+
+    node = rclpy.create_node("roloma_call", context=ctx)
+    ex = SingleThreadedExecutor(context=ctx)
+    ex.add_node(node)
+    try:
+        yield node, ex, load_system_settings()
     finally:
         ex.shutdown()
         node.destroy_node()
@@ -74,22 +82,13 @@ def run_task(task: str, target=None, objective: str = "baseline", execute: bool 
     `outcome` (the judged task outcome when executed) and `executed`; Ctrl-C (KeyboardInterrupt), or
     `cancel` (a threading.Event) set, cancels the goal, waits for the planner to stop the solve or the
     robot, and returns with `cancelled` True."""
-    import os
-
-    os.environ.update({k: v for k, v in isolated_ros_env(0).items() if k == "ROS_AUTOMATIC_DISCOVERY_RANGE"})
-    rclpy, ctx = init_context(domain)
     from rclpy.action import ActionClient
-    from rclpy.executors import SingleThreadedExecutor
     from roloma_msgs.action import RunTask
 
     from roloma_msgs_py.convert import task_request_to_msg
     from roloma_planner.requests import TaskRequest
 
-    cfg = load_system_settings()
-    node = rclpy.create_node("roloma_call", context=ctx)
-    ex = SingleThreadedExecutor(context=ctx)
-    ex.add_node(node)
-    try:
+    with _client_node(domain) as (node, ex, cfg):
         client = ActionClient(node, RunTask, cfg.services.run_task)
         if not client.wait_for_server(timeout_sec=30.0):
             return {"success": False, "reason": f"action {cfg.services.run_task} not available (is the system running?)"}
@@ -98,10 +97,6 @@ def run_task(task: str, target=None, objective: str = "baseline", execute: bool 
         for name in RunTask.Goal.get_fields_and_field_types():
             setattr(goal, name, getattr(req, name))
         return _follow_goal(ex, client, goal, timeout, on_feedback, cancel)
-    finally:
-        ex.shutdown()
-        node.destroy_node()
-        ctx.try_shutdown()
 
 
 def _follow_goal(ex, client, goal, timeout: float, on_feedback, cancel=None) -> dict:

@@ -2,7 +2,6 @@
 stops through its intermediate callback) and while the robot moves (the stream stops, the robot returns to
 teleop and stands), read from the simulator's recording."""
 import math
-import sys
 import threading
 import time
 
@@ -33,31 +32,24 @@ def _goal(run_task, domain, cancel_when=None, **kw) -> dict:
 @pytest.fixture(scope="module")
 def actions(tmp_path_factory):
     from roloma_planner.ros.client import run_task
-    from roloma_planner.system.processes import ProcessGroup, isolated_ros_env
     from test.conftest import DOMAIN_ID
+    from test.ros.launched import launched_system, stop
 
     bag = tmp_path_factory.mktemp("actions") / "bag"
-    group = ProcessGroup(isolated_ros_env(DOMAIN_ID))
     out = {}
-    try:
-        launcher = group.start("launch", [sys.executable, "-m", "roloma_planner.cli.main", "launch", "--headless",
-                                          "--record", str(bag)])
-        assert group.wait_for_line(launcher, "system ready", 180), "\n".join(launcher.lines[-40:])
-        out["full"] = _goal(run_task, DOMAIN_ID, task="turn_wheel", rate_hz=RATE)
-        out["solve"] = _goal(run_task, DOMAIN_ID, lambda fb: fb.phase == "solving" and fb.iteration >= 3,
-                             task="pull_lever", objective="robust", rate_hz=RATE)
-        out["motion"] = _goal(run_task, DOMAIN_ID, lambda fb: fb.phase == "executing" and fb.progress >= 0.25,
-                              task="turn_wheel", rate_hz=RATE)
-        time.sleep(4.0)                           # the robot back in teleop, standing, on the recording
-        out["after"] = _goal(run_task, DOMAIN_ID, task="turn_wheel", rate_hz=RATE, execute=False)
-        import os
-        import signal
-
-        os.killpg(launcher.popen.pid, signal.SIGINT)
-        launcher.popen.wait(60)
+    scenarios = {      # name: (cancel when the feedback says, the goal)
+        "full": (None, dict(task="turn_wheel")),
+        "solve": (lambda fb: fb.phase == "solving" and fb.iteration >= 3, dict(task="pull_lever", objective="robust")),
+        "motion": (lambda fb: fb.phase == "executing" and fb.progress >= 0.25, dict(task="turn_wheel")),
+        "after": (None, dict(task="turn_wheel", execute=False)),
+    }
+    with launched_system(bag) as launcher:
+        for name, (cancel_when, goal) in scenarios.items():
+            if name == "after":
+                time.sleep(4.0)                   # the robot back in teleop, standing, on the recording
+            out[name] = _goal(run_task, DOMAIN_ID, cancel_when, rate_hz=RATE, **goal)
+        stop(launcher)
         yield bag, out
-    finally:
-        group.stop(timeout=10.0)
 
 
 def test_feedback_through_every_phase(actions):

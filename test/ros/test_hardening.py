@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import os
 import signal
-import sys
 import threading
 import time
 
@@ -38,19 +37,15 @@ def _pid_of(module: str, domain: int) -> int | None:
 
 @pytest.fixture(scope="module")
 def hardened(tmp_path_factory):
-    from roloma_planner.system.processes import ProcessGroup, isolated_ros_env
     from roloma_planner.ros.client import call_task
     from test.conftest import DOMAIN_ID
+    from test.ros.launched import launched_system, stop
     from test.ros.nodes.adversary import run as adversary
     from test.ros.test_system import PlannerStateWatch
 
     bag = tmp_path_factory.mktemp("hardening") / "bag"
-    group = ProcessGroup(isolated_ros_env(DOMAIN_ID))
     out = {}
-    try:
-        launcher = group.start("launch", [sys.executable, "-m", "roloma_planner.cli.main", "launch", "--headless",
-                                          "--record", str(bag)])
-        assert group.wait_for_line(launcher, "system ready", 180), "\n".join(launcher.lines[-40:])
+    with launched_system(bag) as launcher:
         out["adversary"] = adversary(DOMAIN_ID)
         out["time_limited"] = call_task("turn_wheel", rate_hz=RATE, execute=False, domain=DOMAIN_ID,
                                         params={"solver_options": {"max_wall_time": 0.3}})
@@ -74,11 +69,8 @@ def hardened(tmp_path_factory):
         out["restarted"] = n_ready() >= 2
         out["after"] = call_task("pull_lever", rate_hz=RATE, wait=True, timeout=300, domain=DOMAIN_ID)
         out["new_pid"] = _pid_of("roloma_planner.ros.nodes.planner", DOMAIN_ID)
-        os.killpg(launcher.popen.pid, signal.SIGINT)
-        assert launcher.popen.wait(60) == 0
+        assert stop(launcher) == 0
         yield bag, out, launcher.lines
-    finally:
-        group.stop(timeout=10.0)
 
 
 def test_every_bad_input_gets_a_reason_naming_the_field(hardened):

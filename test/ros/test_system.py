@@ -24,20 +24,14 @@ SIM_RTFS = [1.0, 0.3]
 def system(tmp_path_factory, request):
     """The launched stack at the simulator pace `request.param`; yields (bag path, call results, launcher
     output); stops everything at the end."""
-    from roloma_planner.system.processes import ProcessGroup, isolated_ros_env
+    import threading
+
     from roloma_planner.ros.client import call_task
     from test.conftest import DOMAIN_ID
+    from test.ros.launched import launched_system, stop
 
     bag = tmp_path_factory.mktemp("system") / "bag"
-    group = ProcessGroup(isolated_ros_env(DOMAIN_ID))
-    try:
-        import sys
-
-        launcher = group.start("launch", [sys.executable, "-m", "roloma_planner.cli.main", "launch", "--headless",
-                                           "--record", str(bag), "--sim-rtf", str(request.param)])
-        assert group.wait_for_line(launcher, "system ready", 180), "\n".join(launcher.lines[-40:])
-        import threading
-
+    with launched_system(bag, "--sim-rtf", str(request.param)) as launcher:
         results = {}
         results["rtf"] = request.param
         results["turn_wheel"] = call_task("turn_wheel", objective="robust", rate_hz=RATE, wait=True, timeout=600,
@@ -53,11 +47,8 @@ def system(tmp_path_factory, request):
             results["busy"] = call_task("turn_wheel", rate_hz=RATE, domain=DOMAIN_ID)
         th.join(700)
         results["bad"] = _bad_inputs(call_task, DOMAIN_ID)
-        os.killpg(launcher.popen.pid, signal.SIGINT)
-        launcher.popen.wait(60)
+        stop(launcher)
         yield bag, results, launcher.lines
-    finally:
-        group.stop(timeout=10.0)
 
 
 def _cli_call(task: str) -> dict:

@@ -9,7 +9,7 @@ import pytest
 
 from roloma_planner.nlp import exact_suf as E
 from roloma_planner.nlp import robustness as R
-from test.unit.nlp.test_robustness import _static
+from test.unit.nlp.test_robustness import _static, torque_bottleneck
 
 
 def _octahedron(scale: float, centre=(0.0, 0.0, 0.0)) -> E.SupportLP:
@@ -49,19 +49,11 @@ def test_torque_bottleneck_matches_hand_computation(robot):
     """Standing, generous leg torques and friction, a tight limit on the elbow: the forces the robot resists
     are the slab |J_e[:, j3]ᵀ f| <= margin of that joint (intersected with looser ones), so the exact SUF is
     margin / ‖J_e[:, j3]‖ too (as the paper's bound, `test_robustness`), binding the elbow's torque."""
-    traj = _static(robot, np.ones((4, 4), dtype=bool))
-    tau = traj.tau[0]
-    j3 = robot.joint_index("j2s6s200_joint_3")
-    tmax = robot.tau_max.copy()
-    tmax[:12] = 1e4
-    tmax[j3] = abs(tau[j3]) + 0.5
-    _, Je = R.frame_jacobians(robot, robot.q_standing, robot.ee_frame)
-    col = np.linalg.norm(Je[0][:, 6:], axis=0)
-    bounds = {j: (tmax[j] - abs(tau[j])) / col[j] for j in robot.arm_joint_indices if col[j] > 1e-12}
+    traj, tmax, j3, col, bounds, Je = torque_bottleneck(robot)
     res = E.exact_suf_profile(robot, traj, tau_max=tmax, mu=50.0)
     assert np.allclose(res.suf, min(bounds.values()), rtol=1e-6)
     assert all(b.startswith("torque j2s6s200_joint_3") for b in res.binding), res.binding
-    u = Je[0][:, 6 + j3] / col[j3]                                       # the slab's normal
+    u = Je[:, 6 + j3] / col[j3]                                          # the slab's normal
     assert np.allclose(np.abs(res.direction @ u), 1.0, atol=1e-6)
 
 

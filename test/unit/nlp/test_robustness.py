@@ -20,12 +20,11 @@ def _static(robot, stance, q=None, dt=0.1):
 
 
 # ---- a case with a known answer --------------------------------------------------------------------
-def test_torque_bottleneck_matches_hand_computation(robot):
-    """Arm joints are moved by no foot, so Δτ_j = −J_e[:, j]ᵀ ρ u and the SUF can be no larger than
-    (τ_max,j − |τ_j|) / ‖J_e[:, j]‖. With generous leg torques and friction and a tight limit on the
-    elbow, that bound is the answer."""
-    stance = np.ones((4, 4), dtype=bool)
-    traj = _static(robot, stance)
+def torque_bottleneck(robot):
+    """Standing on four feet, leg torques 1e4 N m, the elbow (j2s6s200_joint_3) 0.5 N m from its limit:
+    (trajectory, torque limits, elbow index, the EE Jacobian's joint-column norms, per arm joint the force
+    bound (τ_max,j − |τ_j|) / ‖J_e[:, j]‖, the EE Jacobian)."""
+    traj = _static(robot, np.ones((4, 4), dtype=bool))
     tau = traj.tau[0]
     j3 = robot.joint_index("j2s6s200_joint_3")
     tmax = robot.tau_max.copy()
@@ -34,6 +33,15 @@ def test_torque_bottleneck_matches_hand_computation(robot):
     _, Je = R.frame_jacobians(robot, robot.q_standing, robot.ee_frame)
     col = np.linalg.norm(Je[0][:, 6:], axis=0)
     bounds = {j: (tmax[j] - abs(tau[j])) / col[j] for j in robot.arm_joint_indices if col[j] > 1e-12}
+    return traj, tmax, j3, col, bounds, Je[0]
+
+
+def test_torque_bottleneck_matches_hand_computation(robot):
+    """Arm joints are moved by no foot, so Δτ_j = −J_e[:, j]ᵀ ρ u and the SUF can be no larger than
+    (τ_max,j − |τ_j|) / ‖J_e[:, j]‖. With generous leg torques and friction and a tight limit on the
+    elbow, that bound is the answer."""
+    traj, tmax, j3, col, bounds, _ = torque_bottleneck(robot)
+    tau = traj.tau[0]
     expected = min(bounds.values())
     assert min(bounds, key=bounds.get) == j3
     for solver in ("clarabel", "ipopt"):
