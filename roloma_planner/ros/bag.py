@@ -99,3 +99,35 @@ def message_class(msgtype: str):
     pkg, kind, name = msgtype.split("/")
     mod = __import__(f"{pkg}.{kind}", fromlist=[name])
     return getattr(mod, name)
+
+
+def qos_to_bag(profile):
+    """An rclpy QoSProfile as rosbag2 metadata's `offered_qos_profiles` entry (rosbags `Qos`)."""
+    from rclpy.qos import DurabilityPolicy, HistoryPolicy, ReliabilityPolicy
+    from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
+
+    never = QosTime(0x7FFFFFFF, 0xFFFFFFFF)      # rosbag2's "infinite" duration
+    return Qos(
+        history={HistoryPolicy.KEEP_LAST: QosHistory.KEEP_LAST,
+                 HistoryPolicy.KEEP_ALL: QosHistory.KEEP_ALL}.get(profile.history, QosHistory.UNKNOWN),
+        depth=int(profile.depth),
+        reliability={ReliabilityPolicy.RELIABLE: QosReliability.RELIABLE,
+                     ReliabilityPolicy.BEST_EFFORT: QosReliability.BEST_EFFORT}.get(profile.reliability,
+                                                                                    QosReliability.UNKNOWN),
+        durability={DurabilityPolicy.TRANSIENT_LOCAL: QosDurability.TRANSIENT_LOCAL,
+                    DurabilityPolicy.VOLATILE: QosDurability.VOLATILE}.get(profile.durability, QosDurability.UNKNOWN),
+        deadline=never, lifespan=never, liveliness=QosLiveliness.AUTOMATIC, liveliness_lease_duration=never,
+        avoid_ros_namespace_conventions=False)
+
+
+def replay_qos(offered, depth: int = 100):
+    """The rclpy QoSProfile to republish a recorded topic with: transient local (latched) if any recorded
+    publisher was, reliable unless one was best effort; from the bag's `offered_qos_profiles`."""
+    from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+    from rosbags.interfaces import QosDurability, QosReliability
+
+    latched = any(q.durability == QosDurability.TRANSIENT_LOCAL for q in offered)
+    best_effort = any(q.reliability == QosReliability.BEST_EFFORT for q in offered)
+    return QoSProfile(depth=depth,
+                      durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE,
+                      reliability=ReliabilityPolicy.BEST_EFFORT if best_effort else ReliabilityPolicy.RELIABLE)

@@ -36,23 +36,19 @@ def republish(log: Path, rate: float = 1.0, topics: list[str] | None = None, dom
     """Publish every recorded message again with the recorded inter-message timing / rate."""
     from rosbags.highlevel import AnyReader
 
-    from roloma_planner.ros.bag import message_class, typestore
+    from roloma_planner.ros.bag import message_class, replay_qos, typestore
     from roloma_planner.ros.client import init_context
 
     rclpy, ctx = init_context(domain)
     node = rclpy.create_node("roloma_replay", context=ctx)
-    from rclpy.qos import DurabilityPolicy, QoSProfile
 
     pubs = {}
     n = 0
     try:
         with AnyReader([log], default_typestore=typestore()) as reader:
             conns = [c for c in reader.connections if topics is None or c.topic in topics]
-            latched = {T.mode, T.suf, T.suf_markers, T.trajectory,
-                       T.whole_body_trajectory, T.planner_status}
-            for c in conns:
-                qos = QoSProfile(depth=100, durability=DurabilityPolicy.TRANSIENT_LOCAL if c.topic in latched
-                                 else DurabilityPolicy.VOLATILE)
+            for c in conns:        # latched, reliable as the recording's metadata says (offered QoS)
+                qos = replay_qos(getattr(c.ext, "offered_qos_profiles", ()) or ())
                 pubs[c.topic] = node.create_publisher(message_class(c.msgtype), c.topic, qos)
             deadline = time.monotonic() + 5.0          # discovery: wait for subscribers (recorders, nodes)
             while time.monotonic() < deadline and any(p.get_subscription_count() == 0 for p in pubs.values()):

@@ -62,3 +62,52 @@ def test_sigkill_leaves_recoverable_chunks(processes, tmp_path):
     refs = [(t, m) for topic, t, m in read_messages(fixed) if topic == "/talker/reference"]
     assert len(refs) > 200
     assert killed_at - refs[-1][0] < 2.0e9                 # at most ~1 s (one flush period) lost
+
+
+def test_qos_in_the_metadata_and_latched_topics_replayed_as_latched(processes, tmp_path, rclpy_context):
+    """Each topic's offered QoS goes into the bag's metadata (as rosbag2 writes it); `roloma replay`
+    republishes a latched topic as latched: a subscriber that joins after its message was replayed still
+    gets it (a volatile topic's past messages are not resent)."""
+    import sys
+
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.qos import DurabilityPolicy, QoSProfile
+    from rosbags.highlevel import AnyReader
+    from rosbags.interfaces import QosDurability
+    from roloma_msgs.msg import JointReference
+    from std_msgs.msg import String
+
+    from roloma_planner.ros.bag import typestore
+
+    out = tmp_path / "bag"
+    talker, rec = _record(processes, out, 2.0)
+    os.killpg(rec.popen.pid, signal.SIGINT)
+    assert rec.popen.wait(15) == 0, rec.lines
+    with AnyReader([out], default_typestore=typestore()) as reader:
+        qos = {c.topic: c.ext.offered_qos_profiles for c in reader.connections}
+    assert [q.durability for q in qos["/talker/mode"]] == [QosDurability.TRANSIENT_LOCAL]
+    assert [q.durability for q in qos["/talker/reference"]] == [QosDurability.VOLATILE]
+    os.killpg(talker.popen.pid, signal.SIGINT)
+    talker.popen.wait(15)
+
+    node = __import__("rclpy").create_node("late_joiner", context=rclpy_context)
+    ex = SingleThreadedExecutor(context=rclpy_context)
+    ex.add_node(node)
+    refs, modes = [], []
+    node.create_subscription(JointReference, "/talker/reference", refs.append, 100)
+    rep = processes.start("replay", [sys.executable, "-m", "roloma_planner.cli.main", "replay", str(out),
+                                     "--topics", "/talker/mode", "/talker/reference"])
+    deadline = time.monotonic() + 30
+    while not refs and time.monotonic() < deadline:          # the replay has started (after the mode message)
+        ex.spin_once(timeout_sec=0.05)
+    t_join = time.monotonic() + 0.5
+    while time.monotonic() < t_join:
+        ex.spin_once(timeout_sec=0.05)
+    node.create_subscription(String, "/talker/mode", modes.append,
+                             QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL))
+    deadline = time.monotonic() + 5
+    while not modes and time.monotonic() < deadline:
+        ex.spin_once(timeout_sec=0.05)
+    assert [m.data for m in modes] == ["teleop"], (modes, rep.lines)
+    ex.shutdown()
+    node.destroy_node()

@@ -24,7 +24,7 @@ from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.rosbag2.enums import CompressionFormat, CompressionMode
 
 from roloma_planner.system.processes import background, realtime_children
-from roloma_planner.ros.bag import message_class, typestore
+from roloma_planner.ros.bag import message_class, qos_to_bag, typestore
 
 
 DRAIN = 100      # messages taken directly per executor callback (rclpy's dispatch costs ~0.1 ms each)
@@ -64,7 +64,9 @@ class Recorder(GuardedNode):
             qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=5000,   # rides out a busy machine
                              reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
                              durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE)
-            conn = self.writer.add_connection(topic, msgtype, typestore=self.ts)
+            # the publishers' QoS go into the bag's metadata (as rosbag2 does): replay restores latched topics
+            conn = self.writer.add_connection(topic, msgtype, typestore=self.ts,
+                                              offered_qos_profiles=[qos_to_bag(p.qos_profile) for p in pubs])
             self.conns[topic] = conn
             cls = message_class(msgtype)
             holder = []
