@@ -50,7 +50,27 @@ host_monitor:                            # roloma_planner/system/host_latency.py
                                          # enabled: true to watch the host
   period_us: 250                         # [µs] wake-up period of the SCHED_FIFO 99 witness thread on each CPU
   threshold_us: 500                      # [µs] later wake-ups are reported as silent intervals
-simulator:                               # the simulator node as `roloma launch` starts it
+simulator:                               # the simulator node (ROS parameters of the same names override these)
+  task: turn_wheel                       # the task whose prop stands in front of the robot
+  props: true                            # build the props (false: the robot alone)
+  initial_mode: ""                       # teleop | autonomous ("" = config/controller.yaml modes.initial)
+  controller_config: controller          # the controller's config (a name under config/ or a path)
+  physics_rate_hz: 0.0                   # [Hz] 0 = config/sim.yaml's timestep
+  control_rate_hz: 0.0                   # [Hz] 0 = config/controller.yaml's rate_hz
+  joint_state_rate_hz: 0.0               # [Hz] 0 = every control tick
+  mocap_rate_hz: 50.0                    # [Hz] motion-capture poses of the props
+  status_rate_hz: 10.0                   # [Hz] /roloma/sim/status
+  clock_rate_hz: 100.0                   # [Hz] /clock
+  tf_rate_hz: 50.0                       # [Hz] /tf
+  publish_clock: true                    # publish /clock (the system's sim time)
+  mocap_noise_position: 0.0              # [m] Gaussian noise on the motion-capture positions
+  mocap_noise_rotation: 0.0              # [rad] Gaussian noise on the motion-capture rotations
+  seed: 0                                # of the motion-capture noise
+  realtime: true                         # pace the simulation (false: as fast as possible)
+  rtf_window_s: 10.0                     # [s, wall] window of the reported real-time factor
+  pace_period_s: 0.01                    # [s, wall] the pacing loop's step
+  reference_topic: ""                    # "" = topics.reference
+  joy_topic: ""                          # "" = topics.joy
   real_time_factor: 1.0                  # pace: simulated seconds per wall second (< 1: a slow host on
                                          # purpose; `roloma launch --sim-rtf`). Tasks run in simulated
                                          # time, so their outcome does not depend on it

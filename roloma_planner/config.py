@@ -58,11 +58,15 @@ def _load(path: str) -> dict:
         return yaml.safe_load(f) or {}
 
 
+def config_path(name: str) -> Path:
+    """The file of config `name`: `config/<name>.yaml`, or `name` itself when it is a path."""
+    p = Path(name)
+    return config_dir() / f"{name}.yaml" if not p.suffix else p
+
+
 def load_config(name: str) -> dict:
     """Load `config/<name>.yaml` (or a path) as a dict. Raises FileNotFoundError with the path tried."""
-    p = Path(name)
-    if not p.suffix:
-        p = config_dir() / f"{name}.yaml"
+    p = config_path(name)
     if not p.is_file():
         raise FileNotFoundError(f"roloma config not found: {p}")
     return _load(str(p.resolve()))

@@ -70,10 +70,34 @@ class HostMonitor:
 
 @dataclass(frozen=True)
 class SimulatorNode:
-    real_time_factor: float    # simulated seconds per wall second
+    """The simulator node (its ROS parameters; rates in Hz, 0 = the config's)."""
 
-    def check(self) -> str:
-        return "" if self.real_time_factor > 0 else "real_time_factor must be > 0"
+    RUNTIME = ("real_time_factor", "mocap_noise_position", "mocap_noise_rotation")
+    RANGES = {"real_time_factor": (0.01, 100.0), "physics_rate_hz": (0.0, 1e5), "control_rate_hz": (0.0, 1e4),
+              "joint_state_rate_hz": (0.0, 1e4), "mocap_rate_hz": (0.1, 1e4), "status_rate_hz": (0.1, 1e3),
+              "clock_rate_hz": (0.1, 1e4), "tf_rate_hz": (0.1, 1e4), "mocap_noise_position": (0.0, 1.0),
+              "mocap_noise_rotation": (0.0, 1.0), "rtf_window_s": (0.5, 600.0), "pace_period_s": (0.001, 1.0)}
+    task: str
+    props: bool
+    initial_mode: str
+    controller_config: str
+    physics_rate_hz: float
+    control_rate_hz: float
+    joint_state_rate_hz: float
+    mocap_rate_hz: float
+    status_rate_hz: float
+    clock_rate_hz: float
+    tf_rate_hz: float
+    publish_clock: bool
+    mocap_noise_position: float    # [m]
+    mocap_noise_rotation: float    # [rad]
+    seed: int
+    realtime: bool
+    rtf_window_s: float
+    pace_period_s: float
+    reference_topic: str
+    joy_topic: str
+    real_time_factor: float    # simulated seconds per wall second
 
 
 @dataclass(frozen=True)
@@ -81,9 +105,16 @@ class Planner:
     """The planner node and its streamer (times marked sim are simulated seconds)."""
 
     RETIRED = {"stream_rate_hz": "the reference stream runs at the controller's rate: config/controller.yaml rate_hz"}
+    RUNTIME = ("stream_lookahead_s", "stream_start_delay_s", "default_objective", "default_rate_hz",
+               "max_start_speed", "rest_timeout", "state_timeout", "execution_timeout", "solve_time_limit_s",
+               "solve_memory_limit_mb", "progress_every")
+    RANGES = {"stream_lookahead_s": (0.02, 1.9), "stream_start_delay_s": (0.0, 5.0), "default_rate_hz": (0.0, 1000.0),
+              "max_start_speed": (0.0, 10.0), "rest_timeout": (0.0, 600.0), "state_timeout": (0.1, 60.0),
+              "execution_timeout": (1.0, 3600.0), "solve_time_limit_s": (0.1, 3600.0),
+              "solve_memory_limit_mb": (256.0, 1e6), "progress_every": (1, 10000)}
     stream_lookahead_s: float      # [s, sim] samples are sent this far ahead of the sim clock
     stream_start_delay_s: float    # [s, sim] the first sample applies this long after the clock seen
-    default_objective: str
+    default_objective: str         # baseline | robust | none
     default_rate_hz: float         # [Hz] <= 0: the task's own default
     max_start_speed: float         # [m/s, rad/s] the robot must be at rest to plan from its state
     rest_timeout: float            # [s, sim]

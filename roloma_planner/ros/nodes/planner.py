@@ -47,6 +47,8 @@ from visualization_msgs.msg import MarkerArray
 
 from roloma_msgs_py.convert import (joint_trajectory_to_msg, suf_markers_to_msg, suf_profile_to_msg,
                                     task_request_from_msg, task_result_to_msg, trajectory_to_msg)
+from roloma_planner.config import config_path
+from roloma_planner.ros.parameters import declare_section
 from roloma_planner.ros.settings import load_system_settings
 from roloma_planner.planner import plan
 from roloma_planner.model.robot import load_robot
@@ -73,10 +75,14 @@ class PlannerNode(GuardedNode):
     def __init__(self):
         super().__init__("roloma_planner")
         self.declare_parameter("config", "system")
-        cfg = load_system_settings(str(self.get_parameter("config").value))
+        config = str(self.get_parameter("config").value)
+        cfg = load_system_settings(config)
         self.cfg = cfg
-        T, S, P = cfg.topics, cfg.services, cfg.planner
-        self.pcfg = P
+        T, S = cfg.topics, cfg.services
+        planner_fields = [n for n in cfg.planner.RUNTIME if not n.startswith("stream_")]   # (those: the streamer's)
+        self.params = declare_section(self, cfg.planner, config_path(config), "planner", fields=planner_fields,
+                                      on_change=lambda p: setattr(self, "pcfg", p))
+        self.pcfg = self.params.settings
         self.boot = uuid.uuid4().hex[:8]
         self.robot = load_robot()
         self.lock = threading.Lock()

@@ -71,7 +71,10 @@ from tf2_msgs.msg import TFMessage
 
 from roloma_msgs.msg import JointReference
 from roloma_msgs_py.convert import joint_reference_from_msg, time_to_msg, transforms_to_msg
+from roloma_planner.config import config_path
 from roloma_planner.ros import names
+from roloma_planner.ros.parameters import declare_section
+from roloma_planner.ros.settings import load_system_settings
 from roloma_planner.ros.qos import LATCHED, LATCHED_OUTCOMES
 from roloma_planner.ros.runtime import GuardedNode
 
@@ -82,25 +85,18 @@ from roloma_sim.simulator import Simulator
 class SimNode(GuardedNode):
     """The simulator as a ROS node (see the module docstring for the interface)."""
 
-    PARAMETERS = {"task": "turn_wheel", "physics_rate_hz": 0.0, "control_rate_hz": 0.0,
-                  "joint_state_rate_hz": 0.0, "mocap_rate_hz": 50.0, "status_rate_hz": 10.0,
-                  "clock_rate_hz": 100.0, "mocap_noise_position": 0.0, "mocap_noise_rotation": 0.0,
-                  "realtime": True, "real_time_factor": 1.0, "initial_mode": "", "reference_topic": "",
-                  "joy_topic": "", "controller_config": "controller", "config": "system", "seed": 0,
-                  "props": True, "publish_clock": True, "rtf_window_s": 10.0, "pace_period_s": 0.01,
-                  "tf_rate_hz": 50.0}
-    """ROS parameters and their values when not given (rates in Hz; 0 = the config's: physics from
-    config/sim.yaml's timestep, control from config/controller.yaml, joint states at the control rate;
-    "" topics = config/system.yaml's)."""
-
-    def __init__(self, **overrides):
+    def __init__(self):
+        """ROS parameters: `config` (the system config) and every field of its `simulator` section, with
+        the YAML's values as defaults (rates in Hz, 0 = the config's: physics from config/sim.yaml's
+        timestep, control from config/controller.yaml, joint states at the control rate; "" topics =
+        system.yaml's). real_time_factor and the motion-capture noise change at runtime."""
         super().__init__("roloma_sim", automatically_declare_parameters_from_overrides=False)
-        from rcl_interfaces.msg import ParameterDescriptor
-
-        for k, v in {**self.PARAMETERS, **overrides}.items():   # dynamic typing: `-p control_rate_hz:=400` is fine
-            self.declare_parameter(k, v, ParameterDescriptor(dynamic_typing=True))
-        g = lambda k: self.get_parameter(k).value  # noqa: E731
-        self.T, self.S = names.topics(str(g("config"))), names.services(str(g("config")))
+        self.declare_parameter("config", "system")
+        config = str(self.get_parameter("config").value)
+        self.params = declare_section(self, load_system_settings(config).simulator, config_path(config), "simulator",
+                                      on_change=self._on_params)
+        g = lambda k: getattr(self.params.settings, k)  # noqa: E731
+        self.T, self.S = names.topics(config), names.services(config)
         task = str(g("task")) or None
         self.sim = Simulator(task=task if g("props") else None,
                              placements=None if g("props") else [],
@@ -120,6 +116,15 @@ class SimNode(GuardedNode):
             f"{1.0 / sim.dt:.0f} Hz, control {sim.ctrl_config.rate_hz:.0f} Hz, joint states every "
             f"{self.js_every} tick(s), mode {sim.mode}, references on {self.reference_topic}, "
             f"{'real time x' + format(self.rtf, 'g') if self.realtime else 'as fast as possible'}")
+
+    def _on_params(self, s) -> None:
+        """Runtime changes: the pace (real_time_factor) and the motion-capture noise."""
+        with self.sim.lock:
+            if s.real_time_factor != self.rtf:
+                self._wall0, self._sim0 = time.perf_counter(), self.sim.t      # pace from now on
+                self._rtf_samples.clear()
+            self.rtf = s.real_time_factor
+            self.sim.mocap_noise = (s.mocap_noise_position, s.mocap_noise_rotation)
 
     def _init_pacing(self, g) -> None:
         """Publication periods in control ticks, the real-time pacing and the loop profile."""

@@ -34,6 +34,8 @@ from std_msgs.msg import String
 from std_srvs.srv import SetBool, Trigger
 
 from roloma_msgs_py.convert import reference_schedule_to_msgs, time_to_msg, trajectory_from_msg
+from roloma_planner.config import config_path
+from roloma_planner.ros.parameters import declare_section
 from roloma_planner.ros.settings import load_system_settings
 from roloma_sim.control.settings import load_controller_settings
 from roloma_sim.control.reference import GraspSteps, ReferenceSchedule
@@ -52,11 +54,13 @@ class Streamer(GuardedNode):
     def __init__(self):
         super().__init__("roloma_streamer")
         self.declare_parameter("config", "system")
-        cfg = load_system_settings(str(self.get_parameter("config").value))
-        T, S, P = cfg.topics, cfg.services, cfg.planner
+        config = str(self.get_parameter("config").value)
+        cfg = load_system_settings(config)
+        T, S = cfg.topics, cfg.services
         self.rate = load_controller_settings().rate_hz     # the controller's rate: one setting
-        self.lookahead = float(P.stream_lookahead_s)
-        self.start_delay = float(P.stream_start_delay_s)
+        self.params = declare_section(self, cfg.planner, config_path(config), "planner", on_change=self._on_params,
+                                      fields=("stream_lookahead_s", "stream_start_delay_s"))
+        self._on_params(self.params.settings)
         self.sim_time: float | None = None        # latest /clock [s]
         self.sim_time_wall = 0.0                  # time.monotonic() of its arrival
         # depth 1: the newest sim time, never a queued old one
@@ -77,6 +81,10 @@ class Streamer(GuardedNode):
         self._status("idle")
         self.create_timer(1.0, self._diagnostics)
         self.get_logger().info("streamer ready")
+
+    def _on_params(self, p) -> None:
+        """stream_lookahead_s, stream_start_delay_s [s, sim]: from the next trajectory on."""
+        self.lookahead, self.start_delay = p.stream_lookahead_s, p.stream_start_delay_s
 
     def _status(self, state: str, **kw) -> None:
         if rclpy.ok(context=self.context):

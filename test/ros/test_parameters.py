@@ -1,0 +1,102 @@
+"""Node settings as ROS parameters: the YAML's values as defaults, overridden from a parameters file and
+with -p, described (the YAML's comment, range, whether it changes at runtime), changed at runtime when the
+node can apply it, refused with the reason otherwise (start-up only, out of range, wrong type)."""
+import time
+
+import pytest
+
+pytestmark = [pytest.mark.ros, pytest.mark.timeout(180)]
+
+
+class Params:
+    """get / set / describe through a node's standard parameter services."""
+
+    def __init__(self, ctx, node_name: str):
+        import rclpy
+        from rcl_interfaces.srv import DescribeParameters, GetParameters, SetParameters
+        from rclpy.executors import SingleThreadedExecutor
+
+        self.node = rclpy.create_node("param_probe", context=ctx)
+        self.ex = SingleThreadedExecutor(context=ctx)
+        self.ex.add_node(self.node)
+        self.cli = {k: self.node.create_client(t, f"/{node_name}/{k}") for k, t in
+                    (("get_parameters", GetParameters), ("set_parameters", SetParameters),
+                     ("describe_parameters", DescribeParameters))}
+        for c in self.cli.values():
+            assert c.wait_for_service(timeout_sec=30.0), c.srv_name
+
+    def _call(self, name, req):
+        fut = self.cli[name].call_async(req)
+        deadline = time.monotonic() + 10
+        while not fut.done() and time.monotonic() < deadline:
+            self.ex.spin_once(timeout_sec=0.05)
+        return fut.result()
+
+    def get(self, *names):
+        from rcl_interfaces.srv import GetParameters
+        from rclpy.parameter import parameter_value_to_python
+
+        res = self._call("get_parameters", GetParameters.Request(names=list(names)))
+        return [parameter_value_to_python(v) for v in res.values]
+
+    def set(self, name, value):
+        from rcl_interfaces.srv import SetParameters
+        from rclpy.parameter import Parameter
+
+        res = self._call("set_parameters", SetParameters.Request(parameters=[Parameter(name, value=value).to_parameter_msg()]))
+        return res.results[0]
+
+    def describe(self, name):
+        from rcl_interfaces.srv import DescribeParameters
+
+        return self._call("describe_parameters", DescribeParameters.Request(names=[name])).descriptors[0]
+
+    def close(self):
+        self.ex.shutdown()
+        self.node.destroy_node()
+
+
+def test_streamer_parameters_from_file_and_at_runtime(processes, rclpy_context, tmp_path):
+    f = tmp_path / "streamer.yaml"
+    f.write_text("roloma_streamer:\n  ros__parameters:\n    stream_lookahead_s: 0.3\n")
+    proc = processes.start_python("streamer", "roloma_planner.ros.nodes.streamer", "--ros-args", "--params-file",
+                                  str(f), "-p", "stream_start_delay_s:=0.2")
+    assert processes.wait_for_line(proc, "streamer ready", 60), proc.lines
+    p = Params(rclpy_context, "roloma_streamer")
+    try:
+        assert p.get("stream_lookahead_s", "stream_start_delay_s") == [0.3, 0.2]     # file, -p
+        d = p.describe("stream_lookahead_s")
+        assert "[s, sim]" in d.description and "range [0.02, 1.9]" in d.additional_constraints
+        assert "runtime" in d.additional_constraints
+        assert p.set("stream_lookahead_s", 0.4).successful and p.get("stream_lookahead_s") == [0.4]
+        bad = p.set("stream_lookahead_s", 5.0)
+        assert not bad.successful and "outside" in bad.reason, bad.reason
+        bad = p.set("stream_lookahead_s", "soon")
+        assert not bad.successful and "expected a number" in bad.reason, bad.reason
+        assert p.get("stream_lookahead_s") == [0.4]                  # refused changes leave the value
+    finally:
+        p.close()
+
+
+def test_simulator_applies_its_pace_and_refuses_start_up_settings(processes, rclpy_context):
+    import json
+
+    from std_msgs.msg import String
+
+    proc = processes.start_python("sim", "roloma_planner.ros.nodes.simulator", "--ros-args", "-p", "realtime:=true",
+                                  "-p", "task:=pull_lever")
+    assert processes.wait_for_line(proc, "ready", 120), proc.lines
+    p = Params(rclpy_context, "roloma_sim")
+    status = []
+    p.node.create_subscription(String, "/roloma/sim/status", lambda m: status.append(json.loads(m.data)), 10)
+    try:
+        assert p.get("task", "mocap_rate_hz") == ["pull_lever", 50.0]         # -p, and the YAML's default
+        refused = p.set("task", "turn_wheel")
+        assert not refused.successful and "start-up only" in refused.reason, refused.reason
+        assert p.set("real_time_factor", 0.5).successful
+        deadline = time.monotonic() + 10
+        while time.monotonic() < deadline and not (status and status[-1].get("real_time_factor_target") == 0.5):
+            p.ex.spin_once(timeout_sec=0.1)
+        assert status and status[-1]["real_time_factor_target"] == 0.5, status[-1:]
+    finally:
+        p.close()
