@@ -76,10 +76,11 @@ def run_push_test(trajectory=None, *, frame: str | None = None, directions: int 
                   rate: float = 25.0, max_force: float = 400.0, slip_threshold: float = 0.01,
                   lift_time: float = 0.02, tilt_threshold_deg: float = 10.0, ee_threshold: float = 0.10,
                   push_start: float | None = None, settle: float = 0.5, pose: str = "standing",
-                  robot=None) -> dict:
+                  robot=None, progress=None) -> dict:
     """Push test for a held pose (`trajectory` None; `pose` standing = arm up, or parked) or during a
     `Trajectory` (the ramp starts at `push_start` [s], default the task phase start). Returns a dict with
-    `results` (one PushResult dict per direction), `worst` and the settings."""
+    `results` (one PushResult dict per direction), `worst` and the settings. progress(done, total, result):
+    after each direction (e.g. a progress bar)."""
     if robot is None:
         from roloma_planner.model.robot import load_robot
 
@@ -95,11 +96,14 @@ def run_push_test(trajectory=None, *, frame: str | None = None, directions: int 
                      ee0=_point_of(sim, sim.robot.ee_frame), tilt0=sim.base_tilt(), feet0=sim.foot_positions(),
                      nominal_ee=nominal_ee if streamer is not None else None)
     results: list[PushResult] = []
-    for d in push_directions(directions, vertical):
+    dirs = push_directions(directions, vertical)
+    for d in dirs:
         sim.restore(snap)
         if streamer is not None:
             streamer.last = stream_last
         results.append(_push_direction(sim, d, target, rate, max_force, t_stop, crit))
+        if progress is not None:
+            progress(len(results), len(dirs), results[-1])
     worst = min(results, key=lambda r: r.survived_n)
     return {"mode": "trajectory" if trajectory is not None else f"held ({pose})",
             "trajectory_task": trajectory.meta.get("task") if trajectory is not None else None,

@@ -19,7 +19,7 @@ def _launch(args) -> int:
 
 
 def _call(args) -> int:
-    from roloma_planner.cli.progress import Progress
+    from roloma_planner.system.progress import Progress
     from roloma_planner.ros.client import run_task
     from roloma_planner.tasks import TASKS
 

@@ -59,16 +59,22 @@ def _cmd_push_test(args: argparse.Namespace) -> int:
         except ValueError as e:
             print(f"error: {e}", file=sys.stderr)
             return 2
+    from roloma_planner.system.progress import Progress
     from roloma_sim.push_test import format_table, run_push_test
 
+    bar = Progress("push-test")
     try:
         rep = run_push_test(traj, frame=args.frame, directions=args.directions, vertical=args.vertical,
                             rate=args.ramp_n_per_s, max_force=args.max_force, ee_threshold=args.ee_threshold,
                             slip_threshold=args.slip_threshold, tilt_threshold_deg=args.tilt_threshold,
-                            push_start=args.push_start, pose=args.pose)
+                            push_start=args.push_start, pose=args.pose,
+                            progress=lambda i, n, r: bar.update("directions", i / n,
+                                                                f"{i}/{n}, last survived {r.survived_n:.0f} N"))
     except ValueError as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
+    finally:
+        bar.close()
     if args.json:
         print(json.dumps(rep, default=float))
     else:

@@ -144,15 +144,20 @@ def render(log: Path, out: Path, fps: float = 30.0, task: str | None = "turn_whe
     infos = props.build_props(scene, props.default_layout(robot, task) if task is not None else [])
     scene.compile()
     adr = props.joint_qpos_addresses(scene.model, infos)
-    frames = []
+    from roloma_planner.system.progress import Progress
+
+    frames, bar = [], Progress("replay")
     with SceneRenderer(scene, 640, 480) as r:
-        for q, angles in zip(qs, pa):
+        for i, (q, angles) in enumerate(zip(qs, pa)):
+            if i % 10 == 0:
+                bar.update("rendering", i / max(1, len(qs)), f"frame {i}/{len(qs)}")
             scene.set_state(r.data, q, None, model=scene.model, forward=False)
             for name, val in angles.items():
                 if name in adr:
                     r.data.qpos[adr[name]] = val
             mujoco.mj_kinematics(scene.model, r.data)
             frames.append(r.render_data(r.data))
+    bar.close()
     write_mp4(frames, out, fps)
     print(f"[replay] rendered {len(frames)} frames to {out}")
     return out

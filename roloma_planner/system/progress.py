@@ -13,7 +13,7 @@ class Progress:
         self.label, self.stream, self.width = label, stream or sys.stderr, width
         self.tty = bool(getattr(self.stream, "isatty", lambda: False)())
         self.t0 = time.monotonic()
-        self.phase, self.last_line, self.open = None, 0.0, False
+        self.phase, self.last_line, self.open, self.unshown = None, 0.0, False, ""
 
     def update(self, phase: str, fraction: float | None = None, detail: str = "") -> None:
         now = time.monotonic()
@@ -27,11 +27,16 @@ class Progress:
             self.open = True
         elif phase != self.phase or now - self.last_line >= 10.0:
             self.stream.write(text + "\n")
-            self.last_line = now
+            self.last_line, self.unshown = now, ""
+        else:
+            self.unshown = text                      # shown at close() if nothing follows
         self.stream.flush()
         self.phase = phase
 
     def close(self) -> None:
+        if self.unshown:
+            self.stream.write(self.unshown + "\n")
+            self.unshown = ""
         if self.open:
             self.stream.write("\n")
             self.stream.flush()
