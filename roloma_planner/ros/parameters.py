@@ -103,3 +103,15 @@ def declare_section(node, settings, config_path: str | Path, section: str, on_ch
     """`SettingsParameters` for `section` of the config file at `config_path` (its comments: the docs)."""
     docs = yaml_comments(config_path).get(section, {})
     return SettingsParameters(node, settings, f"{Path(config_path).name}: {section}", docs, on_change, fields)
+
+
+def node_settings(node, section: str, on_change=None, fields=None):
+    """A node's `config` parameter (the system config, default config/system.yaml) and its `section` as
+    parameters: (the system settings, the SettingsParameters of the section)."""
+    from roloma_planner.config import config_path
+    from roloma_planner.ros.settings import load_system_settings
+
+    node.declare_parameter("config", "system")
+    config = str(node.get_parameter("config").value)
+    cfg = load_system_settings(config)
+    return cfg, declare_section(node, getattr(cfg, section), config_path(config), section, on_change, fields)

@@ -1,7 +1,7 @@
 """One clock: the same trajectory executed over ROS (simulator node + reference streamer processes) with
 the simulator at 0.3x, 0.5x and 1x real time gives the same executed motion. Everything is compared in
-sim time: the joint trajectory measured from the first sample's time, the wheel angle and the tracking
-error the simulator reports."""
+sim time: the joint trajectory measured from the first sample's time (from the recording), the wheel angle
+and the tracking error the simulator reports."""
 from __future__ import annotations
 
 import json
@@ -15,16 +15,16 @@ RTFS = (1.0, 0.5, 0.3)
 
 
 class Probe:
-    """Reads /clock, /joint_states, /roloma/odom, the wheel's mocap pose, /roloma/reference, /roloma/sim/outcome."""
+    """Reads /clock, /joint_states (the latest), /roloma/odom, the wheel's mocap pose, /roloma/sim/outcome."""
 
     def __init__(self, ctx):
         import rclpy
         from geometry_msgs.msg import PoseStamped
         from nav_msgs.msg import Odometry
         from rclpy.executors import SingleThreadedExecutor
-        from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+        from rclpy.qos import DurabilityPolicy, QoSProfile
         from rosgraph_msgs.msg import Clock
-        from roloma_msgs.msg import JointReference, WholeBodyTrajectory
+        from roloma_msgs.msg import WholeBodyTrajectory
         from sensor_msgs.msg import JointState
         from std_msgs.msg import String
 
@@ -32,26 +32,18 @@ class Probe:
         self.ex = SingleThreadedExecutor(context=ctx)
         self.ex.add_node(self.node)
         self.t = -1.0
-        self.js: list[tuple[float, np.ndarray]] = []
+        self.js: list[np.ndarray] = []            # (the latest joint positions, for the start state)
         self.odom = None
         self.wheel = None
-        self.first_stamp = None
         self.outcomes: list[dict] = []
         n = self.node
         n.create_subscription(Clock, "/clock", lambda m: setattr(self, "t", m.clock.sec + m.clock.nanosec * 1e-9), 1)
-        n.create_subscription(JointState, "/joint_states", lambda m: self.js.append(
-            (m.header.stamp.sec + m.header.stamp.nanosec * 1e-9, np.array(m.position))), 2000)
+        n.create_subscription(JointState, "/joint_states", lambda m: self.js.append(np.array(m.position)), 1)
         n.create_subscription(Odometry, "/roloma/odom", lambda m: setattr(self, "odom", m), 1)
         n.create_subscription(PoseStamped, "/roloma/mocap/wheel/pose", lambda m: setattr(self, "wheel", m), 1)
-        n.create_subscription(JointReference, "/roloma/reference", self._on_ref,
-                              QoSProfile(depth=2000, reliability=ReliabilityPolicy.RELIABLE))
         n.create_subscription(String, "/roloma/sim/outcome", lambda m: self.outcomes.append(json.loads(m.data)),
                               QoSProfile(depth=10, durability=DurabilityPolicy.TRANSIENT_LOCAL))
         self.pub = n.create_publisher(WholeBodyTrajectory, "/roloma/execute", 10)
-
-    def _on_ref(self, m):
-        if m.index == 0:
-            self.first_stamp = m.header.stamp.sec + m.header.stamp.nanosec * 1e-9
 
     def spin_until(self, cond, timeout: float) -> bool:
         deadline = time.monotonic() + timeout
@@ -63,7 +55,7 @@ class Probe:
         from roloma_planner.requests import Pose
 
         p, o = self.odom.pose.pose.position, self.odom.pose.pose.orientation
-        q = np.concatenate([[p.x, p.y, p.z, o.x, o.y, o.z, o.w], self.js[-1][1]])
+        q = np.concatenate([[p.x, p.y, p.z, o.x, o.y, o.z, o.w], self.js[-1]])
         wp, wo = self.wheel.pose.position, self.wheel.pose.orientation
         return q, Pose([wp.x, wp.y, wp.z], [wo.x, wo.y, wo.z, wo.w])
 
@@ -72,15 +64,38 @@ class Probe:
         self.node.destroy_node()
 
 
-def _run(processes, ctx, rtf: float, traj_holder: dict) -> dict:
+def _recorded_motion(bag, trajectory_id: str) -> list:
+    """(sim time from the trajectory's first sample [s], joint positions) of every recorded joint state (the
+    recorder, a process of its own, keeps up with 400 Hz on a loaded machine where a probe in the test
+    process may drop messages)."""
+    from roloma_planner.ros.bag import read_messages
+
+    first, js = None, []
+    for topic, _, m in read_messages(bag, ["/roloma/reference", "/joint_states"]):
+        stamp = m.header.stamp.sec + m.header.stamp.nanosec * 1e-9
+        if topic == "/roloma/reference":
+            if m.index == 0 and m.trajectory_id == trajectory_id:
+                first = stamp
+        else:
+            js.append((stamp, np.array(m.position)))
+    assert first is not None, "the first sample is not in the recording"
+    return [(t - first, q) for t, q in js]
+
+
+def _run(processes, ctx, rtf: float, traj_holder: dict, bag) -> dict:
+    import os
+    import signal
+
     from roloma_msgs_py.convert import trajectory_to_msg
 
+    rec = processes.start_python(f"rec{rtf}", "roloma_planner.ros.nodes.recorder", str(bag))
     sim = processes.start_python(f"sim{rtf}", "roloma_planner.ros.nodes.simulator", "--ros-args", "-p", "realtime:=true",
                                  "-p", f"real_time_factor:={rtf}")
     streamer = processes.start_python(f"streamer{rtf}", "roloma_planner.ros.nodes.streamer", "--ros-args",
                                       "-p", "use_sim_time:=true")
     assert processes.wait_for_line(sim, "roloma_sim ready", 60), sim.lines
     assert processes.wait_for_line(streamer, "streamer ready", 60), streamer.lines
+    assert processes.wait_for_line(rec, "recording /joint_states", 60), rec.lines
     probe = Probe(ctx)
     try:
         assert probe.spin_until(lambda: probe.t >= 1.5 and probe.odom is not None and probe.wheel is not None, 60)
@@ -94,17 +109,18 @@ def _run(processes, ctx, rtf: float, traj_holder: dict) -> dict:
         assert probe.spin_until(lambda: probe.pub.get_subscription_count() >= 1, 20)      # the streamer
         probe.pub.publish(trajectory_to_msg(traj_holder["traj"], f"wheel{rtf}", time.time()))
         assert probe.spin_until(lambda: probe.outcomes, 4.5 / rtf + 60), (sim.lines[-20:], streamer.lines[-20:])
-        js = [(t - probe.first_stamp, q) for t, q in probe.js if probe.first_stamp is not None]
-        return {"outcome": probe.outcomes[-1], "js": js}
+        os.killpg(rec.popen.pid, signal.SIGINT)
+        assert rec.popen.wait(30) == 0, rec.lines
+        return {"outcome": probe.outcomes[-1], "js": _recorded_motion(bag, f"wheel{rtf}")}
     finally:
         probe.close()
         processes.stop(timeout=5.0)
         processes.procs.clear()
 
 
-def test_same_motion_at_any_simulator_pace(processes, rclpy_context):
+def test_same_motion_at_any_simulator_pace(processes, rclpy_context, tmp_path):
     traj: dict = {}
-    runs = {rtf: _run(processes, rclpy_context, rtf, traj) for rtf in RTFS}
+    runs = {rtf: _run(processes, rclpy_context, rtf, traj, tmp_path / f"bag{rtf}") for rtf in RTFS}
     grid = np.arange(0.0, 4.2, 0.05)                  # sim time from the first sample [s]
     motion = {}
     for rtf, r in runs.items():

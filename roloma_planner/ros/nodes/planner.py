@@ -47,9 +47,8 @@ from visualization_msgs.msg import MarkerArray
 
 from roloma_msgs_py.convert import (joint_trajectory_to_msg, suf_markers_to_msg, suf_profile_to_msg,
                                     task_request_from_msg, task_result_to_msg, trajectory_to_msg)
-from roloma_planner.config import config_path
-from roloma_planner.ros.parameters import declare_section
-from roloma_planner.ros.settings import load_system_settings
+from roloma_planner.ros.parameters import node_settings
+from roloma_planner.ros.settings import Planner
 from roloma_planner.planner import plan
 from roloma_planner.model.robot import load_robot
 from roloma_planner.tasks import TASKS
@@ -74,14 +73,10 @@ SIM_SILENT_S = 30.0      # [s, wall] no simulator status for this long while exe
 class PlannerNode(GuardedNode):
     def __init__(self):
         super().__init__("roloma_planner")
-        self.declare_parameter("config", "system")
-        config = str(self.get_parameter("config").value)
-        cfg = load_system_settings(config)
+        own = [n for n in Planner.RUNTIME if not n.startswith("stream_")]   # (the stream_*: the streamer's)
+        cfg, self.params = node_settings(self, "planner", lambda p: setattr(self, "pcfg", p), own)
         self.cfg = cfg
         T, S = cfg.topics, cfg.services
-        planner_fields = [n for n in cfg.planner.RUNTIME if not n.startswith("stream_")]   # (those: the streamer's)
-        self.params = declare_section(self, cfg.planner, config_path(config), "planner", fields=planner_fields,
-                                      on_change=lambda p: setattr(self, "pcfg", p))
         self.pcfg = self.params.settings
         self.boot = uuid.uuid4().hex[:8]
         self.robot = load_robot()

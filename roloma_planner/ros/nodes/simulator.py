@@ -71,10 +71,7 @@ from tf2_msgs.msg import TFMessage
 
 from roloma_msgs.msg import JointReference
 from roloma_msgs_py.convert import joint_reference_from_msg, time_to_msg, transforms_to_msg
-from roloma_planner.config import config_path
-from roloma_planner.ros import names
-from roloma_planner.ros.parameters import declare_section
-from roloma_planner.ros.settings import load_system_settings
+from roloma_planner.ros.parameters import node_settings
 from roloma_planner.ros.qos import LATCHED, LATCHED_OUTCOMES
 from roloma_planner.ros.runtime import GuardedNode
 
@@ -91,12 +88,9 @@ class SimNode(GuardedNode):
         timestep, control from config/controller.yaml, joint states at the control rate; "" topics =
         system.yaml's). real_time_factor and the motion-capture noise change at runtime."""
         super().__init__("roloma_sim", automatically_declare_parameters_from_overrides=False)
-        self.declare_parameter("config", "system")
-        config = str(self.get_parameter("config").value)
-        self.params = declare_section(self, load_system_settings(config).simulator, config_path(config), "simulator",
-                                      on_change=self._on_params)
+        cfg, self.params = node_settings(self, "simulator", self._on_params)
         g = lambda k: getattr(self.params.settings, k)  # noqa: E731
-        self.T, self.S = names.topics(config), names.services(config)
+        self.T, self.S = cfg.topics, cfg.services
         task = str(g("task")) or None
         self.sim = Simulator(task=task if g("props") else None,
                              placements=None if g("props") else [],

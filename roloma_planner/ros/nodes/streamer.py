@@ -34,9 +34,7 @@ from std_msgs.msg import String
 from std_srvs.srv import SetBool, Trigger
 
 from roloma_msgs_py.convert import reference_schedule_to_msgs, time_to_msg, trajectory_from_msg
-from roloma_planner.config import config_path
-from roloma_planner.ros.parameters import declare_section
-from roloma_planner.ros.settings import load_system_settings
+from roloma_planner.ros.parameters import node_settings
 from roloma_sim.control.settings import load_controller_settings
 from roloma_sim.control.reference import GraspSteps, ReferenceSchedule
 from roloma_planner.system.processes import realtime
@@ -53,13 +51,9 @@ REFERENCE_QOS = QoSProfile(depth=2000, reliability=ReliabilityPolicy.RELIABLE, h
 class Streamer(GuardedNode):
     def __init__(self):
         super().__init__("roloma_streamer")
-        self.declare_parameter("config", "system")
-        config = str(self.get_parameter("config").value)
-        cfg = load_system_settings(config)
+        cfg, self.params = node_settings(self, "planner", self._on_params, ("stream_lookahead_s", "stream_start_delay_s"))
         T, S = cfg.topics, cfg.services
         self.rate = load_controller_settings().rate_hz     # the controller's rate: one setting
-        self.params = declare_section(self, cfg.planner, config_path(config), "planner", on_change=self._on_params,
-                                      fields=("stream_lookahead_s", "stream_start_delay_s"))
         self._on_params(self.params.settings)
         self.sim_time: float | None = None        # latest /clock [s]
         self.sim_time_wall = 0.0                  # time.monotonic() of its arrival
