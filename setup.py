@@ -27,6 +27,12 @@ setup(
     entry_points={
         "console_scripts": [
             "roloma = roloma_planner.cli.main:main",
+            # the nodes, for `ros2 run roloma <name>` in a colcon install (roloma launch starts them itself)
+            "planner_node = roloma_planner.ros.nodes.planner:main",
+            "simulator_node = roloma_planner.ros.nodes.simulator:main",
+            "streamer_node = roloma_planner.ros.nodes.streamer:main",
+            "recorder_node = roloma_planner.ros.nodes.recorder:main",
+            "host_monitor_node = roloma_planner.ros.nodes.host_monitor:main",
         ],
     },
 )

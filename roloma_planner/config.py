@@ -17,28 +17,33 @@ def repo_root() -> Path:
 
 
 def config_dir() -> Path:
-    """`$ROLOMA_CONFIG_DIR`, else the checkout's `config/`, else `<prefix>/share/roloma/config`."""
-    env = os.environ.get("ROLOMA_CONFIG_DIR")
-    if env:
-        return Path(env)
-    local = _REPO_ROOT / "config"
-    if local.is_dir():
-        return local
-    return Path(sys.prefix) / "share" / "roloma" / "config"
+    """`$ROLOMA_CONFIG_DIR`, else the checkout's `config/`, else the installed `share/roloma/config`."""
+    return _checkout_or_installed("config", os.environ.get("ROLOMA_CONFIG_DIR"))
 
 
 def models_dir() -> Path:
     """Model files (the props' MJCF in `props/`): `$ROLOMA_MODELS_DIR`, else the checkout's `models/`,
-    else `<prefix>/share/roloma/models`."""
+    else the installed `share/roloma/models`."""
     return _checkout_or_installed("models", os.environ.get("ROLOMA_MODELS_DIR"))
 
 
 def _checkout_or_installed(name: str, override: str | None) -> Path:
-    """`override` if set, else the checkout's `<name>/` if there is one, else `<prefix>/share/roloma/<name>`."""
+    """`override` if set, else the checkout's `<name>/` if there is one, else `<prefix>/share/roloma/<name>`
+    of the install prefix that holds roloma (see `install_prefix`)."""
     if override:
         return Path(override)
     local = _REPO_ROOT / name
-    return local if local.is_dir() else Path(sys.prefix) / "share" / "roloma" / name
+    return local if local.is_dir() else install_prefix() / "share" / "roloma" / name
+
+
+def install_prefix() -> Path:
+    """The prefix roloma is installed in: a colcon install's `install/roloma` (the first entry of
+    `$AMENT_PREFIX_PATH` whose ament index lists roloma), else this interpreter's prefix (pip)."""
+    marker = Path("share") / "ament_index" / "resource_index" / "packages" / "roloma"
+    for entry in os.environ.get("AMENT_PREFIX_PATH", "").split(os.pathsep):
+        if entry and (Path(entry) / marker).is_file():
+            return Path(entry)
+    return Path(sys.prefix)
 
 
 def cache_dir() -> Path:

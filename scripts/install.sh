@@ -71,13 +71,23 @@ build_interfaces roloma_msgs
 build_interfaces tf2_msgs
 
 # 5. The package itself (editable: config/ and models/ are read from the checkout).
-h=$(hash_of setup.py package.xml)
+h=$(hash_of setup.py setup.cfg package.xml)
 if ! stamp_ok package "$h" || [ ! -x "$VENV/bin/roloma" ]; then
   log "pip install -e ."
   "$VENV/bin/python" -m pip install -q --disable-pip-version-check --no-deps --no-build-isolation --use-pep517 -e .
   stamp_set package "$h"
 fi
 
-# 6. Generated assets (visual meshes converted from Collada), cached in .cache/roloma.
+# 6. colcon in its own venv (.venv/colcon), for a full ROS 2 install's layout and its test; pinned.
+h=$(hash_of requirements-colcon.txt)
+if ! stamp_ok colcon "$h" || [ ! -x "$VENV/colcon/bin/colcon" ]; then
+  log "colcon (pinned, .venv/colcon)"
+  "$PY" -m venv --clear "$VENV/colcon"
+  "$VENV/colcon/bin/python" -m pip install -q --disable-pip-version-check pip==24.3.1
+  "$VENV/colcon/bin/python" -m pip install -q --disable-pip-version-check -r requirements-colcon.txt
+  stamp_set colcon "$h"
+fi
+
+# 7. Generated assets (visual meshes converted from Collada), cached in .cache/roloma.
 "$VENV/bin/roloma" prepare
 log "ok: activate with 'source .venv/bin/activate' or call .venv/bin/roloma"

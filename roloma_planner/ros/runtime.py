@@ -9,7 +9,9 @@ import traceback
 from typing import Callable
 
 import rclpy
+from rclpy.exceptions import ParameterException
 from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
+from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy_impl
 from rclpy.node import Node
 from roloma_planner.ros import names
 
@@ -69,6 +71,20 @@ class GuardedNode(Node):
         return super().create_timer(timer_period_sec, self._guard("timer", callback), **kw)
 
 
+def init_and_create(factory: Callable[[], "rclpy.node.Node"], args: list[str]) -> "rclpy.node.Node":
+    """rclpy.init(args) then `factory()`. A bad argument, parameter or config file ends the process with one line
+    on stderr and exit code 2 (SystemExit), as the command line does: no traceback, no half-started node."""
+    try:
+        rclpy.init(args=args)
+        return factory()            # the DDS participant and its threads are created here
+    except (OSError, ValueError, ParameterException, _rclpy_impl.RCLError) as e:
+        prog = os.path.basename(args[0]) if args and args[0] else "node"
+        text = str(e).strip()
+        print(f"{prog}: error: {text.splitlines()[0] if text else type(e).__name__}", file=sys.stderr)
+        rclpy.try_shutdown()
+        raise SystemExit(2) from None
+
+
 def run_node(factory: Callable[[], "rclpy.node.Node"], argv: list[str] | None = None,
              executor: Callable[[], Executor] = SingleThreadedExecutor, on_start: Callable | None = None,
              on_stop: Callable | None = None, realtime_dds: bool = False) -> int:
@@ -81,8 +97,7 @@ def run_node(factory: Callable[[], "rclpy.node.Node"], argv: list[str] | None = 
     code = 0
     try:
         with realtime_children(1) if realtime_dds else contextlib.nullcontext():
-            rclpy.init(args=sys.argv if argv is None else [sys.argv[0]] + list(argv))
-            node = factory()            # the DDS participant and its threads are created here
+            node = init_and_create(factory, sys.argv if argv is None else [sys.argv[0]] + list(argv))
         why = os.environ.get("ROLOMA_RESTARTED")
         if why:                             # (set by the launcher's supervisor; recorded on /rosout)
             node.get_logger().warning(f"restarted by the launcher: {why}")

@@ -100,3 +100,27 @@ def test_simulator_applies_its_pace_and_refuses_start_up_settings(processes, rcl
         assert status and status[-1]["real_time_factor_target"] == 0.5, status[-1:]
     finally:
         p.close()
+
+
+@pytest.mark.parametrize("module, args, message", [
+    ("planner", ["-p", "config:=/nonexistent/system.yaml"], "roloma config not found: /nonexistent/system.yaml"),
+    ("planner", ["-p", "solve_time_limit_s:=abc"], "planner.solve_time_limit_s: expected a number, got 'abc'"),
+    ("streamer", ["-p", "stream_lookahead_s:=abc"], "planner.stream_lookahead_s: expected a number, got 'abc'"),
+    ("simulator", ["-p", "realtime:=maybe"], "simulator.realtime: expected true or false, got 'maybe'"),
+    ("host_monitor", ["-p", "config:=/nonexistent"], "roloma config not found: /nonexistent"),
+    ("streamer", ["-p", "stream_lookahead_s:=[1"], "failed to initialize rcl: Couldn't parse parameter override"),
+    ("recorder", ["-p", "x:=[1"], "Failed to parse ROS arguments: Couldn't parse parameter override"),
+])
+def test_bad_node_arguments_get_one_line_and_exit_2(module, args, message, tmp_path):
+    """A node started with a bad parameter, value or config file (as `ros2 run` or a launch file would) says what is
+    wrong in one line and exits with 2: no traceback, no half-started node."""
+    import subprocess
+    import sys
+
+    extra = [str(tmp_path / "bag")] if module == "recorder" else []
+    out = subprocess.run([sys.executable, "-m", f"roloma_planner.ros.nodes.{module}", *extra, "--ros-args", *args],
+                         capture_output=True, text=True, timeout=60)
+    assert out.returncode == 2, out.stderr[-2000:]
+    assert "Traceback" not in out.stderr, out.stderr
+    last = out.stderr.strip().splitlines()[-1]
+    assert last.startswith(f"{module}.py: error: ") and message in last, last

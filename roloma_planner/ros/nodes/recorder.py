@@ -18,7 +18,7 @@ import time
 from pathlib import Path
 
 import rclpy
-from roloma_planner.ros.runtime import GuardedNode
+from roloma_planner.ros.runtime import GuardedNode, init_and_create
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.rosbag2.enums import CompressionFormat, CompressionMode
@@ -109,11 +109,17 @@ class Recorder(GuardedNode):
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m roloma_planner.ros.nodes.recorder")
+    ap = argparse.ArgumentParser(prog=Path(sys.argv[0]).name or "recorder")
     ap.add_argument("out", help="rosbag2 folder to create (must not exist)")
     ap.add_argument("--exclude", nargs="*", default=[r"^/parameter_events$"],
                     help="topic regexes not to record (/rosout is recorded: node logs, restarts)")
-    args = ap.parse_args(rclpy.utilities.remove_ros_args(argv if argv is not None else sys.argv)[1:])
+    full = sys.argv if argv is None else [sys.argv[0], *argv]
+    try:
+        own = rclpy.utilities.remove_ros_args(full)[1:]
+    except Exception as e:   # RCLInvalidROSArgsError: a malformed --ros-args section
+        print(f"{ap.prog}: error: {str(e).splitlines()[0]}", file=sys.stderr)
+        return 2
+    args = ap.parse_args(own)
     out = Path(args.out)
     if out.exists():
         print(f"error: {out} exists", file=sys.stderr)
@@ -122,8 +128,7 @@ def main(argv: list[str] | None = None) -> int:
     # the 400 Hz stream and the simulator may not
     how = background("nice", 10)
     with realtime_children(1):         # ... but its DDS threads are not pre-empted holding shared-memory locks
-        rclpy.init(args=argv)
-        rec = Recorder(out, args.exclude)
+        rec = init_and_create(lambda: Recorder(out, args.exclude), full)
     rec.get_logger().info(f"scheduling: {how}")
     stop = {"flag": False}
 
