@@ -9,8 +9,11 @@ at the first failure:
             rolling, integrated from the push start);
 - `lift`:   a foot loses contact for more than `lift_time` (20 ms) or rises more than 1 cm;
 - `tilt`:   the base tilts more than `tilt_threshold_deg` (10°) from its tilt at the push start;
+- `saturation`: some joint's commanded torque has been at its limit for more than `saturation_time`
+            (None: not a failure);
 - `ee`:     the end effector deviates more than `ee_threshold` from where it is without the push (held:
-            its position at the push start; trajectory: an unpushed run at the same time);
+            its position at the push start; trajectory: an unpushed run at the same time). None: not a
+            failure, only reported (`ee_deviation_m`: it measures the PD gains' stiffness, not balance);
 or at `max_force` / the end of the trajectory (`none`). The force of the last control tick before the
 failure is the survived force. Each direction restarts from the same snapshot (deterministic).
 """
@@ -33,13 +36,16 @@ class PushResult:
     azimuth_deg: float
     elevation_deg: float
     survived_n: float           # largest force magnitude survived [N]
-    failure: str                # slip | lift | tilt | ee | none
+    failure: str                # slip | lift | tilt | saturation | ee | none
     failure_time_s: float | None
     detail: str
+    ee_deviation_m: float = 0.0  # largest end-effector deviation before the failure [m]
 
 
 def push_directions(n: int = 8, vertical: bool = False) -> list[np.ndarray]:
     """`n` horizontal unit vectors (azimuth 0 = +x, world) plus up and down if `vertical`."""
+    if n < 1:
+        raise ValueError("push-test: directions must be >= 1")
     dirs = [np.array([math.cos(2 * math.pi * k / n), math.sin(2 * math.pi * k / n), 0.0]) for k in range(n)]
     if vertical:
         dirs += [np.array([0.0, 0.0, 1.0]), np.array([0.0, 0.0, -1.0])]
@@ -72,15 +78,17 @@ def _point_of(sim: Simulator, target: str) -> np.ndarray:
     return sim.data.xpos[bid].copy()
 
 
-def run_push_test(trajectory=None, *, frame: str | None = None, directions: int = 8, vertical: bool = False,
+def run_push_test(trajectory=None, *, frame: str | None = None, directions: int | list = 8, vertical: bool = False,
                   rate: float = 25.0, max_force: float = 400.0, slip_threshold: float = 0.01,
-                  lift_time: float = 0.02, tilt_threshold_deg: float = 10.0, ee_threshold: float = 0.10,
-                  push_start: float | None = None, settle: float = 0.5, pose: str = "standing",
-                  robot=None, progress=None) -> dict:
+                  lift_time: float = 0.02, tilt_threshold_deg: float = 10.0, ee_threshold: float | None = 0.10,
+                  saturation_time: float | None = None, push_start: float | None = None, hold_after: float = 0.25,
+                  settle: float = 0.5, pose: str = "standing", robot=None, progress=None) -> dict:
     """Push test for a held pose (`trajectory` None; `pose` standing = arm up, or parked) or during a
-    `Trajectory` (the ramp starts at `push_start` [s], default the task phase start). Returns a dict with
-    `results` (one PushResult dict per direction), `worst` and the settings. progress(done, total, result):
-    after each direction (e.g. a progress bar)."""
+    `Trajectory` (the ramp starts at `push_start` [s] after its start, default the task phase start; a push
+    start at or after its duration pushes the held final pose, for up to `hold_after` [s] past the end).
+    directions: a count (`push_directions`) or a list of unit vectors (world). Returns a dict with `results`
+    (one PushResult dict per direction), `worst` and the settings. progress(done, total, result): after each
+    direction (e.g. a progress bar)."""
     if robot is None:
         from roloma_planner.model.robot import load_robot
 
@@ -89,14 +97,17 @@ def run_push_test(trajectory=None, *, frame: str | None = None, directions: int 
     sim = Simulator(robot, task=None, placements=[], q0=q0, mode=AUTONOMOUS)
     sim.modes.complete_after = None          # keep the trajectory's end pose; no switch to teleop
     target = _resolve_frame(sim, frame)
-    streamer, t_stop, nominal_ee = _advance_to_push(sim, trajectory, push_start, settle)
+    streamer, t_stop, nominal_ee = _advance_to_push(sim, trajectory, push_start, settle, hold_after)
     snap = sim.snapshot()
     stream_last = streamer.last if streamer is not None else None
-    crit = _Criteria(slip_threshold, lift_time, tilt_threshold_deg, ee_threshold,
+    crit = _Criteria(slip_threshold, lift_time, tilt_threshold_deg, ee_threshold, saturation_time,
                      ee0=_point_of(sim, sim.robot.ee_frame), tilt0=sim.base_tilt(), feet0=sim.foot_positions(),
                      nominal_ee=nominal_ee if streamer is not None else None)
     results: list[PushResult] = []
-    dirs = push_directions(directions, vertical)
+    if isinstance(directions, int):
+        dirs = push_directions(directions, vertical)
+    else:
+        dirs = [np.asarray(d, dtype=float) / np.linalg.norm(d) for d in directions]
     for d in dirs:
         sim.restore(snap)
         if streamer is not None:
@@ -109,7 +120,7 @@ def run_push_test(trajectory=None, *, frame: str | None = None, directions: int 
             "trajectory_task": trajectory.meta.get("task") if trajectory is not None else None,
             "frame": target, "rate_n_per_s": rate, "max_force_n": max_force,
             "thresholds": {"slip_m": slip_threshold, "lift_s": lift_time, "tilt_deg": tilt_threshold_deg,
-                           "ee_m": ee_threshold},
+                           "ee_m": ee_threshold, "saturation_s": saturation_time},
             "results": [asdict(r) for r in results], "worst": asdict(worst),
             "worst_force_n": worst.survived_n}
 
@@ -127,11 +138,11 @@ def _initial_q(robot, trajectory, pose: str) -> np.ndarray:
     return q0
 
 
-def _advance_to_push(sim: Simulator, trajectory, push_start: float | None,
-                     settle: float) -> tuple[TrajectoryStreamer | None, float, dict[int, np.ndarray]]:
+def _advance_to_push(sim: Simulator, trajectory, push_start: float | None, settle: float,
+                     hold_after: float) -> tuple[TrajectoryStreamer | None, float, dict[int, np.ndarray]]:
     """Run `sim` up to the push start: `settle` [s] for a held pose, else stream `trajectory` up to
     `push_start` [s] after its start (default its `reach_time`) and record an unpushed reference run of
-    the end effector to the end (+0.25 s), then rewind. Returns (streamer or None, stop time [s] (inf when
+    the end effector to the end (+`hold_after` s), then rewind. Returns (streamer or None, stop time [s] (inf when
     held), end-effector position [m, world] per control tick of the reference run)."""
     nominal_ee: dict[int, np.ndarray] = {}
     if trajectory is None:
@@ -141,7 +152,7 @@ def _advance_to_push(sim: Simulator, trajectory, push_start: float | None,
     sim.pre_tick_hooks.append(streamer)
     tp = trajectory.meta.get("task_params") or {}
     t_push = streamer.t_start + (float(tp.get("reach_time", 0.0)) if push_start is None else float(push_start))
-    t_stop = streamer.t_start + trajectory.duration + 0.25
+    t_stop = streamer.t_start + trajectory.duration + hold_after
     sim.run(max(0.0, t_push - sim.t))
 
     def record(s: Simulator) -> None:
@@ -164,7 +175,8 @@ class _Criteria:
     slip_threshold: float           # [m] foot sliding
     lift_time: float                # [s] a foot out of contact
     tilt_threshold_deg: float       # [deg] base tilt change
-    ee_threshold: float             # [m] end-effector deviation
+    ee_threshold: float | None      # [m] end-effector deviation (None: reported, not a failure)
+    saturation_time: float | None   # [s] a joint torque at its limit (None: not a failure)
     ee0: np.ndarray                 # end effector at the push start [m]
     tilt0: float                    # base tilt at the push start [rad]
     feet0: np.ndarray               # feet at the push start [m], one row per foot
@@ -183,6 +195,8 @@ class _RampCheck:
         self.t: float | None = None
         self.detail = ""
         self.off = np.zeros(4)       # time [s] each foot has been out of contact
+        self.saturated = np.zeros(sim.robot.nj)   # time [s] each joint's torque has been at its limit
+        self.ee_dev = 0.0
         self.t0 = sim.t
         self.prev_dt = sim.control_dt
 
@@ -212,10 +226,17 @@ class _RampCheck:
             return "lift", f"{s.robot.legs[i]} foot lifted"
         if math.degrees(abs(tilt_of(q) - c.tilt0)) > c.tilt_threshold_deg:
             return "tilt", f"base tilted {math.degrees(tilt_of(q)):.1f} deg"
+        ctl = s.controller
+        at_limit = np.abs(ctl.tau) >= ctl.config.tau_max * (1.0 - 1e-9)
+        self.saturated = np.where(at_limit, self.saturated + self.prev_dt, 0.0)
+        if c.saturation_time is not None and np.max(self.saturated) > c.saturation_time:
+            j = int(np.argmax(self.saturated))
+            return "saturation", f"{s.robot.joint_names[j]} at its torque limit for {self.saturated[j]:.2f} s"
         ref = c.ee0 if c.nominal_ee is None else c.nominal_ee.get(s.ticks, None)
         if ref is not None:
             dev = float(np.linalg.norm(_point_of(s, s.robot.ee_frame) - ref))
-            if dev > c.ee_threshold:
+            self.ee_dev = max(self.ee_dev, dev)
+            if c.ee_threshold is not None and dev > c.ee_threshold:
                 return "ee", f"end effector {dev * 100:.1f} cm off"
         return None
 
@@ -237,7 +258,8 @@ def _push_direction(sim: Simulator, d: np.ndarray, target: str, rate: float, max
     el = math.degrees(math.asin(max(-1.0, min(1.0, d[2]))))
     return PushResult([float(x) for x in d], round(az, 1), round(el, 1), round(float(check.survived), 2),
                       check.fail or "none", check.t,
-                      check.detail or ("reached max force" if t_end < t_stop else "trajectory ended"))
+                      check.detail or ("reached max force" if t_end < t_stop else "trajectory ended"),
+                      round(check.ee_dev, 4))
 
 
 def format_table(report: dict) -> str:

@@ -1,6 +1,6 @@
 """The paper's experiments as functions that return data (no files, no plots: see `reproduce`).
 
-    from roloma_planner.cli.main import experiments as ex
+    from roloma_planner.cli import experiments as ex
     e= ex.wheel_lever("turn_wheel", rate_hz=25.0)
     e.metrics["increase_pct"], e.runs["baseline"].suf.suf, e.runs["proposed"].checks
 
@@ -435,3 +435,85 @@ def rope_pull(rate_hz: float = 20.0, start: str = "free", floor: bool = False, w
     settings = {"task": "pull_rope", "rate_hz": rate_hz, "start": start, "floor": floor, "warm": warm,
                 "params": pr}
     return Experiment("rope_pull", runs, metrics, PAPER["rope_pull"], settings, extra)
+
+
+# ---- beyond the paper: simulated pushes against both SUF predictions (its Fig. 11 analogue) ----------------
+# The protocol: a force ramped up slowly at the gripper through the 400 Hz controller until the robot loses
+# balance or contact. The gripper's deviation is reported, not a failure: it measures the PD gains.
+PUSH_PROTOCOL = {"slip_threshold": 0.02, "lift_time": 0.02, "tilt_threshold_deg": 10.0, "saturation_time": 0.1,
+                 "ee_threshold": None}
+PUSH_RATES = {"final": 10.0, "mid": 40.0}        # [N/s]: quasi-static when held, within the motion at mid-motion
+
+
+def push_directions_at(exact: ExactSufResult, k: int, n_others: int) -> list[tuple[str, np.ndarray]]:
+    """The exact SUF's worst direction at mesh point k, its opposite and `n_others` of ±x, ±y, ±z, -x first
+    (world)."""
+    d = np.asarray(exact.direction[k], dtype=float)
+    axes = [("+x", (1, 0, 0)), ("-x", (-1, 0, 0)), ("+y", (0, 1, 0)), ("-y", (0, -1, 0)), ("+z", (0, 0, 1)),
+            ("-z", (0, 0, -1))]
+    return [("exact worst", d), ("opposite", -d)] + [(n, np.asarray(a, float)) for n, a in axes[:n_others]]
+
+
+def push_decision(plans: dict[str, Run], *, n_others: int = 4, robot: RobotDescription | None = None,
+                  progress=None) -> Experiment:
+    """Push every plan (label -> Run with its trajectory, paper and exact SUF) at its held final pose and at
+    mid-motion, from the exact worst direction, its opposite and `n_others` axes. Each trial's measured
+    capacity [N] stands beside the paper's SUF, the exact SUF and the exact capacity along the pushed direction
+    (`oracles.direction_sweep_max_force`) at the mesh point the push starts from (mid-motion: and the smallest
+    exact SUF until the failure). Metrics: measured / prediction ratios per plan."""
+    from roloma_planner.nlp.oracles import direction_sweep_max_force, mesh_point_inputs
+    from roloma_sim.push_test import run_push_test
+
+    robot = robot or load_robot()
+    rows, metrics = [], {}
+    for label, run in plans.items():
+        traj, exact, paper = run.trajectory, run.suf_exact, run.suf
+        if traj is None or exact is None or paper is None:
+            continue
+        M = traj.t.shape[0]
+        for point in ("final", "mid"):
+            k = M - 1 if point == "final" else M // 2
+            dirs = push_directions_at(exact, k, n_others if point == "final" else 0)
+            start = traj.duration + 0.3 if point == "final" else float(traj.t[k] - traj.t[0])
+            _log(progress, f"pushes: {label}, {point}, {len(dirs)} directions")
+            rep = run_push_test(traj, directions=[d for _, d in dirs], push_start=start, rate=PUSH_RATES[point],
+                                max_force=400.0, hold_after=40.0, robot=robot, **PUSH_PROTOCOL)
+            q, tau, lam, stance, normals, mu = mesh_point_inputs(robot, traj, k)
+            for (name, d), r in zip(dirs, rep["results"]):
+                along = direction_sweep_max_force(robot, q, tau, lam, stance, robot.ee_frame, d, normals, mu)
+                row = {"plan": label, "point": point, "t_s": float(traj.t[k] - traj.t[0]), "direction": name,
+                       "unit": [round(float(x), 3) for x in d], "measured_n": r["survived_n"],
+                       "failure": r["failure"], "detail": r["detail"], "ee_deviation_m": r["ee_deviation_m"],
+                       "paper_suf_n": float(paper.suf[k]), "exact_suf_n": float(exact.suf[k]),
+                       "exact_along_n": along}
+                if point == "mid" and r["failure_time_s"] is not None:
+                    t_fail = traj.t[k] + r["failure_time_s"]
+                    window = (traj.t >= traj.t[k]) & (traj.t <= t_fail)
+                    row["exact_suf_window_min_n"] = float(exact.suf[window].min())
+                    row["paper_suf_window_min_n"] = float(paper.suf[window].min())
+                rows.append(row)
+        mine = [r for r in rows if r["plan"] == label and r["failure"] != "none"]
+        worst = [r for r in mine if r["direction"] == "exact worst" and r["point"] == "final"]
+        metrics[label] = {
+            "final_worst_measured_n": worst[0]["measured_n"] if worst else None,
+            "final_worst_over_exact": worst[0]["measured_n"] / worst[0]["exact_suf_n"] if worst else None,
+            "final_worst_over_paper": worst[0]["measured_n"] / worst[0]["paper_suf_n"] if worst else None,
+            "final_min_measured_n": min((r["measured_n"] for r in mine if r["point"] == "final"), default=None),
+            "over_exact_along": [round(r["measured_n"] / r["exact_along_n"], 3) for r in mine
+                                 if r["exact_along_n"] > 0],
+        }
+    for label in plans:           # "<task> proposed" against "<task> baseline": which prediction moves with the pushes
+        task, _, who = label.rpartition(" ")
+        base, prop = metrics.get(f"{task} baseline"), metrics.get(label)
+        if who != "proposed" or not base or not prop or base["final_worst_measured_n"] is None \
+                or prop["final_worst_measured_n"] is None:
+            continue
+        pick = {lab: next(r for r in rows if r["plan"] == lab and r["point"] == "final"
+                          and r["direction"] == "exact worst") for lab in (f"{task} baseline", label)}
+        b, p = pick[f"{task} baseline"], pick[label]
+        metrics[f"{task} change"] = {key: 100.0 * (p[key] / b[key] - 1.0)
+                                     for key in ("measured_n", "exact_suf_n", "paper_suf_n")}
+    settings = {"protocol": PUSH_PROTOCOL, "rates_n_per_s": PUSH_RATES, "n_others": n_others,
+                "plans": list(plans)}
+    return Experiment("pushes", {}, metrics, {"source": "Sec. 5, Fig. 11 (pushes on the robot)"}, settings,
+                      {"rows": rows})

@@ -68,6 +68,7 @@ def _cmd_plan(args: argparse.Namespace) -> int:
     from roloma_planner.model.robot import load_robot
     from roloma_planner.nlp.transcription import PlanningError, print_progress
     from roloma_planner.nlp.verify import check_trajectory
+    from roloma_planner.system.progress import Progress, solve_progress
 
     robot = load_robot()
     params = parse_json_object(args.params)
@@ -77,13 +78,16 @@ def _cmd_plan(args: argparse.Namespace) -> int:
         params["duration"] = args.duration
     x, y, yaw = args.base_offset
     q0 = robot.standing(x, y, math.radians(yaw))
+    bar = Progress(f"plan {args.task}")
     try:
         res = plan(args.task, q_start=q0, target=parse_pose(args.target), params=params,
                    objective=args.objective, solver=args.solver,
-                   progress=None if args.quiet else print_progress)
+                   progress=None if args.quiet else print_progress if args.verbose else solve_progress(bar))
     except (PlanningError, ValueError) as e:
+        bar.close()
         print(f"error: {e}", file=sys.stderr)
         return 2
+    bar.close()
     st = res.stats
     print(f"[plan] {args.task}: {res.status} after {res.iterations} iterations in {res.solve_time_s:.2f} s "
           f"({st['n_vars']} variables, {st['n_constraints']} constraints, {st['jac_nnz']} Jacobian non-zeros)")
@@ -153,7 +157,8 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--target", help="target pose in the world: x,y,z[,qx,qy,qz,qw] (task default)")
     s.add_argument("--params", help="extra task parameters as JSON, e.g. '{\"radius\": 0.12}'")
     s.add_argument("--solver", help="CasADi nlpsol plugin (default from config/solver.yaml)")
-    s.add_argument("--quiet", action="store_true", help="no per-iteration progress")
+    s.add_argument("--quiet", action="store_true", help="no progress")
+    s.add_argument("--verbose", action="store_true", help="a line per solver iteration instead of the progress line")
     s.add_argument("--out", default="out/trajectory.npz")
     s.set_defaults(func=_cmd_plan)
 

@@ -26,7 +26,7 @@ import time
 import traceback
 from pathlib import Path
 
-EXPERIMENTS = ("wheel_lever", "contact_switching", "footstep", "rope_pull")
+EXPERIMENTS = ("wheel_lever", "contact_switching", "footstep", "rope_pull", "pushes")
 QUICK_RATE = 20.0
 FULL_RATE = 50.0
 COLORS = {"baseline": "tab:blue", "proposed": "tab:orange", "nominal": "tab:blue"}
@@ -51,8 +51,17 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
     # single-threaded OpenBLAS in IPOPT/MUMPS unless the caller chose: a second thread measured no
     # faster on 2 cores and doubles the CPU time (read when the IPOPT plugin loads, at the first solve)
     os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+    from roloma_planner.system.progress import Progress
+
     rate = args.rate_hz or (QUICK_RATE if args.quick else FULL_RATE)
-    return reproduce(args.out, rate, args.only or EXPERIMENTS, None if args.quiet else _print)
+    if args.quiet:
+        return reproduce(args.out, rate, args.only or EXPERIMENTS, None)
+    bar = Progress("reproduce")
+    try:
+        return reproduce(args.out, rate, args.only or EXPERIMENTS, lambda m: bar.log(f"[reproduce] {m}", sys.stdout),
+                         bar)
+    finally:
+        bar.close()
 
 
 def _print(msg: str) -> None:
@@ -60,9 +69,10 @@ def _print(msg: str) -> None:
 
 
 # ---- running --------------------------------------------------------------------------------------------
-def run_experiments(rate: float, which=EXPERIMENTS, progress=None) -> dict:
-    """{name: Experiment or list of them (wheel_lever: [wheel, lever]) or the error text}."""
-    from roloma_planner.cli.main import experiments as ex
+def run_experiments(rate: float, which=EXPERIMENTS, progress=None, bar=None) -> dict:
+    """{name: Experiment or list of them (wheel_lever: [wheel, lever]) or the error text}. `progress(message)`
+    logs; `bar` (a `Progress`) shows which experiment of how many is running."""
+    from roloma_planner.cli import experiments as ex
     from roloma_planner.model.robot import load_robot
 
     robot = load_robot()
@@ -72,10 +82,17 @@ def run_experiments(rate: float, which=EXPERIMENTS, progress=None) -> dict:
         "contact_switching": lambda: ex.contact_switching(rate_hz=rate, robot=robot, progress=progress),
         "footstep": lambda: ex.footstep_optimisation(rate_hz=rate, robot=robot, progress=progress),
         "rope_pull": lambda: ex.rope_pull(rate_hz=rate, robot=robot, progress=progress),
+        # pushes in the simulator on the wheel and lever plans (planned here unless wheel_lever ran first)
+        "pushes": lambda: ex.push_decision(
+            {f"{e.name} {lab}": r for e in (out["wheel_lever"] if isinstance(out.get("wheel_lever"), list) else
+                                            calls["wheel_lever"]()) for lab, r in e.runs.items()},
+            n_others=2 if rate <= QUICK_RATE else 4, robot=robot, progress=progress),
     }
     out = {}
-    for name in which:
+    for i, name in enumerate(which):
         t0 = time.perf_counter()
+        if bar is not None:
+            bar.update(name, i / len(which), f"experiment {i + 1} of {len(which)}")
         try:
             out[name] = calls[name]()
         except Exception as e:   # noqa: BLE001 - one failed experiment must not lose the others
@@ -87,11 +104,13 @@ def run_experiments(rate: float, which=EXPERIMENTS, progress=None) -> dict:
     return out
 
 
-def reproduce(out_dir, rate: float, which=EXPERIMENTS, progress=_print) -> int:
+def reproduce(out_dir, rate: float, which=EXPERIMENTS, progress=_print, bar=None) -> int:
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
-    res = run_experiments(rate, which, progress)
+    res = run_experiments(rate, which, progress, bar)
+    if bar is not None:
+        bar.update("writing tables and figures", 1.0)
     files = write_outputs(out, res, rate, time.perf_counter() - t0)
     if progress:
         for f in files:
@@ -211,12 +230,14 @@ def write_outputs(out: Path, res: dict, rate: float, wall_s: float) -> list[Path
             for lab, r in e.runs.items():
                 if r.trajectory is not None:
                     r.trajectory.save(out / "trajectories" / f"{e.name}_{lab}.npz")
-            files.append(_write_suf_csv(out / f"suf_{e.name}.csv", e))
+            if e.runs:
+                files.append(_write_suf_csv(out / f"suf_{e.name}.csv", e))
     if isinstance(res.get("wheel_lever"), list):
         files.append(plot_wheel_lever(res["wheel_lever"], out / "fig4c_wheel_lever_suf.png"))
     for key, fn, path in (("contact_switching", plot_contact_switching, "fig6_contact_switching.png"),
                           ("rope_pull", plot_rope_pull, "fig8_rope_pull_suf.png"),
-                          ("footstep", plot_footsteps, "fig10_footsteps.png")):
+                          ("footstep", plot_footsteps, "fig10_footsteps.png"),
+                          ("pushes", plot_pushes, "fig11_pushes.png")):
         if key in res and not isinstance(res[key], str):
             files.append(fn(res[key], out / path))
     rows = table_rows(res)
@@ -253,7 +274,7 @@ def _json_summary(res: dict, rate: float, wall_s: float) -> dict:
             out["experiments"][e.name] = {"metrics": e.metrics, "paper": e.paper, "settings": e.settings,
                                           "extra": e.extra, "runs": {k: r.summary() for k, r in e.runs.items()},
                                           "suf": {k: r.suf_values.tolist() for k, r in e.runs.items()},
-                                          "t": next(iter(e.runs.values())).t.tolist()}
+                                          "t": next(iter(e.runs.values())).t.tolist() if e.runs else []}
     return out
 
 
@@ -280,7 +301,8 @@ def _write_markdown(path: Path, res: dict, rows: list[dict], rate: float, wall_s
               "pull_lever": "Sec. 4.3.2 / Fig. 4c: pulling the lever",
               "contact_switching": "Sec. 4.5 / Fig. 6: making and breaking contacts (right-hind foot lifted)",
               "footstep": "Sec. 5 / Fig. 9-10: contact location optimisation",
-              "rope_pull": "Sec. 4.6 / Fig. 8: rope pull while stepping backwards (static crawl)"}
+              "rope_pull": "Sec. 4.6 / Fig. 8: rope pull while stepping backwards (static crawl)",
+              "pushes": "Fig. 11 analogue: simulated pushes against the paper's and the exact SUF"}
     by_exp: dict[str, list] = {}
     for r in rows:
         by_exp.setdefault(r["experiment"], []).append(r)
@@ -290,6 +312,9 @@ def _write_markdown(path: Path, res: dict, rows: list[dict], rate: float, wall_s
                 lines += [f"## {name}", "", "**failed**:", "", "```", e.strip()[-2000:], "```", ""]
                 continue
             lines += [f"## {titles.get(e.name, e.name)}", ""]
+            if e.name == "pushes":
+                lines += push_table(e) + [""]
+                continue
             st = e.settings
             lines.append(f"Settings: start `{st.get('start')}`, SUF floor {st.get('floor')}, warm start "
                          f"{st.get('warm')}. Solver status: " +
@@ -302,6 +327,62 @@ def _write_markdown(path: Path, res: dict, rows: list[dict], rate: float, wall_s
                 lines += ["", f"Paper: {e.paper['claim']}."]
             lines.append("")
     path.write_text("\n".join(lines) + "\n")
+    return path
+
+
+def push_table(e) -> list[str]:
+    """Markdown lines: every push trial, measured beside the predictions at the mesh point it starts from."""
+    st = e.settings
+    pr = st["protocol"]
+    lines = [f"Force ramped at the gripper ({st['rates_n_per_s']['final']:g} N/s at the held final pose, "
+             f"{st['rates_n_per_s']['mid']:g} N/s from mid-motion) through the 400 Hz controller until a foot slides "
+             f"{pr['slip_threshold'] * 100:g} cm or lifts, the base tilts {pr['tilt_threshold_deg']:g} deg, or a joint "
+             f"is at its torque limit for {pr['saturation_time']:g} s. 'exact along' = the largest force in the "
+             "pushed direction that any admissible response resists; the gripper's deviation measures the PD gains.",
+             ]
+    changes = {k[:-len(" change")]: v for k, v in e.metrics.items() if k.endswith(" change")}
+    if changes:
+        lines += ["", "Proposed (NLP 3) against baseline at the held final pose, pushed in each plan's exact worst "
+                  "direction: which prediction moves with the measured capacity.", "",
+                  "| task | measured | exact SUF | paper's SUF |", "|---|---|---|---|"]
+        lines += [f"| {task} | {c['measured_n']:+.1f} % | {c['exact_suf_n']:+.1f} % | {c['paper_suf_n']:+.1f} % |"
+                  for task, c in changes.items()]
+    lines += ["", "| plan | point | direction | measured [N] | failure | exact along [N] | exact SUF [N] | "
+              "paper SUF [N] | measured / exact along | measured / paper SUF | gripper moved [cm] |",
+              "|---|---|---|---|---|---|---|---|---|---|---|"]
+    for r in e.extra["rows"]:
+        ratio = r["measured_n"] / r["exact_along_n"] if r["exact_along_n"] > 0 else float("nan")
+        lines.append(f"| {r['plan']} | {r['point']} | {r['direction']} | {r['measured_n']:.1f} | {r['failure']} | "
+                     f"{r['exact_along_n']:.1f} | {r['exact_suf_n']:.1f} | {r['paper_suf_n']:.1f} | {ratio:.2f} | "
+                     f"{r['measured_n'] / r['paper_suf_n']:.2f} | {100 * r['ee_deviation_m']:.1f} |")
+    return lines
+
+
+def plot_pushes(e, path: Path) -> Path:
+    """Per plan at its held final pose: measured capacity per direction beside the exact capacity along it, with
+    the exact and the paper's SUF as lines."""
+    import numpy as np
+
+    plt = _plt()
+    rows = [r for r in e.extra["rows"] if r["point"] == "final"]
+    plans = list(dict.fromkeys(r["plan"] for r in rows))
+    fig, axes = plt.subplots(1, max(1, len(plans)), figsize=(4.2 * max(1, len(plans)), 3.8), squeeze=False)
+    try:
+        for ax, plan in zip(axes[0], plans):
+            mine = [r for r in rows if r["plan"] == plan]
+            x = np.arange(len(mine))
+            ax.bar(x - 0.2, [r["measured_n"] for r in mine], 0.4, label="measured (simulated push)")
+            ax.bar(x + 0.2, [r["exact_along_n"] for r in mine], 0.4, label="exact, along the push", alpha=0.6)
+            ax.axhline(mine[0]["exact_suf_n"], color="C2", ls="--", label="exact SUF")
+            ax.axhline(mine[0]["paper_suf_n"], color="C3", ls=":", label="paper's SUF")
+            ax.set_xticks(x, [r["direction"] for r in mine], rotation=35, ha="right", fontsize=8)
+            ax.set_title(f"{plan}, held final pose", fontsize=9)
+            ax.set_ylabel("force at the gripper [N]")
+        axes[0][0].legend(fontsize=7)
+        fig.tight_layout()
+        fig.savefig(path, dpi=110)
+    finally:
+        plt.close(fig)
     return path
 
 

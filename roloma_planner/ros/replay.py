@@ -38,12 +38,14 @@ def republish(log: Path, rate: float = 1.0, topics: list[str] | None = None, dom
 
     from roloma_planner.ros.bag import message_class, replay_qos, typestore
     from roloma_planner.ros.client import init_context
+    from roloma_planner.system.progress import Progress
 
     rclpy, ctx = init_context(domain)
     node = rclpy.create_node("roloma_replay", context=ctx)
 
     pubs = {}
     n = 0
+    bar = Progress("replay")
     try:
         with AnyReader([log], default_typestore=typestore()) as reader:
             conns = [c for c in reader.connections if topics is None or c.topic in topics]
@@ -55,6 +57,7 @@ def republish(log: Path, rate: float = 1.0, topics: list[str] | None = None, dom
                 time.sleep(0.05)
             time.sleep(0.2)
             t_log0, t_wall0 = None, time.perf_counter()
+            span_s = max((reader.end_time - reader.start_time) * 1e-9, 1e-9)
             for conn, t, raw in reader.messages(connections=conns):
                 if t_log0 is None:
                     t_log0 = t
@@ -63,6 +66,10 @@ def republish(log: Path, rate: float = 1.0, topics: list[str] | None = None, dom
                     time.sleep(delay)
                 pubs[conn.topic].publish(bytes(raw))   # serialized CDR, exactly as recorded
                 n += 1
+                if n % 200 == 0:
+                    bar.update("republishing", (t - reader.start_time) * 1e-9 / span_s,
+                               f"{(t - reader.start_time) * 1e-9:.1f} of {span_s:.1f} s, {n} messages")
+        bar.close()
         time.sleep(0.5)
         print(f"[replay] republished {n} messages from {log}")
         return 0

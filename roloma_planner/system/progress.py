@@ -13,7 +13,7 @@ class Progress:
         self.label, self.stream, self.width = label, stream or sys.stderr, width
         self.tty = bool(getattr(self.stream, "isatty", lambda: False)())
         self.t0 = time.monotonic()
-        self.phase, self.last_line, self.open, self.unshown = None, 0.0, False, ""
+        self.phase, self.last_line, self.open, self.unshown, self.last_text = None, 0.0, False, "", ""
 
     def update(self, phase: str, fraction: float | None = None, detail: str = "") -> None:
         now = time.monotonic()
@@ -22,6 +22,7 @@ class Progress:
             n = int(round(max(0.0, min(1.0, fraction)) * self.width))
             bar = f" [{'#' * n}{'.' * (self.width - n)}] {100 * fraction:3.0f} %"
         text = f"[{self.label}] {phase}{bar} {detail} ({now - self.t0:.0f} s)".rstrip()
+        self.last_text = text
         if self.tty:
             self.stream.write("\r\033[K" + text)
             self.open = True
@@ -33,6 +34,19 @@ class Progress:
         self.stream.flush()
         self.phase = phase
 
+    def log(self, message: str, out=None) -> None:
+        """A line of its own (to `out`, default the bar's stream) without breaking the bar: on a terminal the bar
+        is cleared, the line printed and the bar redrawn below it."""
+        out = out or self.stream
+        if self.tty and self.open:
+            self.stream.write("\r\033[K")
+            self.stream.flush()
+        out.write(message + "\n")
+        out.flush()
+        if self.tty and self.open and self.phase is not None:
+            self.stream.write(self.last_text)
+            self.stream.flush()
+
     def close(self) -> None:
         if self.unshown:
             self.stream.write(self.unshown + "\n")
@@ -41,3 +55,17 @@ class Progress:
             self.stream.write("\n")
             self.stream.flush()
             self.open = False
+
+
+def solve_progress(bar: Progress):
+    """A solver progress sink `(iteration, objective, constraint violation, elapsed s)` that draws `bar`. A solve
+    that restarts its count (NLP 3 after its NLP 1 warm start) is shown as the next solve."""
+    state = {"solve": 1, "last": -1}
+
+    def sink(it: int, f: float, viol: float, elapsed: float) -> None:
+        if it < state["last"]:
+            state["solve"] += 1
+        state["last"] = it
+        bar.update(f"solve {state['solve']}", None, f"iteration {it}, objective {f:.5g}, violation {viol:.1e}")
+
+    return sink

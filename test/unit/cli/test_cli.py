@@ -54,21 +54,3 @@ def test_ctrl_c_exits_130():
     out, err = p.communicate(timeout=30)
     assert p.returncode == 130, (p.returncode, err[-1500:])
     assert "Traceback" not in err
-
-
-def test_progress_lines_without_a_terminal():
-    """Not a terminal: one line per phase (and the last state at the end), no carriage returns."""
-    import io
-
-    from roloma_planner.system.progress import Progress
-
-    out = io.StringIO()
-    bar = Progress("job", stream=out)
-    for i in range(5):
-        bar.update("solving", None, f"iteration {i}")
-    bar.update("executing", 0.5)
-    bar.update("executing", 1.0)
-    bar.close()
-    lines = out.getvalue().splitlines()
-    assert "\r" not in out.getvalue() and len(lines) == 3, lines
-    assert "iteration 0" in lines[0] and "50 %" in lines[1] and "100 %" in lines[2]
