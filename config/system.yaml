@@ -20,6 +20,7 @@ topics:
   mocap_in_base: /roloma/mocap/{prop}/pose_in_base  # geometry_msgs/PoseStamped, base frame
   prop_joints: /roloma/prop_joints       # sensor_msgs/JointState: the props' hinge angles (simulator)
   joy: /joy                              # sensor_msgs/Joy
+  cmd_vel: /cmd_vel                      # geometry_msgs/Twist: teleop velocity (base frame), the mobile-robot convention
   host_latency: /roloma/host/latency     # std_msgs/String (JSON), 2 Hz (host monitor)
   sim_outcome: /roloma/sim/outcome       # std_msgs/String (JSON), latched: what the robot did in a task
   sim_status: /roloma/sim/status         # std_msgs/String (JSON): sim time, real-time factor, counters
@@ -71,6 +72,7 @@ simulator:                               # the simulator node (ROS parameters of
   pace_period_s: 0.01                    # [s, wall] the pacing loop's step
   reference_topic: ""                    # "" = topics.reference
   joy_topic: ""                          # "" = topics.joy
+  cmd_vel_topic: ""                      # "" = topics.cmd_vel
   real_time_factor: 1.0                  # pace: simulated seconds per wall second (< 1: a slow host on
                                          # purpose; `roloma launch --sim-rtf`). Tasks run in simulated
                                          # time, so their outcome does not depend on it
@@ -88,3 +90,5 @@ planner:
   solve_time_limit_s: 300.0              # [s, wall] IPOPT's max_wall_time for every request (a request may ask less)
   solve_memory_limit_mb: 12000           # [MiB] resident memory of the planner: a solve above it is stopped
   progress_every: 1                      # publish every n-th solver iteration
+  library: ""                            # behaviour library (SQLite) to serve requests from; "" = off,
+                                         # "default" = config/library.yaml's database

@@ -91,6 +91,7 @@ def task_result_to_msg(r: TaskResult, m: TaskRequestSrv.Response | None = None) 
     m.suf_exact_min = float(r.suf_exact_min)
     m.suf_exact_mean = float(r.suf_exact_mean)
     m.duration = float(r.duration)
+    m.source = r.source
     return m
 
 
@@ -98,7 +99,7 @@ def task_result_from_msg(m: TaskRequestSrv.Response) -> TaskResult:
     return TaskResult(success=m.success, reason=m.reason, trajectory_id=m.trajectory_id,
                       solve_time_s=m.solve_time_s, iterations=m.iterations,
                       suf_min=m.suf_min, suf_mean=m.suf_mean, duration=m.duration,
-                      suf_exact_min=m.suf_exact_min, suf_exact_mean=m.suf_exact_mean)
+                      suf_exact_min=m.suf_exact_min, suf_exact_mean=m.suf_exact_mean, source=m.source)
 
 
 def suf_profile_to_msg(p: SufProfile, stamp: float = 0.0) -> SufProfileMsg:

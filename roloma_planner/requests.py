@@ -84,6 +84,7 @@ class TaskResult:
     duration: float = 0.0               # [s]
     suf_exact_min: float = math.nan     # [N] the exact SUF
     suf_exact_mean: float = math.nan    # [N]
+    source: str = "solve"               # solve | library (served from an entry) | warm start | cold solve
 
 
 def profile_stat(values: np.ndarray, reduce) -> float:

@@ -14,7 +14,7 @@ from roloma_planner.cli.args import UsageError, parse_floats, parse_json_object,
 # Modules that add their own subcommands: each has `register(subparsers)` and imports its heavy
 # dependencies inside the handlers (so `roloma --help` stays fast).
 COMMAND_MODULES = ("roloma_planner.cli.analysis", "roloma_planner.cli.sim_commands", "roloma_planner.cli.ros_commands",
-                   "roloma_planner.cli.reproduce")
+                   "roloma_planner.cli.reproduce", "roloma_planner.cli.library")
 
 
 def _cmd_prepare(args: argparse.Namespace) -> int:
@@ -61,6 +61,36 @@ def _cmd_model(args: argparse.Namespace) -> int:
     return 0
 
 
+def _plan_from_library(args, robot, q0, target, params, sink):
+    """`roloma plan --library`: served from the library (the trajectory written, None returned) or the
+    SolveResult of a warm-started or cold solve."""
+    from pathlib import Path
+
+    from roloma_planner.library.lookup import serve
+    from roloma_planner.library.settings import load_library_settings
+    from roloma_planner.library.store import Library, default_db_path
+
+    db = Path(args.library or load_library_settings().db or default_db_path())
+    if not db.is_file():
+        raise ValueError(f"no library at {db}")
+    objective = "robust" if args.objective == "robust" else "baseline"
+    with Library(db) as lib:
+        served = serve(lib, args.task, q0, target, params, objective, robot=robot, progress=sink)
+    d = served.distance
+    near = (f"nearest entry {served.entry.id}: {d['position_m'] * 100:.1f} cm, {d['yaw_deg']:.1f} deg, "
+            f"{d.get('joints_rad', 0.0):.3f} rad" if served.entry is not None else "no entry")
+    print(f"[plan] {args.task}: {served.source} ({near}; lookup {served.lookup_s:.3f} s)"
+          + (f"; not served: {served.why_not_served}" if served.why_not_served else ""))
+    if served.source != "library":
+        return served.result
+    chk = served.checks
+    out = served.trajectory.save(args.out)
+    print(f"[plan] checks: EoM residual {chk['eom_abs']:.2e} (rel {chk['eom_rel']:.1e}), stance drift "
+          f"{chk['stance_drift'] * 1e3:.3f} mm, EE error {chk['ee_pos_err'] * 1e3:.3f} mm")
+    print(f"[plan] wrote {out}")
+    return None
+
+
 def _cmd_plan(args: argparse.Namespace) -> int:
     import math
 
@@ -68,6 +98,7 @@ def _cmd_plan(args: argparse.Namespace) -> int:
     from roloma_planner.model.robot import load_robot
     from roloma_planner.nlp.transcription import PlanningError, print_progress
     from roloma_planner.nlp.verify import check_trajectory
+    from roloma_planner.library.build import nominal_target
     from roloma_planner.system.progress import Progress, solve_progress
 
     robot = load_robot()
@@ -79,10 +110,19 @@ def _cmd_plan(args: argparse.Namespace) -> int:
     x, y, yaw = args.base_offset
     q0 = robot.standing(x, y, math.radians(yaw))
     bar = Progress(f"plan {args.task}")
+    sink = None if args.quiet else print_progress if args.verbose else solve_progress(bar)
     try:
-        res = plan(args.task, q_start=q0, target=parse_pose(args.target), params=params,
-                   objective=args.objective, solver=args.solver,
-                   progress=None if args.quiet else print_progress if args.verbose else solve_progress(bar))
+        target = parse_pose(args.target)
+        if target is None and any(args.base_offset):        # the target stays where the nominal stance has it
+            target = nominal_target(args.task, params, robot)
+        if args.library is not None:
+            res = _plan_from_library(args, robot, q0, target, params, sink)
+            if res is None:
+                bar.close()
+                return 0
+        else:
+            res = plan(args.task, q_start=q0, target=target, params=params, objective=args.objective,
+                       solver=args.solver, progress=sink)
     except (PlanningError, ValueError) as e:
         bar.close()
         print(f"error: {e}", file=sys.stderr)
@@ -113,7 +153,7 @@ def _cmd_demo(args: argparse.Namespace) -> int:
 # benchmark name -> module with main(argv) in bench/
 BENCHMARKS = {"dynamics": "bench.bench_dynamics", "nlp1": "bench.bench_nlp1", "nlp2": "bench.bench_nlp2",
               "nlp3": "bench.bench_nlp3", "sim": "bench.bench_sim", "latency": "bench.bench_latency",
-              "pace": "bench.bench_pace"}
+              "pace": "bench.bench_pace", "library": "bench.bench_library"}
 
 
 def _cmd_bench(args: argparse.Namespace) -> int:
@@ -159,6 +199,9 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--solver", help="CasADi nlpsol plugin (default from config/solver.yaml)")
     s.add_argument("--quiet", action="store_true", help="no progress")
     s.add_argument("--verbose", action="store_true", help="a line per solver iteration instead of the progress line")
+    s.add_argument("--library", nargs="?", const="", metavar="DB",
+                   help="serve from the behaviour library when an entry matches (else warm-start from the nearest); "
+                        "DB default from config/library.yaml")
     s.add_argument("--out", default="out/trajectory.npz")
     s.set_defaults(func=_cmd_plan)
 

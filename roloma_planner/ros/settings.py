@@ -32,6 +32,7 @@ class Topics:
     mocap_in_base: str
     prop_joints: str
     joy: str
+    cmd_vel: str
     host_latency: str
     sim_outcome: str
     sim_status: str
@@ -97,6 +98,7 @@ class SimulatorNode:
     pace_period_s: float
     reference_topic: str
     joy_topic: str
+    cmd_vel_topic: str
     real_time_factor: float    # simulated seconds per wall second
 
 
@@ -107,7 +109,7 @@ class Planner:
     RETIRED = {"stream_rate_hz": "the reference stream runs at the controller's rate: config/controller.yaml rate_hz"}
     RUNTIME = ("stream_lookahead_s", "stream_start_delay_s", "default_objective", "default_rate_hz",
                "max_start_speed", "rest_timeout", "state_timeout", "execution_timeout", "solve_time_limit_s",
-               "solve_memory_limit_mb", "progress_every")
+               "solve_memory_limit_mb", "progress_every", "library")
     RANGES = {"stream_lookahead_s": (0.02, 1.9), "stream_start_delay_s": (0.0, 5.0), "default_rate_hz": (0.0, 1000.0),
               "max_start_speed": (0.0, 10.0), "rest_timeout": (0.0, 600.0), "state_timeout": (0.1, 60.0),
               "execution_timeout": (1.0, 3600.0), "solve_time_limit_s": (0.1, 3600.0),
@@ -124,6 +126,7 @@ class Planner:
     solve_time_limit_s: float      # [s, wall]
     solve_memory_limit_mb: float   # [MiB]
     progress_every: int            # publish every n-th solver iteration
+    library: str                   # behaviour library to serve requests from ("" off, "default": library.yaml's)
 
 
 @dataclass(frozen=True)

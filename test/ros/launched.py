@@ -4,6 +4,7 @@ import contextlib
 import os
 import signal
 import sys
+import time
 
 
 @contextlib.contextmanager
@@ -26,3 +27,51 @@ def stop(launcher) -> int:
     """Ctrl-C to the launcher (the recording is finalised); its exit code."""
     os.killpg(launcher.popen.pid, signal.SIGINT)
     return launcher.popen.wait(60)
+
+
+class Params:
+    """get / set / describe through a node's standard parameter services."""
+
+    def __init__(self, ctx, node_name: str):
+        import rclpy
+        from rcl_interfaces.srv import DescribeParameters, GetParameters, SetParameters
+        from rclpy.executors import SingleThreadedExecutor
+
+        self.node = rclpy.create_node("param_probe", context=ctx)
+        self.ex = SingleThreadedExecutor(context=ctx)
+        self.ex.add_node(self.node)
+        self.cli = {k: self.node.create_client(t, f"/{node_name}/{k}") for k, t in
+                    (("get_parameters", GetParameters), ("set_parameters", SetParameters),
+                     ("describe_parameters", DescribeParameters))}
+        for c in self.cli.values():
+            assert c.wait_for_service(timeout_sec=30.0), c.srv_name
+
+    def _call(self, name, req):
+        fut = self.cli[name].call_async(req)
+        deadline = time.monotonic() + 10
+        while not fut.done() and time.monotonic() < deadline:
+            self.ex.spin_once(timeout_sec=0.05)
+        return fut.result()
+
+    def get(self, *names):
+        from rcl_interfaces.srv import GetParameters
+        from rclpy.parameter import parameter_value_to_python
+
+        res = self._call("get_parameters", GetParameters.Request(names=list(names)))
+        return [parameter_value_to_python(v) for v in res.values]
+
+    def set(self, name, value):
+        from rcl_interfaces.srv import SetParameters
+        from rclpy.parameter import Parameter
+
+        res = self._call("set_parameters", SetParameters.Request(parameters=[Parameter(name, value=value).to_parameter_msg()]))
+        return res.results[0]
+
+    def describe(self, name):
+        from rcl_interfaces.srv import DescribeParameters
+
+        return self._call("describe_parameters", DescribeParameters.Request(names=[name])).descriptors[0]
+
+    def close(self):
+        self.ex.shutdown()
+        self.node.destroy_node()

@@ -31,22 +31,39 @@ def _goal(run_task, domain, cancel_when=None, **kw) -> dict:
 
 @pytest.fixture(scope="module")
 def actions(tmp_path_factory):
+    from roloma_planner.library.build import build
     from roloma_planner.ros.client import run_task
     from test.conftest import DOMAIN_ID
-    from test.ros.launched import launched_system, stop
+    from test.ros.launched import Params, launched_system, stop
 
     bag = tmp_path_factory.mktemp("actions") / "bag"
+    # a behaviour library with one plan from the nominal stance, switched on at runtime for the last goal
+    library = tmp_path_factory.mktemp("library") / "lib.sqlite"
+    assert build("turn_wheel", [(0.0, 0.0, 0.0)], db=library, objective="baseline", params={"rate_hz": RATE},
+                 workers=1).planned == 1
     out = {}
     scenarios = {      # name: (cancel when the feedback says, the goal)
         "full": (None, dict(task="turn_wheel")),
         "solve": (lambda fb: fb.phase == "solving" and fb.iteration >= 3, dict(task="pull_lever", objective="robust")),
         "motion": (lambda fb: fb.phase == "executing" and fb.progress >= 0.25, dict(task="turn_wheel")),
         "after": (None, dict(task="turn_wheel", execute=False)),
+        "library": (None, dict(task="turn_wheel", execute=False)),
     }
     with launched_system(bag) as launcher:
         for name, (cancel_when, goal) in scenarios.items():
             if name == "after":
                 time.sleep(4.0)                   # the robot back in teleop, standing, on the recording
+            if name == "library":
+                import rclpy
+
+                ctx = rclpy.Context()
+                rclpy.init(context=ctx, domain_id=DOMAIN_ID)
+                try:
+                    params = Params(ctx, "roloma_planner")
+                    assert params.set("library", str(library)).successful
+                    params.close()
+                finally:
+                    ctx.try_shutdown()
             out[name] = _goal(run_task, DOMAIN_ID, cancel_when, rate_hz=RATE, **goal)
         stop(launcher)
         yield bag, out
@@ -100,3 +117,15 @@ def test_cancel_while_executing_returns_the_robot_to_teleop_standing(actions):
     assert p.z > 0.85 * z0 and tilt < 10.0
     v = odom[-1].twist.twist.linear
     assert np.linalg.norm([v.x, v.y, v.z]) < 0.1          # at rest
+
+
+def test_the_planner_answers_from_its_library(actions):
+    """With planner.library set at runtime, a request is answered from the library's nearest entry: served when the
+    robot stands where the entry started, else solved (cold: config/library.yaml's default); the result says which,
+    and it is a plan."""
+    _, out = actions
+    r, plain = out["library"], out["after"]
+    print(f"library goal: source {r['source']}, solve time {r['solve_time_s']:.3f} s")
+    assert plain["source"] == "solve", plain
+    assert r["success"] and r["source"] in ("library", "cold solve"), r
+    assert r["trajectory_id"] and r["duration"] > 0 and r["suf_exact_mean"] > 0

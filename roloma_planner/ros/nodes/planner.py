@@ -26,6 +26,7 @@ import os
 import threading
 import time
 import uuid
+from pathlib import Path
 from concurrent.futures import Future, ThreadPoolExecutor
 
 import numpy as np
@@ -409,7 +410,7 @@ class PlannerNode(GuardedNode):
         prof = self._publish_plan(traj, tid)
         self.last = traj
         return TaskResult(True, "", tid, res.solve_time_s, res.iterations, prof.suf_min, prof.suf_mean, traj.duration,
-                          prof.suf_exact_min, prof.suf_exact_mean), traj
+                          prof.suf_exact_min, prof.suf_exact_mean, res.stats.get("source", "solve")), traj
 
     def _solve(self, request, q0, target, params, solver_options=None):
         every = self.pcfg.progress_every
@@ -435,8 +436,12 @@ class PlannerNode(GuardedNode):
                 m.header.stamp = self.get_clock().now().to_msg()
                 self.pub_progress.publish(m)
 
-        res = plan(request.task, q_start=q0, target=target, params=params, objective=request.objective,
-                   robot=self.robot, progress=progress, solver_options=solver_options)
+        if self.pcfg.library and request.objective in ("baseline", "robust"):
+            res = self._from_library(request, q0, target, params, progress, solver_options)
+        else:
+            res = plan(request.task, q_start=q0, target=target, params=params, objective=request.objective,
+                       robot=self.robot, progress=progress, solver_options=solver_options)
+            res.stats["source"] = "solve"
         if guard["rss_mb"] > limit_mb:
             res.success = False
             res.reason = (f"memory limit: the planner reached {guard['rss_mb']:.0f} MiB (limit {limit_mb:.0f} MiB, "
@@ -449,6 +454,30 @@ class PlannerNode(GuardedNode):
                               status="solved" if res.success else f"failed: {res.reason}")
         done.header.stamp = self.get_clock().now().to_msg()
         self.pub_progress.publish(done)
+        return res
+
+    def _from_library(self, request, q0, target, params, progress, solver_options):
+        """A SolveResult served from the behaviour library (planner.library), or solved warm-started from its
+        nearest entry, or cold; `stats["source"]` says which."""
+        from roloma_planner.library.lookup import serve
+        from roloma_planner.library.settings import load_library_settings
+        from roloma_planner.library.store import Library, default_db_path
+        from roloma_planner.nlp.transcription import SolveResult
+
+        db = self.pcfg.library if self.pcfg.library != "default" else (load_library_settings().db or default_db_path())
+        if not Path(db).is_file():
+            raise PlanningError(f"planner.library: no library at {db}")
+        with Library(db) as lib:
+            served = serve(lib, request.task, q0, target, params, request.objective, robot=self.robot,
+                           progress=progress, solver_options=solver_options)
+        self.get_logger().info(f"{request.task}: {served.source}" +
+                               (f" ({served.why_not_served})" if served.why_not_served else ""))
+        if served.source == "library":
+            res = SolveResult(True, "served from the library", "", served.trajectory, 0, served.lookup_s,
+                              {"library_entry": served.entry.id, "distance": served.distance})
+        else:
+            res = served.result
+        res.stats["source"] = served.source
         return res
 
     def _publish_plan(self, traj: Trajectory, tid: str) -> SufProfileData:

@@ -39,6 +39,7 @@ Subscribed:
                                                     counted and logged; index 0 of a new trajectory in
                                                     teleop starts a task (autonomous)
   /joy                     sensor_msgs/Joy          teleop commands (axis mapping in config/controller.yaml)
+  /cmd_vel                 geometry_msgs/Twist      teleop velocity (base frame), clamped to the gait's speeds
   /roloma/mode_request     std_msgs/String          "teleop" | "autonomous" | "abort" | "start[:<task id>]"
                                                     | "grasp[:<prop>]" | "release"
 Services (std_srvs):
@@ -59,7 +60,7 @@ import threading
 import time
 
 import rclpy
-from geometry_msgs.msg import PoseStamped
+from geometry_msgs.msg import PoseStamped, Twist
 from nav_msgs.msg import Odometry
 
 from rclpy.qos import QoSProfile, ReliabilityPolicy
@@ -102,7 +103,8 @@ class SimNode(GuardedNode):
                              seed=int(g("seed")))
         self._init_pacing(g)
         self._init_publishers()
-        self._init_inputs(str(g("reference_topic")) or self.T.reference, str(g("joy_topic")) or self.T.joy)
+        self._init_inputs(str(g("reference_topic")) or self.T.reference, str(g("joy_topic")) or self.T.joy,
+                          str(g("cmd_vel_topic")) or self.T.cmd_vel)
         self._init_wiring()
         sim = self.sim
         self.get_logger().info(
@@ -174,7 +176,7 @@ class SimNode(GuardedNode):
                 (self.create_publisher(PoseStamped, T.mocap.format(prop=info.name), 10), posed("world")),
                 (self.create_publisher(PoseStamped, T.mocap_in_base.format(prop=info.name), 10), posed("base")))
 
-    def _init_inputs(self, reference_topic: str, joy_topic: str) -> None:
+    def _init_inputs(self, reference_topic: str, joy_topic: str, cmd_vel_topic: str) -> None:
         # The references are taken by the simulation thread itself, before every control tick, from a reader
         # on a node of their own that no executor spins: they never wait for the executor thread, which a
         # simulator running flat out (behind real time) starves of the GIL (measured under load: samples
@@ -188,6 +190,8 @@ class SimNode(GuardedNode):
             QoSProfile(depth=2000, reliability=ReliabilityPolicy.RELIABLE))
         self.sim.pre_tick_hooks.append(self._take_references)
         self.create_subscription(Joy, joy_topic, self._on_joy, 10)
+        self.create_subscription(Twist, cmd_vel_topic, self._on_cmd_vel, 10)
+        self.cmd_vel_ignored = 0
         self.create_subscription(String, self.T.mode_request, self._on_mode_request, 10)
         self.create_service(Trigger, S.start_task, self._srv_start)
         self.create_service(Trigger, S.abort, self._srv_abort)
@@ -434,6 +438,20 @@ class SimNode(GuardedNode):
 
     def _on_joy(self, m: Joy) -> None:
         self.sim.submit_joy(list(m.axes), list(m.buttons))
+
+    def _on_cmd_vel(self, m: Twist) -> None:
+        """A teleop velocity (linear.x, linear.y [m/s], angular.z [rad/s], base frame), clamped to the gait's
+        limits (the joystick's full-scale speeds, config/controller.yaml); the same mode rules as the joystick
+        (ignored in autonomous). A non-finite command is ignored and counted."""
+        v = (m.linear.x, m.linear.y, m.angular.z)
+        if not all(math.isfinite(x) for x in v):
+            self.cmd_vel_ignored += 1
+            self.get_logger().warning(f"ignored a non-finite /cmd_vel ({self.cmd_vel_ignored} so far)",
+                                      throttle_duration_sec=5.0)
+            return
+        axes = self.sim.loop.joystick.axes
+        lim = [abs(float(axes[k].scale)) if k in axes else 0.0 for k in ("vx", "vy", "yaw_rate")]
+        self.sim.set_command(*(max(-l, min(l, float(x))) for x, l in zip(v, lim)))
 
     def _on_mode_request(self, m: String) -> None:
         cmd, _, arg = m.data.strip().partition(":")
