@@ -14,6 +14,7 @@
 """
 from __future__ import annotations
 
+import contextlib
 import json
 import math
 import os
@@ -50,28 +51,41 @@ def run_demo(out: str | Path = "out", objective_wheel: str = "robust", objective
     return _verdict(summary)
 
 
-def _run_system(bag: Path, domain: int, tasks, sim_rtf: float | None, summary: dict) -> bool:
-    """Launch the system recording to `bag`, ask for each (task, objective) and wait for its outcome
-    (responses into `summary`), then stop it; False if it did not start."""
+@contextlib.contextmanager
+def running_system(bag: Path, domain: int, sim_rtf: float | None = None, who: str = "demo", echo=None):
+    """`roloma launch --headless --record bag` on `domain` (its output echoed to `echo`, default stdout); yields
+    once it is ready (None if it did not start), then stops it with Ctrl-C (the recording is finalised) and cleans
+    every process up."""
     from roloma_planner.system.processes import ProcessGroup, isolated_ros_env
-    from roloma_planner.ros.client import call_task
 
-    group = ProcessGroup(isolated_ros_env(domain), echo=sys.stdout)
+    group = ProcessGroup(isolated_ros_env(domain), echo=echo or sys.stdout)
     try:
         argv = [sys.executable, "-m", "roloma_planner.cli.main", "launch", "--headless", "--record", str(bag)]
         launcher = group.start("launch", argv + (["--sim-rtf", str(sim_rtf)] if sim_rtf else []))
         if not group.wait_for_line(launcher, "system ready", 300):
-            print("[demo] the system did not start", file=sys.stderr)
+            print(f"[{who}] the system did not start", file=sys.stderr)
+            yield None
+            return
+        yield launcher
+        os.killpg(launcher.popen.pid, signal.SIGINT)
+        launcher.popen.wait(60)
+    finally:
+        group.stop(timeout=10.0)
+
+
+def _run_system(bag: Path, domain: int, tasks, sim_rtf: float | None, summary: dict) -> bool:
+    """Launch the system recording to `bag`, ask for each (task, objective) and wait for its outcome
+    (responses into `summary`), then stop it; False if it did not start."""
+    from roloma_planner.ros.client import call_task
+
+    with running_system(bag, domain, sim_rtf) as launcher:
+        if launcher is None:
             return False
         for task, objective in tasks:
             print(f"[demo] operator: {task} ({objective})", flush=True)
             res = call_task(task, objective=objective, wait=True, timeout=900, domain=domain)
             print(f"[demo] {task}: {json.dumps(res)}", flush=True)
             summary[task] = res
-        os.killpg(launcher.popen.pid, signal.SIGINT)
-        launcher.popen.wait(60)
-    finally:
-        group.stop(timeout=10.0)
     return True
 
 

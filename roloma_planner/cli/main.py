@@ -14,7 +14,7 @@ from roloma_planner.cli.args import UsageError, parse_floats, parse_json_object,
 # Modules that add their own subcommands: each has `register(subparsers)` and imports its heavy
 # dependencies inside the handlers (so `roloma --help` stays fast).
 COMMAND_MODULES = ("roloma_planner.cli.analysis", "roloma_planner.cli.sim_commands", "roloma_planner.cli.ros_commands",
-                   "roloma_planner.cli.reproduce", "roloma_planner.cli.library")
+                   "roloma_planner.cli.reproduce", "roloma_planner.cli.library", "roloma_planner.cli.soak")
 
 
 def _cmd_prepare(args: argparse.Namespace) -> int:

@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import contextlib
 import json
+import math
 import sys
 import time
 
@@ -282,3 +283,53 @@ def joy(script: str | None, rate_hz: float = 20.0, domain: int | None = None) ->
     finally:
         node.destroy_node()
         ctx.try_shutdown()
+
+
+def walk_to(x: float, y: float, yaw: float, *, tolerance=(0.03, math.radians(3.0)), timeout: float = 40.0,
+            gains=(1.5, 1.5), limits=(0.2, 0.12, 0.4), domain: int | None = None) -> dict:
+    """Walk the robot in teleop, as an operator with a velocity stick would, to the world pose (x [m], y [m],
+    yaw [rad]) on /cmd_vel, closing the loop on /odom; then stop and let it settle. Returns the pose reached, the
+    remaining error, whether it came within `tolerance` (position [m], yaw [rad]) before `timeout` [s, wall]."""
+    import numpy as np
+    from geometry_msgs.msg import Twist
+    from nav_msgs.msg import Odometry
+
+    with _client_node(domain) as (node, ex, cfg):
+        pose = {}
+
+        def on_odom(m: Odometry) -> None:
+            p, q = m.pose.pose.position, m.pose.pose.orientation
+            pose["now"] = (p.x, p.y, math.atan2(2 * (q.w * q.z + q.x * q.y), 1 - 2 * (q.y ** 2 + q.z ** 2)))
+
+        node.create_subscription(Odometry, cfg.topics.odom, on_odom, 10)
+        pub = node.create_publisher(Twist, cfg.topics.cmd_vel, 10)
+        odom_deadline = time.monotonic() + 10.0
+        while "now" not in pose and time.monotonic() < odom_deadline:
+            ex.spin_once(timeout_sec=0.05)
+        if "now" not in pose:
+            return {"reached": False, "why": "no odometry", "pose": None, "error": None}
+        deadline = time.monotonic() + timeout
+        inside_since = None
+        cmd = Twist()
+        while time.monotonic() < deadline:
+            ex.spin_once(timeout_sec=0.05)
+            px, py, pyaw = pose["now"]
+            c, s = math.cos(pyaw), math.sin(pyaw)
+            ex_b, ey_b = c * (x - px) + s * (y - py), -s * (x - px) + c * (y - py)
+            e_yaw = math.remainder(yaw - pyaw, 2 * math.pi)
+            inside = math.hypot(ex_b, ey_b) < tolerance[0] and abs(e_yaw) < tolerance[1]
+            inside_since = (inside_since or time.monotonic()) if inside else None
+            if inside_since is not None and time.monotonic() - inside_since > 0.5:
+                break
+            cmd.linear.x = float(np.clip(gains[0] * ex_b, -limits[0], limits[0]))
+            cmd.linear.y = float(np.clip(gains[0] * ey_b, -limits[1], limits[1]))
+            cmd.angular.z = float(np.clip(gains[1] * e_yaw, -limits[2], limits[2]))
+            pub.publish(cmd)
+        stop_until = time.monotonic() + 1.5                  # stop, and let the trot come to a stand
+        while time.monotonic() < stop_until:
+            pub.publish(Twist())
+            ex.spin_once(timeout_sec=0.05)
+        px, py, pyaw = pose["now"]
+        err = (math.hypot(x - px, y - py), abs(math.remainder(yaw - pyaw, 2 * math.pi)))
+        return {"reached": err[0] < 2 * tolerance[0] and err[1] < 2 * tolerance[1], "pose": [px, py, pyaw],
+                "error": [err[0], err[1]], "why": ""}

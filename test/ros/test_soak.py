@@ -1,0 +1,30 @@
+"""`roloma soak` (issue 16, item 3) shortened to two runs: each walks the robot on /cmd_vel to a random pose near
+the wheel, plans turn_wheel from the robot's actual state and executes it in one recorded running system; the
+JSON summary and the recording agree that every run was done without a fall."""
+import json
+import math
+import os
+import subprocess
+import sys
+
+import pytest
+
+pytestmark = [pytest.mark.ros, pytest.mark.timeout(900)]
+
+
+def test_soak_two_runs(tmp_path):
+    from test.conftest import DOMAIN_ID
+
+    env = {**os.environ, "ROS_DOMAIN_ID": str(DOMAIN_ID)}
+    out = subprocess.run([sys.executable, "-m", "roloma_planner.cli.main", "soak", "--runs", "2", "--objective",
+                          "baseline", "--rate-hz", "25", "--seed", "3", "--out", str(tmp_path / "soak"), "--json"],
+                         capture_output=True, text=True, timeout=800, env=env)
+    assert out.returncode == 0, out.stdout[-2000:] + out.stderr[-3000:]
+    s = json.loads(out.stdout)                       # stdout is the JSON object alone
+    assert s["ok"] and (s["runs"], s["done"], s["falls"], s["recorded_done"]) == (2, 2, 0, 2), s
+    a, b = (r["walk"]["pose"] for r in s["results"])
+    assert math.hypot(a[0] - b[0], a[1] - b[1]) > 0.01 or abs(a[2] - b[2]) > math.radians(1.0)   # two stances
+    for r in s["results"]:
+        assert r["walk"]["reached"], r["walk"]
+        assert r["recorded"]["wheel_turned_deg"] >= 330.0 and not r["recorded"]["fell"], r["recorded"]
+    assert (tmp_path / "soak" / "summary.json").is_file() and (tmp_path / "soak" / "bag" / "metadata.yaml").is_file()
