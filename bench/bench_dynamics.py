@@ -13,7 +13,6 @@ cache_hit, opt, compiled (code-generated rows; compile_s is the load time on a c
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import statistics
 import sys
@@ -21,6 +20,8 @@ import tempfile
 import time
 
 import numpy as np
+
+from bench.calibration import emit as emit_json
 
 
 def _median_us(fun, n_inner: int, repeats: int) -> float:
@@ -59,7 +60,7 @@ def main(argv=None) -> int:
         row = {"name": name, "us_per_call": round(us, 3), **extra}
         rows.append(row)
         if args.json:
-            print(json.dumps(row), flush=True)
+            emit_json(row)
         else:
             ext = "  ".join(f"{k}={v}" for k, v in extra.items())
             print(f"{name:34s} {us:10.2f} us  {ext}", flush=True)

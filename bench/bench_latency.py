@@ -12,8 +12,9 @@ to see whether latency is the guest's (per-CPU spans grow with load) or the host
 from __future__ import annotations
 
 import argparse
-import json
 import time
+
+from bench.calibration import emit
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -40,7 +41,7 @@ def main(argv: list[str] | None = None) -> int:
            "machine_stalls_over_10ms": sum(d > 0.010 for d in durs),
            "machine_stalled_s": sum(durs), "machine_stalls_over_10ms_per_min": sum(d > 0.010 for d in durs) / minutes}
     if a.json:
-        print(json.dumps(out))
+        emit(out)
         return 0
     print(f"[bench latency] {a.seconds:.0f} s, witness {log.scheduling} on {log.cpus} CPUs, "
           f"{log.period_us} µs period, late = > {log.threshold_us} µs")

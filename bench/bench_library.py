@@ -16,11 +16,12 @@ Model: a cluster of n nodes with c cores plans n*c / t_plan entries per second w
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 import tempfile
 import time
 from pathlib import Path
+
+from bench.calibration import emit
 
 
 def _calibration() -> float:
@@ -121,11 +122,11 @@ def main(argv=None) -> int:
              "cluster_100x8_plans_per_hour": 3600 * min(800 / t_plan, 1 / writer["write_s"])}
     if args.json:
         for w in warm:
-            print(json.dumps({"bench": "library_warm_start", **w}))
+            emit({"bench": "library_warm_start", **w})
         for r in rows:
-            print(json.dumps({"bench": "library", "task": args.task, "objective": args.objective,
-                              "rate_hz": args.rate_hz, "calibration_s": calib, **r}))
-        print(json.dumps({"bench": "library_model", **model}))
+            emit({"bench": "library", "task": args.task, "objective": args.objective, "rate_hz": args.rate_hz,
+                  "nlp1_calibration_s": calib, **r})
+        emit({"bench": "library_model", **model})
         return 0
     print(f"library build: {args.task} ({args.objective}, {args.rate_hz:g} Hz), {len(poses)} poses; calibration "
           f"(one NLP 1, turn_wheel 25 Hz) {calib:.2f} s")

@@ -10,11 +10,12 @@ call (kernels are compiled once and cached; problem set-up is reported separatel
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import statistics
 
 import numpy as np
+
+from bench.calibration import emit
 
 PAPER = {  # Ferrolho et al. 2023, Table 1 (Apple M1, Knitro) and Table 2 (100 Hz)
     50.0: {"mean_s": 1.69, "iterations": 42},
@@ -80,7 +81,7 @@ def main(argv=None) -> int:
     rows = run(args.rates, args.runs, args.seed, args.solver, quiet=args.json)
     if args.json:
         for r in rows:
-            print(json.dumps(r))
+            emit(r)
         return 0
     print(f"\n{'rate':>6} {'vars':>7} {'constr':>7} {'jac nnz':>8} {'mean s':>7} {'median s':>8} {'iter':>5} "
           f"{'solved':>6} | paper: {'s':>5} {'iter':>4} {'vars':>6} {'jac nnz':>8}")

@@ -21,10 +21,11 @@ conic problem: non-zeros of its constraint matrix A), mean_s, median_s, iteratio
 from __future__ import annotations
 
 import argparse
-import json
 import statistics
 import sys
 import time
+
+from bench.calibration import emit
 
 PAPER_TIME_S = {50: 12.40, 100: 23.7}
 PAPER_ITERS = {50: 590, 100: 73}
@@ -149,10 +150,10 @@ def main(argv=None) -> int:
                "speedup_cpu": (paper / statistics.median(cpu)) if paper else None, "trajectory": str(path)}
         rows.append(row)
         if args.json:
-            print(json.dumps(row), flush=True)
+            emit(row)
         rows.append(_exact_row(robot, traj, rate, res, max(1, args.repeat)))
         if args.json:
-            print(json.dumps(rows[-1]), flush=True)
+            emit(rows[-1])
         if not args.no_nlp:
             ntimes, ncpu, nres = _time(lambda: suf_profile_nlp(robot, traj), max(1, args.nlp_repeat),
                                        warmup=False)
@@ -170,7 +171,7 @@ def main(argv=None) -> int:
                     "speedup_cpu": (paper / statistics.median(ncpu)) if paper else None}
             rows.append(nrow)
             if args.json:
-                print(json.dumps(nrow), flush=True)
+                emit(nrow)
     if args.json:
         return 0
 

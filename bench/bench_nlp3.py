@@ -28,6 +28,8 @@ import re
 import statistics
 import tempfile
 
+from bench.calibration import emit
+
 
 PAPER = {  # Ferrolho et al. 2023, Table 1 (Apple M1, Knitro; iterations in parentheses) and Table 2 (100 Hz)
     50.0: {"mean_s": 26.0, "iterations": 1500},
@@ -179,7 +181,7 @@ def main(argv=None) -> int:
         r["blas_threads"] = os.environ.get("OPENBLAS_NUM_THREADS")
     if args.json:
         for r in rows:
-            print(json.dumps(r))
+            emit(r)
         return 0
     print(f"\nNLP 3, turn_wheel 4 s, start {args.start}, floor {not args.no_floor}, IPOPT overrides {ipopt}, "
           f"OpenBLAS threads {os.environ.get('OPENBLAS_NUM_THREADS')}")

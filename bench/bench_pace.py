@@ -18,6 +18,8 @@ import sys
 import tempfile
 from pathlib import Path
 
+from bench.calibration import emit
+
 
 def _calibration(seconds: float = 5.0) -> float:
     from roloma_sim.simulator import Simulator
@@ -90,7 +92,7 @@ def main(argv: list[str] | None = None) -> int:
            "loop_profile": {k: {key: mean(v, key) for key in ("physics_and_control", "publishing", "process_cpu")}
                             for k, v in split.items()}}
     if a.json:
-        print(json.dumps(out))
+        emit(out)
         return 0
     print(f"simulator pace (target {a.sim_rtf:g}x): {pace['overall']:.2f}x overall over {pace['wall_s']:.0f} s, "
           f"{pace['during_solves'] or 0:.2f}x during {pace['solve_wall_s']:.0f} s of solves, "

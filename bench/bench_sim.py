@@ -9,9 +9,10 @@ forward: gait IK + feed-forward on top of the controller). Goal: >= 5x real time
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import time
+
+from bench.calibration import emit
 
 
 def _synthetic_trajectory(robot, duration: float):
@@ -87,7 +88,7 @@ def main(argv: list[str] | None = None) -> int:
            "real_time_factor": results[0]["real_time_factor"] if results else None,
            "meets_goal": all(r["real_time_factor"] >= goal for r in results)}
     if a.json:
-        print(json.dumps(out))
+        emit(out)
     else:
         for r in results:
             print(f"[bench sim] {r['case']:<10} {r['physics_hz']:.0f} Hz physics, {r['control_hz']:.0f} Hz control: "

@@ -1,0 +1,37 @@
+"""Every benchmark's JSON line carries the calibration measured in the same run (bench/calibration.py)."""
+import ast
+
+from test.conftest import REPO_ROOT
+
+
+def test_every_benchmark_prints_json_through_emit():
+    """No benchmark prints a JSON line itself: each goes through `bench.calibration.emit`."""
+    files = sorted((REPO_ROOT / "bench").glob("bench_*.py"))
+    assert len(files) >= 8
+    for f in files:
+        tree = ast.parse(f.read_text())
+        for node in ast.walk(tree):
+            if isinstance(node, ast.Call) and getattr(node.func, "id", "") == "print":
+                for arg in node.args:
+                    assert not (isinstance(arg, ast.Call) and isinstance(arg.func, ast.Attribute)
+                                and arg.func.attr == "dumps"), f"{f.name}:{node.lineno} prints json.dumps itself"
+        assert "from bench.calibration import emit" in f.read_text(), f.name
+
+
+def test_rows_get_the_calibration_and_ratios(monkeypatch):
+    import bench.calibration as cal
+
+    monkeypatch.setattr(cal, "calibration_s", lambda: 0.5)
+    row = cal.with_calibration({"problem": "nlp1", "mean_s": 1.0, "median_s": 0.75, "iterations": 20})
+    assert row["calibration_s"] == 0.5 and row["mean_over_calibration"] == 2.0 and row["median_over_calibration"] == 1.5
+    assert row["problem"] == "nlp1" and row["iterations"] == 20
+    assert cal.with_calibration({"us_per_call": 250.0})["per_call_over_calibration"] == 250e-6 / 0.5
+
+
+def test_the_calibration_workload_runs():
+    import bench.calibration as cal
+
+    import math
+
+    c = cal.calibration_s.__wrapped__(n=200, repeat=1)
+    assert c > 0.0 and math.isfinite(c)
