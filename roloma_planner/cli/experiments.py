@@ -214,13 +214,15 @@ def _q_start(robot: RobotDescription, base_offset) -> np.ndarray:
 def wheel_lever(task: str = "turn_wheel", rate_hz: float = 25.0, start: str = "free", floor: bool = False,
                 warm: float | None = 0.8, base_offset=(0.0, 0.0, 0.0), params: dict | None = None,
                 robot: RobotDescription | None = None, progress=None,
-                solver_options: dict | None = None, nlp3_options: dict | None = None) -> Experiment:
+                solver_options: dict | None = None, nlp3_options: dict | None = None,
+                posture_bound_every: int = 0) -> Experiment:
     """Baseline (min torque/force, NLP 1) vs proposed (max SUF, NLP 3) for `turn_wheel` or
     `pull_lever` from the standing pose moved by base_offset (x [m], y [m], yaw [deg]).
 
     With start="free" the gripper is on the wheel / lever handle from the first mesh point
     (reach_time 0, unless params say otherwise) and the initial posture is optimised, as in the
-    paper's Fig. 4 (whose trajectories start grasping). Otherwise the task's reach phase is kept."""
+    paper's Fig. 4 (whose trajectories start grasping). Otherwise the task's reach phase is kept.
+    posture_bound_every > 0: also the exact SUF's bound over every posture at every n-th mesh point."""
     robot = robot or load_robot()
     t = _task(task)
     pr = dict(params or {})
@@ -233,9 +235,29 @@ def wheel_lever(task: str = "turn_wheel", rate_hz: float = 25.0, start: str = "f
     metrics = comparison_metrics(base.suf_values, prop.suf_values) if prop.success else {}
     if prop.success:
         metrics["exact"] = comparison_metrics(base.exact_values, prop.exact_values)
+    if posture_bound_every and base.success:
+        metrics["posture_bound"] = posture_bound_metrics(robot, base, prop if prop.success else None,
+                                                         posture_bound_every)
     settings = {"task": task, "rate_hz": rate_hz, "start": start, "floor": floor, "warm": warm,
                 "base_offset": list(base_offset), "params": pr}
     return Experiment(task, {"baseline": base, "proposed": prop}, metrics, PAPER.get(task, {}), settings)
+
+
+def posture_bound_metrics(robot: RobotDescription, base: Run, prop: Run | None, every: int) -> dict:
+    """The exact SUF's upper bound over every posture with the baseline's footholds and end-effector points
+    (`suf_bound.posture_bound`) beside both plans' exact SUF at the same mesh points: the largest increase of the
+    mean any robust objective could reach with the footholds fixed."""
+    from roloma_planner.nlp.suf_bound import posture_bound
+
+    b = posture_bound(robot, base.trajectory, every=every)
+    k = b.knots
+    out = {"knots": k.tolist(), "bound": b.bound.tolist(), "bound_mean": float(b.bound.mean()),
+           "baseline_exact_mean": float(base.suf_exact.suf[k].mean()),
+           "max_increase_pct": float(100.0 * (b.bound.mean() / base.suf_exact.suf[k].mean() - 1.0))}
+    if prop is not None and prop.suf_exact is not None:
+        out["proposed_exact_mean"] = float(prop.suf_exact.suf[k].mean())
+        out["proposed_increase_pct"] = float(100.0 * (out["proposed_exact_mean"] / out["baseline_exact_mean"] - 1.0))
+    return out
 
 
 # ---- Sec. 4.5: making and breaking contacts -------------------------------------------------------------

@@ -77,8 +77,9 @@ def run_experiments(rate: float, which=EXPERIMENTS, progress=None, bar=None) -> 
 
     robot = load_robot()
     calls = {
-        "wheel_lever": lambda: [ex.wheel_lever("turn_wheel", rate_hz=rate, robot=robot, progress=progress),
-                                ex.wheel_lever("pull_lever", rate_hz=rate, robot=robot, progress=progress)],
+        "wheel_lever": lambda: [ex.wheel_lever(task, rate_hz=rate, robot=robot, progress=progress,
+                                               posture_bound_every=4 if rate <= QUICK_RATE else 10)
+                                for task in ("turn_wheel", "pull_lever")],
         "contact_switching": lambda: ex.contact_switching(rate_hz=rate, robot=robot, progress=progress),
         "footstep": lambda: ex.footstep_optimisation(rate_hz=rate, robot=robot, progress=progress),
         "rope_pull": lambda: ex.rope_pull(rate_hz=rate, robot=robot, progress=progress),
@@ -167,6 +168,9 @@ def _wheel_lever_rows(add, e) -> None:
         add(e.name, f"{who} exact SUF min", x.get(f"{who}_min"))
     add(e.name, "mean increase of the exact SUF", x.get("increase_pct"), None, "%")
     add(e.name, "exact: proposed >= baseline at every mesh point", x.get("dominates"), None, "")
+    b = m.get("posture_bound", {})
+    add(e.name, "exact SUF bound over every posture (mean, footholds fixed)", b.get("bound_mean"))
+    add(e.name, "largest possible increase of the exact SUF (bound vs baseline)", b.get("max_increase_pct"), None, "%")
     for who in ("baseline", "proposed"):
         r = e.runs[who]
         add(e.name, f"{who} iterations", r.iterations, None, "")
