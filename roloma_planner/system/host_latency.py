@@ -173,7 +173,12 @@ class Witness:
         self.proc = subprocess.Popen(self.args, stdout=subprocess.PIPE, text=True, bufsize=1,
                                      preexec_fn=terminate_with_parent())
         threading.Thread(target=self._read, name="witness-reader", daemon=True).start()
-        if not self.started.wait(5.0):
+        try:
+            ok = self.started.wait(5.0)
+        except BaseException:               # Ctrl-C while it starts: leave no witness running
+            self.stop()
+            raise
+        if not ok:
             self.stop()
             raise RuntimeError("the host latency witness did not start")
         return self

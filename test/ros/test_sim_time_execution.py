@@ -98,7 +98,8 @@ def _run(processes, ctx, rtf: float, traj_holder: dict, bag) -> dict:
     assert processes.wait_for_line(rec, "recording /joint_states", 60), rec.lines
     probe = Probe(ctx)
     try:
-        assert probe.spin_until(lambda: probe.t >= 1.5 and probe.odom is not None and probe.wheel is not None, 60)
+        assert probe.spin_until(lambda: probe.t >= 1.5 and probe.odom is not None and probe.wheel is not None
+                                and probe.js, 60)
         if "traj" not in traj_holder:                # planned once, from the standing robot and the wheel's pose
             from roloma_planner.planner import plan
 

@@ -46,11 +46,31 @@ def test_bad_input_is_one_line_and_exit_2(argv, tmp_path):
     assert "error" in last, p.stderr
 
 
+def _children(pid: int) -> list[str]:
+    """The command names of the children of `pid` (Linux /proc)."""
+    try:
+        kids = open(f"/proc/{pid}/task/{pid}/children").read().split()
+    except OSError:
+        return []
+    names = []
+    for k in kids:
+        try:
+            names.append(open(f"/proc/{k}/comm").read().strip())
+        except OSError:
+            pass
+    return names
+
+
 def test_ctrl_c_exits_130():
+    """Ctrl-C while a long command works (here the latency benchmark, once its witness runs): exit code 130, no
+    traceback, and the command's children stopped with it."""
     p = subprocess.Popen([sys.executable, "-m", "roloma_planner.cli.main", "bench", "latency", "--", "--seconds", "60"],
                          stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
-    time.sleep(4.0)
+    deadline = time.monotonic() + 60.0          # a loaded machine may take long to start it
+    while time.monotonic() < deadline and not any(n.startswith("host_latency") for n in _children(p.pid)):
+        time.sleep(0.1)
+    time.sleep(1.0)
     os.killpg(p.pid, signal.SIGINT)
-    out, err = p.communicate(timeout=30)
+    out, err = p.communicate(timeout=60)
     assert p.returncode == 130, (p.returncode, err[-1500:])
     assert "Traceback" not in err
