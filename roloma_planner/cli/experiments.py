@@ -476,6 +476,34 @@ def push_directions_at(exact: ExactSufResult, k: int, n_others: int) -> list[tup
     return [("exact worst", d), ("opposite", -d)] + [(n, np.asarray(a, float)) for n, a in axes[:n_others]]
 
 
+def _push_metrics(failed: list[dict]) -> dict:
+    """Measured against predicted for one plan's trials that ended in a failure."""
+    worst = [r for r in failed if r["direction"] == "exact worst" and r["point"] == "final"]
+    return {"final_worst_measured_n": worst[0]["measured_n"] if worst else None,
+            "final_worst_over_exact": worst[0]["measured_n"] / worst[0]["exact_suf_n"] if worst else None,
+            "final_worst_over_paper": worst[0]["measured_n"] / worst[0]["paper_suf_n"] if worst else None,
+            "final_min_measured_n": min((r["measured_n"] for r in failed if r["point"] == "final"), default=None),
+            "over_exact_along": [round(r["measured_n"] / r["exact_along_n"], 3) for r in failed
+                                 if r["exact_along_n"] > 0]}
+
+
+def _push_changes(labels: list[str], metrics: dict, rows: list[dict]) -> dict:
+    """'<task> change': "<task> proposed" against "<task> baseline" at the held final pose in each plan's exact
+    worst direction [%] for the measured force, the exact and the paper's SUF: which prediction moves with it."""
+    out = {}
+    for label in labels:
+        task, _, who = label.rpartition(" ")
+        base, prop = metrics.get(f"{task} baseline"), metrics.get(label)
+        if who != "proposed" or not base or not prop or base["final_worst_measured_n"] is None \
+                or prop["final_worst_measured_n"] is None:
+            continue
+        b, p = (next(r for r in rows if r["plan"] == lab and r["point"] == "final" and r["direction"] == "exact worst")
+                for lab in (f"{task} baseline", label))
+        out[f"{task} change"] = {key: 100.0 * (p[key] / b[key] - 1.0)
+                                 for key in ("measured_n", "exact_suf_n", "paper_suf_n")}
+    return out
+
+
 def push_decision(plans: dict[str, Run], *, n_others: int = 4, robot: RobotDescription | None = None,
                   progress=None) -> Experiment:
     """Push every plan (label -> Run with its trajectory, paper and exact SUF) at its held final pose and at
@@ -514,27 +542,8 @@ def push_decision(plans: dict[str, Run], *, n_others: int = 4, robot: RobotDescr
                     row["exact_suf_window_min_n"] = float(exact.suf[window].min())
                     row["paper_suf_window_min_n"] = float(paper.suf[window].min())
                 rows.append(row)
-        mine = [r for r in rows if r["plan"] == label and r["failure"] != "none"]
-        worst = [r for r in mine if r["direction"] == "exact worst" and r["point"] == "final"]
-        metrics[label] = {
-            "final_worst_measured_n": worst[0]["measured_n"] if worst else None,
-            "final_worst_over_exact": worst[0]["measured_n"] / worst[0]["exact_suf_n"] if worst else None,
-            "final_worst_over_paper": worst[0]["measured_n"] / worst[0]["paper_suf_n"] if worst else None,
-            "final_min_measured_n": min((r["measured_n"] for r in mine if r["point"] == "final"), default=None),
-            "over_exact_along": [round(r["measured_n"] / r["exact_along_n"], 3) for r in mine
-                                 if r["exact_along_n"] > 0],
-        }
-    for label in plans:           # "<task> proposed" against "<task> baseline": which prediction moves with the pushes
-        task, _, who = label.rpartition(" ")
-        base, prop = metrics.get(f"{task} baseline"), metrics.get(label)
-        if who != "proposed" or not base or not prop or base["final_worst_measured_n"] is None \
-                or prop["final_worst_measured_n"] is None:
-            continue
-        pick = {lab: next(r for r in rows if r["plan"] == lab and r["point"] == "final"
-                          and r["direction"] == "exact worst") for lab in (f"{task} baseline", label)}
-        b, p = pick[f"{task} baseline"], pick[label]
-        metrics[f"{task} change"] = {key: 100.0 * (p[key] / b[key] - 1.0)
-                                     for key in ("measured_n", "exact_suf_n", "paper_suf_n")}
+        metrics[label] = _push_metrics([r for r in rows if r["plan"] == label and r["failure"] != "none"])
+    metrics.update(_push_changes(list(plans), metrics, rows))
     settings = {"protocol": PUSH_PROTOCOL, "rates_n_per_s": PUSH_RATES, "n_others": n_others,
                 "plans": list(plans)}
     return Experiment("pushes", {}, metrics, {"source": "Sec. 5, Fig. 11 (pushes on the robot)"}, settings,

@@ -54,7 +54,7 @@ def soak(out: Path, runs: int | None = 5, minutes: float | None = None, objectiv
     import numpy as np
 
     from roloma_planner.cli.demo import recorded_outcomes, running_system
-    from roloma_planner.ros.client import call_task, walk_to
+    from roloma_planner.ros.client import walk_to
     from roloma_planner.ros.launch import system_domain
     from roloma_planner.system.progress import Progress
 
@@ -74,23 +74,17 @@ def soak(out: Path, runs: int | None = 5, minutes: float | None = None, objectiv
                 dx, dy, dyaw = (rng.uniform(-r, r) for r in WALK_RANGE)
                 c, s = math.cos(home[2]), math.sin(home[2])
                 goal = (home[0] + c * dx - s * dy, home[1] + s * dx + c * dy, home[2] + math.radians(dyaw))
-                bar.update(f"run {i + 1}", None if runs is None else i / runs, "walking")
+                fraction = None if runs is None else i / runs
+                bar.update(f"run {i + 1}", fraction, "walking")
                 walk = walk_to(*goal, domain=domain)
-                bar.update(f"run {i + 1}", None if runs is None else i / runs, "planning and turning the wheel")
-                res = call_task("turn_wheel", objective=objective, rate_hz=rate_hz, wait=True, timeout=900,
-                                domain=domain)
-                o = res.get("outcome") or {}
-                run = {"run": i + 1, "walk_target": [round(v, 4) for v in goal], "walk": walk,
-                       "success": bool(res.get("success")), "reason": res.get("reason", ""),
-                       "trajectory_id": res.get("trajectory_id", ""), "solve_time_s": res.get("solve_time_s"),
-                       "suf_exact_mean": res.get("suf_exact_mean"), "done": bool(o.get("done")),
-                       "fell": bool(o.get("fell")), "outcome": o}
+                bar.update(f"run {i + 1}", fraction, "planning and turning the wheel")
+                run = _turn_wheel(i + 1, goal, walk, objective, rate_hz, domain)
                 summary["results"].append(run)
                 summary["runs"] += 1
                 summary["done"] += int(run["done"])
                 summary["falls"] += int(run["fell"])
                 bar.log(f"[soak] run {i + 1}: walked to {_pose(walk['pose'])} (target {_pose(goal)}), turn_wheel "
-                        + ("done" if run["done"] else f"NOT done: {run['reason'] or o.get('why_not', '?')}"),
+                        + ("done" if run["done"] else f"NOT done: {run['reason'] or run['outcome'].get('why_not', '?')}"),
                         sys.stderr)
                 i += 1
                 if run["fell"]:
@@ -109,6 +103,18 @@ def soak(out: Path, runs: int | None = 5, minutes: float | None = None, objectiv
                          and summary["recorded_done"] == summary["runs"] and summary["falls"] == 0)
     (out / "summary.json").write_text(json.dumps(summary, indent=1, default=str))
     return summary
+
+
+def _turn_wheel(n: int, goal, walk: dict, objective: str, rate_hz: float, domain: int) -> dict:
+    """Run n: turn_wheel planned from where the walk left the robot, executed, judged by the simulator."""
+    from roloma_planner.ros.client import call_task
+
+    res = call_task("turn_wheel", objective=objective, rate_hz=rate_hz, wait=True, timeout=900, domain=domain)
+    o = res.get("outcome") or {}
+    return {"run": n, "walk_target": [round(v, 4) for v in goal], "walk": walk, "success": bool(res.get("success")),
+            "reason": res.get("reason", ""), "trajectory_id": res.get("trajectory_id", ""),
+            "solve_time_s": res.get("solve_time_s"), "suf_exact_mean": res.get("suf_exact_mean"),
+            "done": bool(o.get("done")), "fell": bool(o.get("fell")), "outcome": o}
 
 
 def _pose(p) -> str:
