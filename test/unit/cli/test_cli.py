@@ -64,8 +64,11 @@ def _children(pid: int) -> list[str]:
 def test_ctrl_c_exits_130():
     """Ctrl-C while a long command works (here the latency benchmark, once its witness runs): exit code 130, no
     traceback, and the command's children stopped with it."""
+    # SIGINT at its default in the command, as in a terminal: a test run started in the background of a
+    # non-interactive shell (`make test &`) inherits SIGINT ignored, and Python then keeps it ignored
     p = subprocess.Popen([sys.executable, "-m", "roloma_planner.cli.main", "bench", "latency", "--", "--seconds", "60"],
-                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True,
+                         preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     deadline = time.monotonic() + 60.0          # a loaded machine may take long to start it
     while time.monotonic() < deadline and not any(n.startswith("host_latency") for n in _children(p.pid)):
         time.sleep(0.1)
