@@ -56,7 +56,7 @@ def _writer_cost(db: Path) -> dict:
 def _warm_vs_cold(db: Path, args, poses) -> list[dict]:
     import math
 
-    from roloma_planner.library.build import nominal_target
+    from roloma_planner.library.build import task_target
     from roloma_planner.library.lookup import serve
     from roloma_planner.library.store import Library
     from roloma_planner.model.robot import load_robot
@@ -65,7 +65,7 @@ def _warm_vs_cold(db: Path, args, poses) -> list[dict]:
 
     robot = load_robot()
     params = {"rate_hz": args.rate_hz}
-    target = nominal_target(args.task, params, robot)
+    target = task_target(args.task, params, robot)
     out = []
     for i in range(min(args.between, len(poses) - 1)):
         mid = tuple((a + b) / 2 for a, b in zip(poses[i], poses[i + 1]))

@@ -15,6 +15,7 @@ feet (18 and 4 for the ANYmal B with the Kinova arm):
 """
 from __future__ import annotations
 
+import io
 import json
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -88,22 +89,40 @@ class Trajectory:
     def save(self, path: str | Path) -> Path:
         path = Path(path)
         path.parent.mkdir(parents=True, exist_ok=True)
-        np.savez_compressed(path, t=self.t, q=self.q, v=self.v, tau=self.tau, lam=self.lam,
-                            stance=self.stance, meta=np.array(json.dumps(self.meta, default=json_default)))
+        self._write(path)
         return path
+
+    def to_bytes(self) -> bytes:
+        """The `.npz` file's contents (as `save` writes them), e.g. for a database blob."""
+        buf = io.BytesIO()
+        self._write(buf)
+        return buf.getvalue()
+
+    def _write(self, target) -> None:
+        np.savez_compressed(target, t=self.t, q=self.q, v=self.v, tau=self.tau, lam=self.lam,
+                            stance=self.stance, meta=np.array(json.dumps(self.meta, default=json_default)))
 
     @classmethod
     def load(cls, path: str | Path) -> "Trajectory":
         """Load a `.npz` written by `save`; ValueError with the reason if it is not one."""
+        return cls._read(path, str(path))
+
+    @classmethod
+    def from_bytes(cls, data: bytes, name: str = "trajectory blob") -> "Trajectory":
+        """The inverse of `to_bytes`; ValueError (naming `name`) if it is not a trajectory."""
+        return cls._read(io.BytesIO(data), name)
+
+    @classmethod
+    def _read(cls, source, name: str) -> "Trajectory":
         try:
-            with np.load(path, allow_pickle=False) as z:
+            with np.load(source, allow_pickle=False) as z:
                 missing = {"t", "q", "v", "tau", "lam", "stance"} - set(z.files)
                 if missing:
-                    raise ValueError(f"{path}: not a roloma trajectory (missing {sorted(missing)})")
+                    raise ValueError(f"{name}: not a roloma trajectory (missing {sorted(missing)})")
                 meta = json.loads(str(z["meta"])) if "meta" in z.files else {}
                 return cls(z["t"], z["q"], z["v"], z["tau"], z["lam"], z["stance"], meta)
         except (OSError, json.JSONDecodeError) as e:
-            raise ValueError(f"{path}: cannot read trajectory: {e}") from None
+            raise ValueError(f"{name}: cannot read trajectory: {e}") from None
 
     # ---- controller references -----------------------------------------------------------------
     def resample(self, rate_hz: float = 400.0) -> dict[str, np.ndarray]:

@@ -226,9 +226,7 @@ class _RampCheck:
             return "lift", f"{s.robot.legs[i]} foot lifted"
         if math.degrees(abs(tilt_of(q) - c.tilt0)) > c.tilt_threshold_deg:
             return "tilt", f"base tilted {math.degrees(tilt_of(q)):.1f} deg"
-        ctl = s.controller
-        at_limit = np.abs(ctl.tau) >= ctl.config.tau_max * (1.0 - 1e-9)
-        self.saturated = np.where(at_limit, self.saturated + self.prev_dt, 0.0)
+        self.saturated = np.where(s.controller.at_limit, self.saturated + self.prev_dt, 0.0)
         if c.saturation_time is not None and np.max(self.saturated) > c.saturation_time:
             j = int(np.argmax(self.saturated))
             return "saturation", f"{s.robot.joint_names[j]} at its torque limit for {self.saturated[j]:.2f} s"

@@ -34,17 +34,11 @@ def register(sub) -> None:
     s.set_defaults(func=_cmd_stats)
 
 
-def _db(path: str | None):
-    from roloma_planner.library.settings import load_library_settings
-    from roloma_planner.library.store import default_db_path
-
-    return path or load_library_settings().db or default_db_path()
-
-
 def _cmd_build(args: argparse.Namespace) -> int:
     import os
 
     from roloma_planner.library.build import build, poses_from_spec
+    from roloma_planner.library.store import library_path
     from roloma_planner.system.progress import Progress
 
     os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
@@ -59,14 +53,14 @@ def _cmd_build(args: argparse.Namespace) -> int:
         bar.update("planning", done / max(total, 1), f"{done} of {total}, ETA {_duration(eta_s)}")
 
     try:
-        summary = build(args.task, poses, db=_db(args.db), objective=args.objective, params=params,
+        summary = build(args.task, poses, db=library_path(args.db), objective=args.objective, params=params,
                         workers=args.workers, ray_address=args.ray, progress=progress)
     except ValueError as e:               # unknown task, bad parameter
         bar.close()
         raise UsageError(str(e)) from None
     bar.close()
     out = summary.as_dict()
-    out["db"] = str(_db(args.db))
+    out["db"] = str(library_path(args.db))
     if args.json:
         print(json.dumps(out))
     else:
@@ -159,14 +153,14 @@ def plot_library_map(lib, path, task: str | None = None):
 
 
 def _cmd_stats(args: argparse.Namespace) -> int:
-    from pathlib import Path
+    from roloma_planner.library.store import open_existing
 
-    from roloma_planner.library.store import Library
-
-    db = Path(_db(args.db))
-    if not db.is_file():
-        raise UsageError(f"no library at {db} (build one with: roloma library build TASK --poses random:N)")
-    with Library(db) as lib:
+    try:
+        lib = open_existing(args.db)
+    except ValueError as e:
+        raise UsageError(f"{e} (build one with: roloma library build TASK --poses random:N)") from None
+    db = lib.path
+    with lib:
         out = library_stats(lib, args.task)
         if args.png:
             out["png"] = str(plot_library_map(lib, args.png, args.task))

@@ -62,33 +62,20 @@ def _cmd_model(args: argparse.Namespace) -> int:
 
 
 def _plan_from_library(args, robot, q0, target, params, sink):
-    """`roloma plan --library`: served from the library (the trajectory written, None returned) or the
-    SolveResult of a warm-started or cold solve."""
-    from pathlib import Path
-
+    """`roloma plan --library`: the SolveResult served from the library (stats["source"] "library", the
+    trajectory already checked) or of a warm-started or cold solve."""
     from roloma_planner.library.lookup import serve
-    from roloma_planner.library.settings import load_library_settings
-    from roloma_planner.library.store import Library, default_db_path
+    from roloma_planner.library.store import open_existing
 
-    db = Path(args.library or load_library_settings().db or default_db_path())
-    if not db.is_file():
-        raise ValueError(f"no library at {db}")
     objective = "robust" if args.objective == "robust" else "baseline"
-    with Library(db) as lib:
+    with open_existing(args.library) as lib:
         served = serve(lib, args.task, q0, target, params, objective, robot=robot, progress=sink)
     d = served.distance
     near = (f"nearest entry {served.entry.id}: {d['position_m'] * 100:.1f} cm, {d['yaw_deg']:.1f} deg, "
             f"{d.get('joints_rad', 0.0):.3f} rad" if served.entry is not None else "no entry")
     print(f"[plan] {args.task}: {served.source} ({near}; lookup {served.lookup_s:.3f} s)"
           + (f"; not served: {served.why_not_served}" if served.why_not_served else ""))
-    if served.source != "library":
-        return served.result
-    chk = served.checks
-    out = served.trajectory.save(args.out)
-    print(f"[plan] checks: EoM residual {chk['eom_abs']:.2e} (rel {chk['eom_rel']:.1e}), stance drift "
-          f"{chk['stance_drift'] * 1e3:.3f} mm, EE error {chk['ee_pos_err'] * 1e3:.3f} mm")
-    print(f"[plan] wrote {out}")
-    return None
+    return served.result
 
 
 def _cmd_plan(args: argparse.Namespace) -> int:
@@ -98,7 +85,7 @@ def _cmd_plan(args: argparse.Namespace) -> int:
     from roloma_planner.model.robot import load_robot
     from roloma_planner.nlp.transcription import PlanningError, print_progress
     from roloma_planner.nlp.verify import check_trajectory
-    from roloma_planner.library.build import nominal_target
+    from roloma_planner.library.build import task_target
     from roloma_planner.system.progress import Progress, solve_progress
 
     robot = load_robot()
@@ -114,12 +101,9 @@ def _cmd_plan(args: argparse.Namespace) -> int:
     try:
         target = parse_pose(args.target)
         if target is None and any(args.base_offset):        # the target stays where the nominal stance has it
-            target = nominal_target(args.task, params, robot)
+            target = task_target(args.task, params, robot)
         if args.library is not None:
             res = _plan_from_library(args, robot, q0, target, params, sink)
-            if res is None:
-                bar.close()
-                return 0
         else:
             res = plan(args.task, q_start=q0, target=target, params=params, objective=args.objective,
                        solver=args.solver, progress=sink)
@@ -129,10 +113,12 @@ def _cmd_plan(args: argparse.Namespace) -> int:
         return 2
     bar.close()
     st = res.stats
-    print(f"[plan] {args.task}: {res.status} after {res.iterations} iterations in {res.solve_time_s:.2f} s "
-          f"({st['n_vars']} variables, {st['n_constraints']} constraints, {st['jac_nnz']} Jacobian non-zeros)")
+    served = st.get("source") == "library"             # (checked when it was served)
+    if not served:
+        print(f"[plan] {args.task}: {res.status} after {res.iterations} iterations in {res.solve_time_s:.2f} s "
+              f"({st['n_vars']} variables, {st['n_constraints']} constraints, {st['jac_nnz']} Jacobian non-zeros)")
     if res.trajectory is not None:
-        chk = check_trajectory(robot, res.trajectory)
+        chk = res.trajectory.meta["checks"] if served else check_trajectory(robot, res.trajectory)
         res.trajectory.meta["checks"] = chk
         out = res.trajectory.save(args.out if res.success else args.out.replace(".npz", ".failed.npz"))
         print(f"[plan] checks: EoM residual {chk['eom_abs']:.2e} (rel {chk['eom_rel']:.1e}), stance drift "

@@ -24,7 +24,8 @@ from pathlib import Path
 import numpy as np
 
 from roloma_planner.library.settings import LibrarySettings, load_library_settings
-from roloma_planner.library.store import Library, trajectory_to_blob
+from roloma_planner.library.store import Library
+from roloma_planner.model.geometry import planar_yaw
 
 
 @dataclass(frozen=True)
@@ -93,27 +94,21 @@ def code_and_config_hash() -> tuple[str, str]:
     return code.hexdigest()[:16], cfg.hexdigest()[:16]
 
 
-def planar_yaw(R: np.ndarray) -> float:
-    """The angle [rad] of the z-rotation closest to R (from its xy block; defined for targets whose frame is not
-    a pure tilt), so a yaw of the whole scene adds to it."""
-    return math.atan2(R[1, 0] - R[0, 1], R[0, 0] + R[1, 1])
-
-
-def relative_pose(q_start: np.ndarray, target_position: np.ndarray, target_rotation: np.ndarray
-                  ) -> tuple[float, float, float]:
-    """The target in the start base's planar frame: (x [m], y [m], yaw [deg])."""
+def relative_pose(q_start: np.ndarray, target) -> tuple[float, float, float]:
+    """The target (`requests.Pose`, world) in the start base's planar frame: (x [m], y [m], yaw [deg])."""
     import pinocchio as pin
 
-    R0 = pin.Quaternion(np.asarray(q_start[3:7], dtype=float)).toRotationMatrix()
-    yaw0 = planar_yaw(R0)
+    yaw0 = planar_yaw(pin.Quaternion(np.asarray(q_start[3:7], dtype=float)).toRotationMatrix())
     c, s = math.cos(yaw0), math.sin(yaw0)
-    d = np.asarray(target_position, dtype=float)[:2] - np.asarray(q_start[:2], dtype=float)
-    rel_yaw = math.degrees(math.remainder(planar_yaw(np.asarray(target_rotation)) - yaw0, 2 * math.pi))
+    d = np.asarray(target.position, dtype=float)[:2] - np.asarray(q_start[:2], dtype=float)
+    R = pin.Quaternion(np.asarray(target.quaternion, dtype=float)).toRotationMatrix()
+    rel_yaw = math.degrees(math.remainder(planar_yaw(R) - yaw0, 2 * math.pi))
     return (c * d[0] + s * d[1], -s * d[0] + c * d[1], rel_yaw)
 
 
-def nominal_target(task_name: str, params: dict, robot=None):
-    """The task's target (requests.Pose, world) for the robot standing at the origin."""
+def task_target(task_name: str, params: dict, robot=None, q=None):
+    """The task's default target (`requests.Pose`, world) for the robot standing at q (default: the nominal
+    stance, at the origin)."""
     import pinocchio as pin
 
     from roloma_planner.model.robot import load_robot
@@ -122,7 +117,7 @@ def nominal_target(task_name: str, params: dict, robot=None):
 
     robot = robot or load_robot()
     task = get_task(task_name)
-    T = task.default_target(robot, robot.q_standing, task.resolve_params(params))
+    T = task.default_target(robot, robot.q_standing if q is None else q, task.resolve_params(params))
     return Pose(T.translation.copy(), pin.Quaternion(T.rotation).coeffs().copy())
 
 
@@ -142,11 +137,8 @@ def plan_job(job: Job, code_hash: str = "", config_hash: str = "") -> dict:
            "offset_yaw": yaw, "params_json": json.dumps(job.params, sort_keys=True), "success": 0,
            "code_hash": code_hash, "config_hash": config_hash, "worker": f"{socket.gethostname()}:{os.getpid()}"}
     try:
-        target = nominal_target(job.task, job.params, robot)
-        import pinocchio as pin
-
-        R = pin.Quaternion(target.quaternion).toRotationMatrix()
-        row["rel_x"], row["rel_y"], row["rel_yaw"] = relative_pose(q0, target.position, R)
+        target = task_target(job.task, job.params, robot)
+        row["rel_x"], row["rel_y"], row["rel_yaw"] = relative_pose(q0, target)
         t0 = time.perf_counter()
         res = plan(job.task, q_start=q0, target=target, params=job.params, objective=job.objective,
                    robot=robot, progress=None)
@@ -163,7 +155,7 @@ def plan_job(job: Job, code_hash: str = "", config_hash: str = "") -> dict:
                        suf_exact_min=float(exact.suf.min()), suf_exact_mean=float(exact.suf.mean()),
                        checks_json=json.dumps({k: v for k, v in checks.items()
                                                if isinstance(v, (int, float, bool, str))}),
-                       trajectory=trajectory_to_blob(traj))
+                       trajectory=traj.to_bytes())
     except ValueError as e:            # PlanningError (unreachable, bad parameter) and the like
         row.update(status="not posed", reason=str(e))
     return row
@@ -208,13 +200,11 @@ def build(task: str, poses: list[tuple[float, float, float]], *, db: str | Path 
 
     st = load_library_settings()
     objective = objective or st.objective
-    params = dict(params or {})
-    if st.rate_hz is not None:
-        params.setdefault("rate_hz", st.rate_hz)
+    params = st.plan_params(params)
     workers = workers or st.workers
     get_task(task).resolve_params(params)            # a bad task or parameter fails here, before any work
     jobs = [Job(task, objective, p, params) for p in poses]
-    lib = Library(db if db is not None else st.db)
+    lib = Library(db)
     have = lib.keys()
     todo = [j for j in jobs if j.key not in have]
     code_hash, config_hash = code_and_config_hash()

@@ -17,9 +17,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from roloma_planner.library.build import planar_yaw, relative_pose
+from roloma_planner.library.build import relative_pose, task_target
 from roloma_planner.library.settings import Serve, load_library_settings
 from roloma_planner.library.store import Entry, Library
+from roloma_planner.model.geometry import planar_yaw, rot_z
 from roloma_planner.trajectory import Trajectory
 
 # a served plan must pass the same Pinocchio checks a fresh plan is judged by (roloma_planner.nlp.verify)
@@ -36,13 +37,8 @@ class Served:
     distance: dict = field(default_factory=dict)   # position [m], yaw [deg], joints [rad] to the nearest
     checks: dict = field(default_factory=dict)
     lookup_s: float = 0.0                      # [s] finding, re-anchoring and checking
-    result: object = None                      # the SolveResult of a warm or cold solve
+    result: object = None                      # the SolveResult (served: success, stats["source"] "library")
     why_not_served: str = ""
-
-
-def _z_rotation(yaw: float) -> np.ndarray:
-    c, s = math.cos(yaw), math.sin(yaw)
-    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
 
 
 def reanchor(traj: Trajectory, q_from: np.ndarray, q_to: np.ndarray) -> Trajectory:
@@ -52,7 +48,7 @@ def reanchor(traj: Trajectory, q_from: np.ndarray, q_to: np.ndarray) -> Trajecto
 
     yaw_from = planar_yaw(pin.Quaternion(np.asarray(q_from[3:7], float)).toRotationMatrix())
     yaw_to = planar_yaw(pin.Quaternion(np.asarray(q_to[3:7], float)).toRotationMatrix())
-    R = _z_rotation(yaw_to - yaw_from)
+    R = rot_z(yaw_to - yaw_from)
     p_from = np.array([q_from[0], q_from[1], 0.0])
     p_to = np.array([q_to[0], q_to[1], 0.0])
 
@@ -89,13 +85,13 @@ def reanchor(traj: Trajectory, q_from: np.ndarray, q_to: np.ndarray) -> Trajecto
     return Trajectory(traj.t.copy(), q, traj.v.copy(), traj.tau.copy(), lam, traj.stance.copy(), meta)
 
 
-def nearest(lib: Library, task: str, objective: str, params: dict, q_start: np.ndarray, target_position,
-            target_rotation) -> tuple[Entry | None, dict]:
-    """The successful entry of (task, objective, params) whose relative pose is nearest the request's (distance:
-    position [m] + yaw [rad] x 0.3 m), with the distances."""
+def nearest(lib: Library, task: str, objective: str, params: dict, q_start: np.ndarray,
+            target) -> tuple[Entry | None, dict]:
+    """The successful entry of (task, objective, params) whose relative pose is nearest the request's (start q,
+    target `requests.Pose`; distance: position [m] + yaw [rad] x 0.3 m), with the distances."""
     import json
 
-    rel = np.array(relative_pose(q_start, target_position, target_rotation))
+    rel = np.array(relative_pose(q_start, target))
     want = json.dumps(params, sort_keys=True)
     best, best_d, dist = None, math.inf, {}
     for e in lib.entries(task, objective, success=True):
@@ -115,29 +111,20 @@ def serve(lib: Library, task: str, q_start: np.ndarray, target=None, params: dic
     """Answer a planning request from the library when an entry matches, else plan warm-started from the nearest
     entry (when `serve.warm_start`) or cold. target: a `requests.Pose` (world) or None (the task's default
     relative to the start). Raises PlanningError for a request that cannot be posed, as `planner.plan` does."""
-    import pinocchio as pin
-
     from roloma_planner.model.robot import load_robot
+    from roloma_planner.nlp.transcription import SolveResult
     from roloma_planner.nlp.verify import check_trajectory
     from roloma_planner.planner import plan
-    from roloma_planner.requests import Pose
-    from roloma_planner.tasks import get_task
 
     t0 = time.perf_counter()
     robot = robot or load_robot()
     cfg = load_library_settings()
     settings = settings or cfg.serve
     objective = objective or cfg.objective
-    params = dict(params or {})
-    if cfg.rate_hz is not None:
-        params.setdefault("rate_hz", cfg.rate_hz)
+    params = cfg.plan_params(params)
     q_start = np.asarray(q_start, dtype=float)
-    if target is None:
-        t = get_task(task)
-        T = t.default_target(robot, q_start, t.resolve_params(params))
-        target = Pose(T.translation.copy(), pin.Quaternion(T.rotation).coeffs().copy())
-    R_target = pin.Quaternion(np.asarray(target.quaternion, float)).toRotationMatrix()
-    entry, dist = nearest(lib, task, objective, params, q_start, target.position, R_target)
+    target = target if target is not None else task_target(task, params, robot, q_start)
+    entry, dist = nearest(lib, task, objective, params, q_start, target)
     why = "the library has no entry for this task, objective and parameters" if entry is None else ""
     moved = None
     if entry is not None:
@@ -155,7 +142,10 @@ def serve(lib: Library, task: str, q_start: np.ndarray, target=None, params: dic
                 moved.meta["checks"] = checks
                 moved.meta["library"] = {**moved.meta.get("library", {}), "served": True, "entry_id": entry.id,
                                          "distance": dist}
-                return Served("library", moved, entry, dist, checks, time.perf_counter() - t0)
+                lookup_s = time.perf_counter() - t0
+                result = SolveResult(True, "served from the library", "", moved, 0, lookup_s,
+                                     {"source": "library", "library_entry": entry.id, "distance": dist})
+                return Served("library", moved, entry, dist, checks, lookup_s, result)
             why = "the re-anchored entry fails its checks: " + ", ".join(bad)
         else:
             why = (f"the nearest entry is {dist['position_m'] * 100:.1f} cm, {dist['yaw_deg']:.1f} deg and "
@@ -164,5 +154,6 @@ def serve(lib: Library, task: str, q_start: np.ndarray, target=None, params: dic
     warm = moved if (moved is not None and settings.warm_start) else None
     res = plan(task, q_start=q_start, target=target, params=params, objective=objective, robot=robot,
                progress=progress, guess=warm, suf_floor=warm is None, solver_options=solver_options)
-    return Served("warm start" if warm is not None else "cold solve", res.trajectory, entry, dist,
-                  {}, lookup_s, res, why)
+    source = "warm start" if warm is not None else "cold solve"
+    res.stats["source"] = source
+    return Served(source, res.trajectory, entry, dist, {}, lookup_s, res, why)

@@ -41,6 +41,14 @@ class LibrarySettings(ConfigFile):
     db: str | None = None
     rate_hz: float | None = None
 
+    def plan_params(self, params: dict | None) -> dict:
+        """The task parameters a library plan (built or served) uses: `params`, with `rate_hz` from this file
+        unless they set one."""
+        out = dict(params or {})
+        if self.rate_hz is not None:
+            out.setdefault("rate_hz", self.rate_hz)
+        return out
+
     def check(self) -> str | None:
         if self.objective not in ("robust", "baseline"):
             return f"objective must be robust or baseline, got '{self.objective}'"

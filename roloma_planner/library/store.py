@@ -7,7 +7,6 @@ readers may open the file at any time (WAL journal).
 """
 from __future__ import annotations
 
-import io
 import json
 import os
 import sqlite3
@@ -15,9 +14,7 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
-import numpy as np
-
-from roloma_planner.trajectory import Trajectory, json_default
+from roloma_planner.trajectory import Trajectory
 
 SCHEMA = """
 CREATE TABLE IF NOT EXISTS entries (
@@ -62,16 +59,22 @@ def default_db_path() -> Path:
     return Path(base) / "roloma" / "library.sqlite"
 
 
-def trajectory_to_blob(traj: Trajectory) -> bytes:
-    buf = io.BytesIO()
-    np.savez_compressed(buf, t=traj.t, q=traj.q, v=traj.v, tau=traj.tau, lam=traj.lam, stance=traj.stance,
-                        meta=np.array(json.dumps(traj.meta, default=json_default)))
-    return buf.getvalue()
+def library_path(path: str | Path | None = None) -> Path:
+    """The database file: `path`, else config/library.yaml's `db`, else `default_db_path()` (None, "" and
+    "default" all mean: not given)."""
+    if path and str(path) != "default":
+        return Path(path)
+    from roloma_planner.library.settings import load_library_settings
+
+    return Path(load_library_settings().db or default_db_path())
 
 
-def blob_to_trajectory(blob: bytes) -> Trajectory:
-    with np.load(io.BytesIO(blob), allow_pickle=False) as z:
-        return Trajectory(z["t"], z["q"], z["v"], z["tau"], z["lam"], z["stance"], json.loads(str(z["meta"])))
+def open_existing(path: str | Path | None = None) -> "Library":
+    """The library at `library_path(path)`; ValueError if there is none (a lookup must not create an empty one)."""
+    p = library_path(path)
+    if not p.is_file():
+        raise ValueError(f"no library at {p}")
+    return Library(p)
 
 
 @dataclass
@@ -101,10 +104,10 @@ class Entry:
 
 
 class Library:
-    """The database at `path` (created with its folder if missing)."""
+    """The database at `library_path(path)` (created with its folder if missing)."""
 
     def __init__(self, path: str | Path | None = None):
-        self.path = Path(path) if path is not None else default_db_path()
+        self.path = library_path(path)
         self.path.parent.mkdir(parents=True, exist_ok=True)
         self.db = sqlite3.connect(self.path, timeout=30.0)
         self.db.execute("PRAGMA journal_mode=WAL")
@@ -149,7 +152,7 @@ class Library:
         (blob,) = self.db.execute("SELECT trajectory FROM entries WHERE id = ?", (entry_id,)).fetchone()
         if blob is None:
             raise ValueError(f"library entry {entry_id} has no trajectory (its solve failed)")
-        return blob_to_trajectory(blob)
+        return Trajectory.from_bytes(blob, f"library entry {entry_id}")
 
     @staticmethod
     def _entry(r) -> Entry:

@@ -20,9 +20,18 @@ def rot_z(yaw: float) -> np.ndarray:
     return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
 
 
+def planar_yaw(R: np.ndarray) -> float:
+    """[rad] the angle of the z-rotation closest to R (from its xy block): defined also for frames whose x axis is
+    vertical (a wheel's target), and a yaw of the whole scene adds to it."""
+    return math.atan2(R[1, 0] - R[0, 1], R[0, 0] + R[1, 1])
+
+
+def quaternion_yaw(x: float, y: float, z: float, w: float) -> float:
+    """[rad] heading of the rotation of the quaternion (x, y, z, w): `yaw_of` its rotation matrix."""
+    n = x * x + y * y + z * z + w * w
+    return math.atan2(2 * (x * y + z * w) / n, 1 - 2 * (y * y + z * z) / n)
+
+
 def heading_rotation(q: np.ndarray) -> np.ndarray:
     """3x3 rotation about world z by the heading (yaw) of the base of configuration q (Pinocchio q)."""
-    x, y, z, w = (float(c) for c in q[3:7])
-    n = x * x + y * y + z * z + w * w
-    # yaw of the base rotation matrix: atan2(R[1, 0], R[0, 0]) of the unit quaternion
-    return rot_z(math.atan2(2 * (x * y + z * w) / n, 1 - 2 * (y * y + z * z) / n))
+    return rot_z(quaternion_yaw(*(float(c) for c in q[3:7])))

@@ -294,12 +294,14 @@ def walk_to(x: float, y: float, yaw: float, *, tolerance=(0.03, math.radians(3.0
     from geometry_msgs.msg import Twist
     from nav_msgs.msg import Odometry
 
+    from roloma_planner.model.geometry import quaternion_yaw
+
     with _client_node(domain) as (node, ex, cfg):
         pose = {}
 
         def on_odom(m: Odometry) -> None:
             p, q = m.pose.pose.position, m.pose.pose.orientation
-            pose["now"] = (p.x, p.y, math.atan2(2 * (q.w * q.z + q.x * q.y), 1 - 2 * (q.y ** 2 + q.z ** 2)))
+            pose["now"] = (p.x, p.y, quaternion_yaw(q.x, q.y, q.z, q.w))
 
         node.create_subscription(Odometry, cfg.topics.odom, on_odom, 10)
         pub = node.create_publisher(Twist, cfg.topics.cmd_vel, 10)

@@ -67,8 +67,8 @@ def republish(log: Path, rate: float = 1.0, topics: list[str] | None = None, dom
                 pubs[conn.topic].publish(bytes(raw))   # serialized CDR, exactly as recorded
                 n += 1
                 if n % 200 == 0:
-                    bar.update("republishing", (t - reader.start_time) * 1e-9 / span_s,
-                               f"{(t - reader.start_time) * 1e-9:.1f} of {span_s:.1f} s, {n} messages")
+                    played_s = (t - reader.start_time) * 1e-9
+                    bar.update("republishing", played_s / span_s, f"{played_s:.1f} of {span_s:.1f} s, {n} messages")
         bar.close()
         time.sleep(0.5)
         print(f"[replay] republished {n} messages from {log}")

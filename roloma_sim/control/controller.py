@@ -227,6 +227,7 @@ class JointController:
         self.max_events = 200
         self.status = STAND
         self.tau = np.zeros(n)
+        self.at_limit = np.zeros(n, dtype=bool)
         self.applied = Reference(self.stand_q.copy(), np.zeros(n), self._ff(self.stand_q))
         self._queue: collections.deque[Reference] = collections.deque()   # accepted, waiting for their stamp
         self._latest: Reference | None = None     # the sample in force (stamp <= now)
@@ -432,7 +433,8 @@ class JointController:
         cfg = self.config
         tau = ref.tau_ff + cfg.kp * (ref.q - q) + cfg.kd * (ref.v - v)
         lim = cfg.tau_max
-        if np.any(np.abs(tau) > lim):
+        self.at_limit = np.abs(tau) > lim           # per joint: the command was clipped this tick
+        if self.at_limit.any():
             self.counters["saturated_ticks"] += 1
             tau = np.clip(tau, -lim, lim)
         self.counters["ticks"] += 1

@@ -15,7 +15,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from roloma_planner.library.build import build, nominal_target, poses_from_spec
+from roloma_planner.library.build import build, task_target, poses_from_spec
 from roloma_planner.library.lookup import serve
 from roloma_planner.library.store import Library
 from roloma_planner.requests import Pose
@@ -96,7 +96,7 @@ def _moved_request(robot, offset, world_shift=(1.5, -2.0), world_yaw_deg=40.0):
     Rw = pin.utils.rpyToMatrix(0.0, 0.0, math.radians(world_yaw_deg))
     p = Rw @ np.array([x, y, 0.0]) + np.array([*world_shift, 0.0])
     q0 = robot.standing(p[0], p[1], math.radians(yaw + world_yaw_deg))
-    tgt = nominal_target("turn_wheel", PARAMS, robot)
+    tgt = task_target("turn_wheel", PARAMS, robot)
     Rt = pin.Quaternion(tgt.quaternion).toRotationMatrix()
     pos = Rw @ tgt.position + np.array([*world_shift, 0.0])
     return q0, Pose(pos, pin.Quaternion(Rw @ Rt).coeffs())

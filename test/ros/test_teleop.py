@@ -10,11 +10,9 @@ import time
 import numpy as np
 import pytest
 
+from roloma_planner.model.geometry import quaternion_yaw
+
 pytestmark = [pytest.mark.ros, pytest.mark.timeout(300)]
-
-
-def _yaw(q) -> float:
-    return math.atan2(2 * (q.w * q.z + q.x * q.y), 1 - 2 * (q.y ** 2 + q.z ** 2))
 
 
 def test_joy_and_cmd_vel_drive_in_teleop_only(processes, rclpy_context, tmp_path):
@@ -88,8 +86,8 @@ def test_joy_and_cmd_vel_drive_in_teleop_only(processes, rclpy_context, tmp_path
     odom = [(t * 1e-9, m) for _, t, m in read_messages(bag, [T.odom])]
     modes = [(t * 1e-9, m.data) for _, t, m in read_messages(bag, [T.mode])]
     assert [m for _, m in modes][-1] == "autonomous"
-    poses = np.array([[t, m.pose.pose.position.x, m.pose.pose.position.y, _yaw(m.pose.pose.orientation)]
-                      for t, m in odom])
+    poses = np.array([[t, p.x, p.y, quaternion_yaw(o.x, o.y, o.z, o.w)]
+                      for t, p, o in ((t, m.pose.pose.position, m.pose.pose.orientation) for t, m in odom)])
 
     def window(a, b):
         w = poses[(poses[:, 0] >= phases[a]) & (poses[:, 0] < phases[b])]

@@ -26,7 +26,6 @@ import os
 import threading
 import time
 import uuid
-from pathlib import Path
 from concurrent.futures import Future, ThreadPoolExecutor
 
 import numpy as np
@@ -460,25 +459,18 @@ class PlannerNode(GuardedNode):
         """A SolveResult served from the behaviour library (planner.library), or solved warm-started from its
         nearest entry, or cold; `stats["source"]` says which."""
         from roloma_planner.library.lookup import serve
-        from roloma_planner.library.settings import load_library_settings
-        from roloma_planner.library.store import Library, default_db_path
-        from roloma_planner.nlp.transcription import SolveResult
+        from roloma_planner.library.store import open_existing
 
-        db = self.pcfg.library if self.pcfg.library != "default" else (load_library_settings().db or default_db_path())
-        if not Path(db).is_file():
-            raise PlanningError(f"planner.library: no library at {db}")
-        with Library(db) as lib:
+        try:
+            lib = open_existing(self.pcfg.library)
+        except ValueError as e:
+            raise PlanningError(f"planner.library: {e}") from None
+        with lib:
             served = serve(lib, request.task, q0, target, params, request.objective, robot=self.robot,
                            progress=progress, solver_options=solver_options)
         self.get_logger().info(f"{request.task}: {served.source}" +
                                (f" ({served.why_not_served})" if served.why_not_served else ""))
-        if served.source == "library":
-            res = SolveResult(True, "served from the library", "", served.trajectory, 0, served.lookup_s,
-                              {"library_entry": served.entry.id, "distance": served.distance})
-        else:
-            res = served.result
-        res.stats["source"] = served.source
-        return res
+        return served.result
 
     def _publish_plan(self, traj: Trajectory, tid: str) -> SufProfileData:
         """Latched JointTrajectory, SUF profile (the paper's and the exact) and SUF spheres (exact);
