@@ -6,7 +6,9 @@ Usage: roloma bench nlp3 [--json] [--rates 50 100] [--runs 3] [--seed 0] [--star
 
 Each run moves the robot's start pose by a random translation (±5 cm in x and y) and yaw (±10°)
 relative to the wheel (same offsets as `roloma bench nlp1`), solves NLP 1 (baseline, the warm start),
-its SUF analysis (conic NLP 2) and NLP 3 as `planner.solve_robust` does. Reported: the NLP 3 solver
+its SUF analysis (conic NLP 2) and NLP 3 as `planner.solve_robust` does, in both formulations (`--formulations`:
+the exact-robust vertex rows and the paper's linear response) from the same NLP 1 solution; "exact SUF" is the
+change of the exact SUF's mean from the baseline. Reported: the NLP 3 solver
 wall time ("NLP 3") and the total including the warm start (NLP 1 set-up + solve, SUF analysis,
 NLP 3 set-up + solve). IPOPT's own timing statistics (print_timing_statistics, written to a temporary
 output file) split the NLP 3 time into the KKT solves (MUMPS factorisation + back-solves), the
@@ -76,11 +78,12 @@ def _breakdown(tm: dict, solve_s: float) -> dict:
             "constraints_s": tm.get("Equality constraints", 0.0) + tm.get("Inequality constraints", 0.0)}
 
 
-def run(rates, runs, seed, start="fixed", floor=True, ipopt=None, quiet=False):
+def run(rates, runs, seed, start="fixed", floor=True, ipopt=None, quiet=False, formulations=("vertices", "paper")):
+    """One row per rate and NLP 3 formulation; every formulation starts from the same NLP 1 solution."""
     import copy
     import time
 
-    from roloma_planner.planner import solve_robust
+    from roloma_planner.nlp.exact_suf import exact_suf_profile
     from roloma_planner.nlp.transcription import solve
 
     from bench.bench_nlp1 import valve_setup
@@ -89,8 +92,8 @@ def run(rates, runs, seed, start="fixed", floor=True, ipopt=None, quiet=False):
     rows = []
     tmpdir = tempfile.mkdtemp(prefix="roloma_bench_nlp3_")
     for rate in rates:
-        per = []
-        st = None
+        per = {f: [] for f in formulations}
+        st = {}
         for i, (x, y, yaw) in enumerate(offsets):
             pb = task.problem(robot, robot.standing(x, y, yaw), target, {"rate_hz": rate}, "robust", start=start)
             pb1 = copy.copy(pb)
@@ -99,61 +102,84 @@ def run(rates, runs, seed, start="fixed", floor=True, ipopt=None, quiet=False):
             r1 = solve(pb1, progress=None)
             nlp1_total = time.perf_counter() - t0
             if not r1.success:
-                per.append({"success": False, "status": "baseline: " + r1.status, "nlp3_s": math.nan,
-                            "total_s": math.nan, "iterations": 0, "timing": {}})
+                for f in formulations:
+                    per[f].append({"success": False, "status": "baseline: " + r1.status, "nlp3_s": math.nan,
+                                   "total_s": math.nan, "iterations": 0, "timing": {}})
                 continue
-            log = os.path.join(tmpdir, f"nlp3_{rate:g}_{i}.txt")
-            opts = dict(ipopt or {})
-            opts.update({"print_timing_statistics": "yes", "output_file": log, "file_print_level": 3})
-            r3 = solve_robust(pb, guess=r1.trajectory, floor=floor, solver_options=opts, progress=None)
-            total = nlp1_total + r3.stats.get("total_s", math.nan)
-            try:
-                with open(log) as f:
-                    tm = parse_ipopt_timing(f.read())
-            except OSError:
-                tm = {}
-            st = r3.stats
-            rec = {"success": r3.success, "status": r3.status, "nlp3_s": r3.solve_time_s, "total_s": total,
-                   "iterations": r3.iterations, "nlp1_s": r1.solve_time_s, "nlp1_iterations": r1.iterations,
-                   "nlp1_build_s": r1.stats["build_s"], "nlp3_build_s": r3.stats["build_s"],
-                   "suf_s": (r3.trajectory.meta.get("baseline", {}).get("suf_solve_s") if r3.trajectory else None),
-                   "timing": _breakdown(tm, r3.solve_time_s)}
-            per.append(rec)
-            if not quiet:
-                b = rec["timing"]
-                print(f"  {rate:5.0f} Hz  offset ({x:+.3f} m, {y:+.3f} m, {math.degrees(yaw):+5.1f} deg): "
-                      f"NLP 1 {r1.iterations} it {r1.solve_time_s:.2f} s | NLP 3 {r3.status}, {r3.iterations} it, "
-                      f"{r3.solve_time_s:.2f} s (CPU {b['cpu_s']:.2f} s; KKT {b['kkt_s']:.2f} s, functions "
-                      f"{b['functions_s']:.2f} s) | "
-                      f"total {total:.2f} s", flush=True)
-        ok = [p for p in per if p["success"]]
-        use = ok or per
-        times = [p["nlp3_s"] for p in use]
-        totals = [p["total_s"] for p in use]
-
-        def med(key, sub=None):
-            vals = [(p["timing"].get(key) if sub else p.get(key)) for p in use]
-            vals = [v for v in vals if v is not None and not (isinstance(v, float) and math.isnan(v))]
-            return statistics.median(vals) if vals else math.nan
-
-        timing = {k: med(k, True) for k in ("kkt_s", "functions_s", "ipopt_other_s", "outside_ipopt_s", "cpu_s",
-                                            "overall_s", "backsolve_s", "hessian_s", "jacobian_s",
-                                            "constraints_s")}
-        rows.append({"problem": "nlp3", "task": "turn_wheel", "rate_hz": rate, "start": start, "floor": floor,
-                     "ipopt": ipopt or {},
-                     "n_vars": st["n_vars"] if st else None, "n_constraints": st["n_constraints"] if st else None,
-                     "jac_nnz": st["jac_nnz"] if st else None, "hess_nnz": st["hess_nnz"] if st else None,
-                     "runs": runs, "solved": len(ok),
-                     "mean_s": statistics.mean(times) if times else math.nan,
-                     "median_s": statistics.median(times) if times else math.nan,
-                     "total_mean_s": statistics.mean(totals) if totals else math.nan,
-                     "total_median_s": statistics.median(totals) if totals else math.nan,
-                     "iterations": statistics.median([p["iterations"] for p in use]) if use else 0,
-                     "mean_iterations": statistics.mean([p["iterations"] for p in use]) if use else 0,
-                     "nlp1_median_s": med("nlp1_s"), "suf_median_s": med("suf_s"),
-                     "build_median_s": med("nlp3_build_s"), "timing_median": timing,
-                     "statuses": [p["status"] for p in per], "paper": PAPER.get(rate, {})})
+            exact1 = exact_suf_profile(robot, r1.trajectory).suf.mean()
+            for form in formulations:
+                rec, st[form] = _solve_one(robot, pb, form, r1, nlp1_total, exact1, floor, ipopt,
+                                           os.path.join(tmpdir, f"nlp3_{form}_{rate:g}_{i}.txt"))
+                per[form].append(rec)
+                if not quiet:
+                    b = rec["timing"]
+                    print(f"  {rate:5.0f} Hz  offset ({x:+.3f} m, {y:+.3f} m, {math.degrees(yaw):+5.1f} deg) {form:8s}: "
+                          f"NLP 1 {r1.iterations} it {r1.solve_time_s:.2f} s | NLP 3 {rec['status']}, "
+                          f"{rec['iterations']} it, {rec['nlp3_s']:.2f} s (CPU {b.get('cpu_s', math.nan):.2f} s; KKT "
+                          f"{b.get('kkt_s', math.nan):.2f} s, functions {b.get('functions_s', math.nan):.2f} s) | "
+                          f"total {rec['total_s']:.2f} s | exact SUF mean {rec['exact_increase_pct']:+.1f} %",
+                          flush=True)
+        for form in formulations:
+            rows.append(_row(rate, form, start, floor, ipopt, runs, per[form], st.get(form)))
     return rows
+
+
+def _solve_one(robot, pb, form: str, r1, nlp1_total: float, exact1: float, floor: bool, ipopt, log: str):
+    """NLP 3 of formulation `form` warm-started from the NLP 1 result r1: (record, solver stats)."""
+    import copy
+
+    from roloma_planner.nlp.exact_suf import exact_suf_profile
+    from roloma_planner.planner import solve_robust
+
+    pb = copy.copy(pb)
+    pb.robust_formulation = form
+    opts = dict(ipopt or {})
+    opts.update({"print_timing_statistics": "yes", "output_file": log, "file_print_level": 3})
+    r3 = solve_robust(pb, guess=r1.trajectory, floor=floor, solver_options=opts, progress=None)
+    total = nlp1_total + r3.stats.get("total_s", math.nan)
+    try:
+        with open(log) as f:
+            tm = parse_ipopt_timing(f.read())
+    except OSError:
+        tm = {}
+    exact3 = exact_suf_profile(robot, r3.trajectory).suf.mean() if r3.success else math.nan
+    rec = {"success": r3.success, "status": r3.status, "nlp3_s": r3.solve_time_s, "total_s": total,
+           "iterations": r3.iterations, "nlp1_s": r1.solve_time_s, "nlp1_iterations": r1.iterations,
+           "nlp1_build_s": r1.stats["build_s"], "nlp3_build_s": r3.stats["build_s"],
+           "suf_s": (r3.trajectory.meta.get("baseline", {}).get("suf_solve_s") if r3.trajectory else None),
+           "exact_increase_pct": 100.0 * (exact3 / exact1 - 1.0), "timing": _breakdown(tm, r3.solve_time_s)}
+    return rec, r3.stats
+
+
+def _row(rate, form, start, floor, ipopt, runs, per: list, st) -> dict:
+    """The JSON line of one rate and formulation (medians over the runs)."""
+    ok = [p for p in per if p["success"]]
+    use = ok or per
+    times = [p["nlp3_s"] for p in use]
+    totals = [p["total_s"] for p in use]
+
+    def med(key, sub=None):
+        vals = [(p["timing"].get(key) if sub else p.get(key)) for p in use]
+        vals = [v for v in vals if v is not None and not (isinstance(v, float) and math.isnan(v))]
+        return statistics.median(vals) if vals else math.nan
+
+    timing = {k: med(k, True) for k in ("kkt_s", "functions_s", "ipopt_other_s", "outside_ipopt_s", "cpu_s",
+                                        "overall_s", "backsolve_s", "hessian_s", "jacobian_s", "constraints_s")}
+    return {"problem": "nlp3", "task": "turn_wheel", "formulation": form, "rate_hz": rate, "start": start,
+            "floor": floor, "ipopt": ipopt or {},
+            "n_vars": st["n_vars"] if st else None, "n_constraints": st["n_constraints"] if st else None,
+            "jac_nnz": st["jac_nnz"] if st else None, "hess_nnz": st["hess_nnz"] if st else None,
+            "runs": runs, "solved": len(ok),
+            "mean_s": statistics.mean(times) if times else math.nan,
+            "median_s": statistics.median(times) if times else math.nan,
+            "total_mean_s": statistics.mean(totals) if totals else math.nan,
+            "total_median_s": statistics.median(totals) if totals else math.nan,
+            "iterations": statistics.median([p["iterations"] for p in use]) if use else 0,
+            "mean_iterations": statistics.mean([p["iterations"] for p in use]) if use else 0,
+            "exact_increase_median_pct": med("exact_increase_pct"),
+            "nlp1_median_s": med("nlp1_s"), "suf_median_s": med("suf_s"),
+            "build_median_s": med("nlp3_build_s"), "timing_median": timing,
+            "statuses": [p["status"] for p in per], "paper": PAPER.get(rate, {})}
 
 
 def main(argv=None) -> int:
@@ -166,6 +192,8 @@ def main(argv=None) -> int:
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--start", choices=["fixed", "free"], default="fixed")
     ap.add_argument("--no-floor", action="store_true", help="NLP 3 without the baseline's SUF as lower bound")
+    ap.add_argument("--formulations", nargs="+", choices=["vertices", "paper"], default=["vertices", "paper"],
+                    help="NLP 3 formulations, each from the same NLP 1 solution (default both)")
     ap.add_argument("--ipopt", default=None, help="NLP 3 IPOPT options as JSON (default: experiments.NLP3_OPTIONS)")
     ap.add_argument("--blas-threads", type=int, default=None,
                     help="OpenBLAS threads (default: $OPENBLAS_NUM_THREADS, else 1)")
@@ -176,7 +204,8 @@ def main(argv=None) -> int:
     else:
         os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
     ipopt = dict(NLP3_OPTIONS) if args.ipopt is None else json.loads(args.ipopt)
-    rows = run(args.rates, max(1, args.runs), args.seed, args.start, not args.no_floor, ipopt, quiet=args.json)
+    rows = run(args.rates, max(1, args.runs), args.seed, args.start, not args.no_floor, ipopt, quiet=args.json,
+               formulations=tuple(args.formulations))
     for r in rows:
         r["blas_threads"] = os.environ.get("OPENBLAS_NUM_THREADS")
     if args.json:
@@ -185,21 +214,22 @@ def main(argv=None) -> int:
         return 0
     print(f"\nNLP 3, turn_wheel 4 s, start {args.start}, floor {not args.no_floor}, IPOPT overrides {ipopt}, "
           f"OpenBLAS threads {os.environ.get('OPENBLAS_NUM_THREADS')}")
-    print(f"{'rate':>5} {'vars':>7} {'constr':>7} {'jac nnz':>8} | {'NLP3 mean':>9} {'median':>7} | "
-          f"{'total mean':>10} {'median':>7} | {'iter':>5} {'solved':>6} | paper: {'s':>5} {'iter':>5} "
-          f"{'vars':>6} {'jac nnz':>8}")
+    print(f"{'rate':>5} {'formulation':>11} {'vars':>7} {'constr':>7} {'jac nnz':>8} | {'NLP3 mean':>9} {'median':>7} | "
+          f"{'total mean':>10} {'median':>7} | {'iter':>5} {'solved':>6} | {'exact SUF':>9} | paper: {'s':>5} "
+          f"{'iter':>5} {'vars':>6} {'jac nnz':>8}")
     for r in rows:
         p = r["paper"]
-        print(f"{r['rate_hz']:5.0f} {r['n_vars']:7d} {r['n_constraints']:7d} {r['jac_nnz']:8d} | "
+        print(f"{r['rate_hz']:5.0f} {r['formulation']:>11} {r['n_vars']:7d} {r['n_constraints']:7d} {r['jac_nnz']:8d} | "
               f"{r['mean_s']:9.2f} {r['median_s']:7.2f} | {r['total_mean_s']:10.2f} {r['total_median_s']:7.2f} | "
-              f"{r['iterations']:5.0f} {r['solved']:>3}/{r['runs']:<2} | {p.get('mean_s', float('nan')):12.2f} "
+              f"{r['iterations']:5.0f} {r['solved']:>3}/{r['runs']:<2} | {r['exact_increase_median_pct']:+8.1f}% | "
+              f"{p.get('mean_s', float('nan')):12.2f} "
               f"{p.get('iterations', 0):5d} {p.get('n_vars', 0):6d} {p.get('jac_nnz', 0):8d}")
     print("\nwhere the NLP 3 time goes (medians, s):")
     for r in rows:
         t = r["timing_median"]
         tot = r["median_s"]
         pct = (lambda v: 100.0 * v / tot if tot and not math.isnan(v) else math.nan)
-        print(f"  {r['rate_hz']:5.0f} Hz: KKT solves (MUMPS) {t['kkt_s']:.2f} ({pct(t['kkt_s']):.0f} %), "
+        print(f"  {r['rate_hz']:5.0f} Hz {r['formulation']}: KKT solves (MUMPS) {t['kkt_s']:.2f} ({pct(t['kkt_s']):.0f} %), "
               f"function/derivative evaluations {t['functions_s']:.2f} ({pct(t['functions_s']):.0f} %; "
               f"Hessian {t['hessian_s']:.2f}, Jacobian {t['jacobian_s']:.2f}), rest of IPOPT "
               f"{t['ipopt_other_s']:.2f} ({pct(t['ipopt_other_s']):.0f} %), outside IPOPT "

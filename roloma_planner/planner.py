@@ -10,21 +10,24 @@ import numpy as np
 
 from roloma_planner.model.robot import RobotDescription, load_robot
 from roloma_planner.tasks import get_task
-from roloma_planner.nlp.transcription import SolveResult, print_progress, solve
+from roloma_planner.nlp.exact_suf import vertex_radius_profile
+from roloma_planner.nlp.transcription import SolveResult, print_progress, robust_formulation, solve
 from roloma_planner.requests import Pose
 
 
 def plan(task: str, q_start: np.ndarray | None = None, target: Pose | None = None,
          params: dict | None = None, objective: str = "baseline", robot: RobotDescription | None = None,
          solver: str | None = None, solver_options: dict | None = None, progress=print_progress,
-         guess=None, start: str = "fixed", suf_floor: bool = True) -> SolveResult:
+         guess=None, start: str = "fixed", suf_floor: bool = True,
+         robust_formulation: str | None = None) -> SolveResult:
     """Plan `task` from the configuration `q_start` (25, Pinocchio; default: standing).
 
     objective: "baseline" (NLP 1, min torque/force), "none" (NLP 1, feasibility) or "robust" (NLP 3).
     start: "fixed" (knot 0 is q_start, for execution from the current state) or "free" (only the
     footholds come from q_start; the initial posture at rest is optimised too, as in the paper).
-    suf_floor (robust only): the baseline's SUF is a per-mesh-point lower bound of NLP 3's, so the
-    robust plan is never less robust than the baseline anywhere.
+    suf_floor (robust only): the baseline's value of NLP 3's robustness variable (the paper's SUF, or the vertex
+    radius of the exact-robust formulation) is a per-mesh-point lower bound of NLP 3's.
+    robust_formulation (robust only): "vertices" (exact-robust) or "paper"; default config/solver.yaml.
     Raises PlanningError (ValueError) for a request that cannot be posed (unknown task, bad parameter,
     unreachable target); a solver failure is returned as `success=False` with the last iterate.
     """
@@ -32,6 +35,7 @@ def plan(task: str, q_start: np.ndarray | None = None, target: Pose | None = Non
     q_start = robot.q_standing if q_start is None else np.asarray(q_start, dtype=float)
     t = get_task(task)
     problem = t.problem(robot, q_start, target, params, objective, start=start)
+    problem.robust_formulation = robust_formulation
     if objective != "robust":
         return solve(problem, guess=guess, solver=solver, options=solver_options, progress=progress)
     return solve_robust(problem, guess=guess, solver=solver, solver_options=solver_options, progress=progress,
@@ -72,16 +76,23 @@ def solve_robust(problem, guess=None, solver=None, solver_options=None, progress
     rob_pb = copy.copy(problem)
     rob_pb.objective = "robust"
     rob_pb.suf_frame = frame
-    if floor:
-        rob_pb.suf_floor = s1.suf[:N]
     w = (1.0 if floor else WARM) if warm is None else warm
+    rho, gains = s1.suf[:N], s1.K_lambda[:N].reshape(N, -1, 3)   # (N, 3 n_feet, 3): Δλ = K̄_λ u
+    _, vertices = robust_formulation(problem.robust_formulation)
+    if vertices:            # the baseline's own vertex radius and responses (one LP per mesh point)
+        vr = vertex_radius_profile(problem.robot, guess, vertices, frame)
+        rho, gains = vr.r[:N], vr.responses[:N].reshape(N, -1, vertices)
+    if floor:
+        rob_pb.suf_floor = rho
     res = solve(rob_pb, guess=guess, solver=solver, options=solver_options, progress=progress,
-                suf_guess=(w * s1.suf[:N], w * s1.K_lambda[:N].reshape(N, -1, 3)))   # (N, 3 n_feet, 3)
+                suf_guess=(w * rho, w * gains))
     total = time.perf_counter() - t0
     res.stats["total_s"] = total
     res.stats["baseline_solve_s"] = base_stats.get("solve_s")
     if res.trajectory is not None:
         res.trajectory.meta["baseline"] = {"solver": base_stats, "suf": s1.suf.tolist(), "frame": frame,
                                            "suf_solve_s": s1.solve_s}
+        if vertices:
+            res.trajectory.meta["baseline"]["vertex_radius"] = vr.r.tolist()
         res.trajectory.meta["solver"]["total_s"] = total
     return res

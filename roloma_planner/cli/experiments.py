@@ -60,6 +60,8 @@ PAPER = {
 # scaled variables): measured 1000 iterations without convergence for the lever at 20 Hz versus
 # 46 iterations with these options, and 770 -> 21 iterations for the lever with a fixed start + floor.
 NLP3_OPTIONS = {"mu_strategy": "monotone", "mu_init": 1e-5}
+# NLP 3 formulation -> the run's label in an experiment
+ROBUST_RUNS = {"paper": "proposed", "vertices": "exact-robust"}
 
 
 @dataclass
@@ -146,7 +148,8 @@ def baseline_and_proposed(robot: RobotDescription, problem: Problem, *, floor: b
                           warm: float | None = 0.8, progress=None, solver_options: dict | None = None,
                           nlp3_options: dict | None = None, frame: str | None = None,
                           labels=("baseline", "proposed")) -> tuple[Run, Run]:
-    """NLP 1 with the baseline objective, then NLP 3 warm-started from it (`solve_robust`).
+    """NLP 1 with the baseline objective, then NLP 3 (of `problem.robust_formulation`) warm-started from it
+    (`solve_robust`).
 
     solver_options go to both solves; NLP 3 gets `NLP3_OPTIONS` updated with solver_options and then
     nlp3_options (pass {"mu_strategy": "adaptive"} to get the configuration's plain behaviour)."""
@@ -160,19 +163,31 @@ def baseline_and_proposed(robot: RobotDescription, problem: Problem, *, floor: b
     if not r1.success:
         failed = Run(labels[1], False, "baseline failed", None, None, {}, 0, 0.0, 0.0, {})
         return base, failed
+    return base, robust_run(robot, problem, base, labels[1], floor=floor, warm=warm, progress=progress,
+                            solver_options=solver_options, nlp3_options=nlp3_options, frame=frame)
+
+
+def robust_run(robot: RobotDescription, problem: Problem, base: Run, label: str, *, formulation: str | None = None,
+               floor: bool = False, warm: float | None = 0.8, progress=None, solver_options: dict | None = None,
+               nlp3_options: dict | None = None, frame: str | None = None) -> Run:
+    """NLP 3 of `formulation` (default `problem.robust_formulation`) warm-started from the baseline run `base`."""
     pb3 = copy.copy(problem)
     pb3.objective = "robust"
-    _log(progress, f"{problem.task or 'problem'}: NLP 3 (proposed), floor={floor}, warm={warm}, start={pb3.start}")
+    if formulation is not None:
+        pb3.robust_formulation = formulation
+    _log(progress, f"{problem.task or 'problem'}: NLP 3 ({label}, {pb3.robust_formulation or 'configured'} "
+                   f"formulation), floor={floor}, warm={warm}, start={pb3.start}")
     t0 = time.perf_counter()
     opts3 = {**NLP3_OPTIONS, **(solver_options or {}), **(nlp3_options or {})}
-    r3 = solve_robust(pb3, guess=r1.trajectory, solver_options=opts3, progress=None,
+    r3 = solve_robust(pb3, guess=base.trajectory, solver_options=opts3, progress=None,
                       suf_frame=frame, floor=floor, warm=warm)
-    total = time.perf_counter() - t0 + r1.solve_time_s
-    prop = _run(robot, labels[1], r3, frame, total)
+    total = time.perf_counter() - t0 + base.solve_s
+    prop = _run(robot, label, r3, frame, total)
     prop.stats["total_s"] = total
-    _log(progress, f"  proposed: {r3.status}, {r3.iterations} it, {r3.solve_time_s:.1f} s "
-                   f"(total {total:.1f} s), SUF mean {np.mean(prop.suf_values):.1f} N")
-    return base, prop
+    _log(progress, f"  {label}: {r3.status}, {r3.iterations} it, {r3.solve_time_s:.1f} s "
+                   f"(total {total:.1f} s), SUF mean {np.mean(prop.suf_values):.1f} N, exact "
+                   f"{np.mean(prop.exact_values):.1f} N")
+    return prop
 
 
 def comparison_metrics(base: np.ndarray, prop: np.ndarray, tol: float = 1e-6) -> dict:
@@ -215,14 +230,17 @@ def wheel_lever(task: str = "turn_wheel", rate_hz: float = 25.0, start: str = "f
                 warm: float | None = 0.8, base_offset=(0.0, 0.0, 0.0), params: dict | None = None,
                 robot: RobotDescription | None = None, progress=None,
                 solver_options: dict | None = None, nlp3_options: dict | None = None,
-                posture_bound_every: int = 0) -> Experiment:
+                posture_bound_every: int = 0, formulations=("paper",)) -> Experiment:
     """Baseline (min torque/force, NLP 1) vs proposed (max SUF, NLP 3) for `turn_wheel` or
     `pull_lever` from the standing pose moved by base_offset (x [m], y [m], yaw [deg]).
 
     With start="free" the gripper is on the wheel / lever handle from the first mesh point
     (reach_time 0, unless params say otherwise) and the initial posture is optimised, as in the
     paper's Fig. 4 (whose trajectories start grasping). Otherwise the task's reach phase is kept.
-    posture_bound_every > 0: also the exact SUF's bound over every posture at every n-th mesh point."""
+    posture_bound_every > 0: also the exact SUF's bound over every posture at every n-th mesh point.
+    formulations: the NLP 3 formulations to solve from the same baseline: "paper" (run "proposed", the paper's
+    linear response) and/or "vertices" (run "exact-robust"); metrics "exact" / "exact_robust" compare their exact
+    SUF with the baseline's."""
     robot = robot or load_robot()
     t = _task(task)
     pr = dict(params or {})
@@ -230,17 +248,32 @@ def wheel_lever(task: str = "turn_wheel", rate_hz: float = 25.0, start: str = "f
     if start == "free":
         pr.setdefault("reach_time", 0.0)
     pb = t.problem(robot, _q_start(robot, base_offset), None, pr, "robust", start=start)
+    unknown = set(formulations) - set(ROBUST_RUNS)
+    if unknown or not formulations:
+        raise ValueError(f"formulations must be among {', '.join(ROBUST_RUNS)}, not {sorted(unknown)}")
+    first, *others = formulations
+    pb.robust_formulation = first
     base, prop = baseline_and_proposed(robot, pb, floor=floor, warm=warm, progress=progress,
-                                       solver_options=solver_options, nlp3_options=nlp3_options)
+                                       solver_options=solver_options, nlp3_options=nlp3_options,
+                                       labels=("baseline", ROBUST_RUNS[first]))
+    runs = {"baseline": base, prop.label: prop}
+    for form in others:
+        if base.success:
+            runs[ROBUST_RUNS[form]] = robust_run(robot, pb, base, ROBUST_RUNS[form], formulation=form, floor=floor,
+                                                 warm=warm, progress=progress, solver_options=solver_options,
+                                                 nlp3_options=nlp3_options)
+    prop = runs.get("proposed", prop)
     metrics = comparison_metrics(base.suf_values, prop.suf_values) if prop.success else {}
-    if prop.success:
-        metrics["exact"] = comparison_metrics(base.exact_values, prop.exact_values)
+    for label, key in (("proposed", "exact"), ("exact-robust", "exact_robust")):
+        r = runs.get(label)
+        if r is not None and r.success:
+            metrics[key] = comparison_metrics(base.exact_values, r.exact_values)
     if posture_bound_every and base.success:
         metrics["posture_bound"] = posture_bound_metrics(robot, base, prop if prop.success else None,
                                                          posture_bound_every)
     settings = {"task": task, "rate_hz": rate_hz, "start": start, "floor": floor, "warm": warm,
                 "base_offset": list(base_offset), "params": pr}
-    return Experiment(task, {"baseline": base, "proposed": prop}, metrics, PAPER.get(task, {}), settings)
+    return Experiment(task, runs, metrics, PAPER.get(task, {}), settings)
 
 
 def posture_bound_metrics(robot: RobotDescription, base: Run, prop: Run | None, every: int) -> dict:
@@ -360,11 +393,13 @@ def final_footholds(traj: Trajectory) -> np.ndarray:
 def footstep_optimisation(rate_hz: float = 20.0, start: str = "free", warm: float | None = 0.8,
                           floor: bool = False, params: dict | None = None, foothold_box: float = 0.15,
                           robot: RobotDescription | None = None, progress=None,
-                          solver_options: dict | None = None, nlp3_options: dict | None = None) -> Experiment:
+                          solver_options: dict | None = None, nlp3_options: dict | None = None,
+                          formulations=("paper",)) -> Experiment:
     """reach_point in three versions: nominal (leg joints fixed at the standing angles, footholds
     fixed, no objective), baseline (footholds optimised, min torque/force), proposed (footholds
     optimised, max SUF, NLP 3 warm-started from the baseline). SUF reported at the final (hold)
-    mesh point and as the mean over the hold phase."""
+    mesh point and as the mean over the hold phase. formulations as `wheel_lever` ("vertices": also the
+    exact-robust NLP 3 with the footholds optimised, run "exact-robust")."""
     robot = robot or load_robot()
     t = _task("reach_point")
     pr = dict(params or {})
@@ -382,9 +417,17 @@ def footstep_optimisation(rate_hz: float = 20.0, start: str = "free", warm: floa
     opt_pb = copy.copy(pb)
     opt_pb.optimize_footholds = True
     opt_pb.foothold_box = foothold_box
+    first, *others = formulations
+    opt_pb.robust_formulation = first
     base, prop = baseline_and_proposed(robot, opt_pb, floor=floor, warm=warm, progress=progress,
-                                       solver_options=solver_options, nlp3_options=nlp3_options)
-    runs = {"nominal": nominal, "baseline": base, "proposed": prop}
+                                       solver_options=solver_options, nlp3_options=nlp3_options,
+                                       labels=("baseline", ROBUST_RUNS[first]))
+    runs = {"nominal": nominal, "baseline": base, prop.label: prop}
+    for form in others:
+        if base.success:
+            runs[ROBUST_RUNS[form]] = robust_run(robot, opt_pb, base, ROBUST_RUNS[form], formulation=form,
+                                                 floor=floor, warm=warm, progress=progress,
+                                                 solver_options=solver_options, nlp3_options=nlp3_options)
     hold_knot = min(tg.knot for tg in pb.ee_targets)
     given = robot.foot_positions(q0)
     metrics, extra = {}, {"given_footholds": given.tolist(), "hold_knot": hold_knot,
@@ -396,8 +439,11 @@ def footstep_optimisation(rate_hz: float = 20.0, start: str = "free", warm: floa
         poly = support_polygon(fh, robot.legs)
         com = com_xy(robot, r.trajectory.q[-1])
         s = r.suf_values
+        x = r.exact_values
         metrics[lab] = {"suf_final": float(s[-1]), "suf_hold_mean": float(s[hold_knot:].mean()),
                         "suf_hold_min": float(s[hold_knot:].min()),
+                        "exact_final": float(x[-1]) if x.size else math.nan,
+                        "exact_hold_mean": float(x[hold_knot:].mean()) if x.size else math.nan,
                         "foothold_shift_max": float(np.linalg.norm((fh - given)[:, :2], axis=1).max()),
                         "support_area": polygon_area(poly), "com_xy": com.tolist(),
                         "com_margin": point_polygon_distance(com, poly),

@@ -10,6 +10,7 @@ import importlib
 import sys
 
 from roloma_planner.cli.args import UsageError, parse_floats, parse_json_object, parse_pose, positive_float  # noqa: F401
+from roloma_planner.nlp.solver_settings import ROBUST_FORMULATIONS
 
 # Modules that add their own subcommands: each has `register(subparsers)` and imports its heavy
 # dependencies inside the handlers (so `roloma --help` stays fast).
@@ -106,7 +107,7 @@ def _cmd_plan(args: argparse.Namespace) -> int:
             res = _plan_from_library(args, robot, q0, target, params, sink)
         else:
             res = plan(args.task, q_start=q0, target=target, params=params, objective=args.objective,
-                       solver=args.solver, progress=sink)
+                       solver=args.solver, progress=sink, robust_formulation=args.robust_formulation)
     except (PlanningError, ValueError) as e:
         bar.close()
         print(f"error: {e}", file=sys.stderr)
@@ -178,6 +179,9 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--rate-hz", type=positive_float, help="discretisation rate [Hz] (task default)")
     s.add_argument("--duration", type=float, help="duration [s] (task default)")
     s.add_argument("--objective", default="baseline", choices=["baseline", "none", "robust"])
+    s.add_argument("--robust-formulation", choices=list(ROBUST_FORMULATIONS),
+                   help="NLP 3: vertices (exact-robust: the exact SUF's certified bound) or paper (the paper's "
+                        "linear response); default from config/solver.yaml")
     s.add_argument("--base-offset", nargs=3, type=float, default=[0.0, 0.0, 0.0], metavar=("X", "Y", "YAW"),
                    help="robot start pose offset [m, m, deg] (the target stays put)")
     s.add_argument("--target", help="target pose in the world: x,y,z[,qx,qy,qz,qw] (task default)")

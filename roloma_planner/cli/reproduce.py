@@ -29,7 +29,7 @@ from pathlib import Path
 EXPERIMENTS = ("wheel_lever", "contact_switching", "footstep", "rope_pull", "pushes")
 QUICK_RATE = 20.0
 FULL_RATE = 50.0
-COLORS = {"baseline": "tab:blue", "proposed": "tab:orange", "nominal": "tab:blue"}
+COLORS = {"baseline": "tab:blue", "proposed": "tab:orange", "nominal": "tab:blue", "exact-robust": "tab:green"}
 FOOT_COLORS = {"nominal": "tab:blue", "baseline": "tab:orange", "proposed": "tab:green"}
 
 
@@ -78,10 +78,12 @@ def run_experiments(rate: float, which=EXPERIMENTS, progress=None, bar=None) -> 
     robot = load_robot()
     calls = {
         "wheel_lever": lambda: [ex.wheel_lever(task, rate_hz=rate, robot=robot, progress=progress,
-                                               posture_bound_every=4 if rate <= QUICK_RATE else 10)
+                                               posture_bound_every=4 if rate <= QUICK_RATE else 10,
+                                               formulations=("paper", "vertices"))
                                 for task in ("turn_wheel", "pull_lever")],
         "contact_switching": lambda: ex.contact_switching(rate_hz=rate, robot=robot, progress=progress),
-        "footstep": lambda: ex.footstep_optimisation(rate_hz=rate, robot=robot, progress=progress),
+        "footstep": lambda: ex.footstep_optimisation(rate_hz=rate, robot=robot, progress=progress,
+                                                     formulations=("paper", "vertices")),
         "rope_pull": lambda: ex.rope_pull(rate_hz=rate, robot=robot, progress=progress),
         # pushes in the simulator on the wheel and lever plans (planned here unless wheel_lever ran first)
         "pushes": lambda: ex.push_decision(
@@ -168,6 +170,20 @@ def _wheel_lever_rows(add, e) -> None:
         add(e.name, f"{who} exact SUF min", x.get(f"{who}_min"))
     add(e.name, "mean increase of the exact SUF", x.get("increase_pct"), None, "%")
     add(e.name, "exact: proposed >= baseline at every mesh point", x.get("dominates"), None, "")
+    x = m.get("exact_robust", {})
+    if x:
+        r = e.runs["exact-robust"]
+        nlp3 = r.trajectory.meta.get("nlp3", {}) if r.trajectory is not None else {}
+        add(e.name, f"exact-robust ({nlp3.get('vertices', '?')} vertices) exact SUF mean", x.get("proposed_mean"))
+        add(e.name, "exact-robust exact SUF min", x.get("proposed_min"))
+        add(e.name, "exact-robust: mean increase of the exact SUF", x.get("increase_pct"), None, "%")
+        add(e.name, "exact-robust: smallest per-point margin of the exact SUF", x.get("min_margin"), None)
+        add(e.name, "exact-robust: >= baseline at every mesh point", x.get("dominates"), None, "")
+        cert = nlp3.get("certified_suf", [])
+        if cert:
+            add(e.name, "exact-robust certified lower bound (mean)", sum(cert) / len(cert))
+        add(e.name, "exact-robust iterations", r.iterations, None, "")
+        add(e.name, "exact-robust solve time", r.solve_s, None, "s")
     b = m.get("posture_bound", {})
     add(e.name, "exact SUF bound over every posture (mean, footholds fixed)", b.get("bound_mean"))
     add(e.name, "largest possible increase of the exact SUF (bound vs baseline)", b.get("max_increase_pct"), None, "%")
@@ -202,10 +218,12 @@ def table_rows(res: dict) -> list[dict]:
         add(e.name, "proposed >= baseline at every mesh point", c.get("dominates"), True, "")
     e = res.get("footstep")
     if e is not None and not isinstance(e, str):
-        for who in ("nominal", "baseline", "proposed"):
+        for who in [w for w in ("nominal", "baseline", "proposed", "exact-robust") if w in e.runs]:
             m = e.metrics.get(who, {})
             add(e.name, f"{who} SUF (final pose)", m.get("suf_final"), e.paper.get(who))
             add(e.name, f"{who} SUF (mean over the hold)", m.get("suf_hold_mean"), e.paper.get(who))
+            add(e.name, f"{who} exact SUF (final pose)", m.get("exact_final"))
+            add(e.name, f"{who} exact SUF (mean over the hold)", m.get("exact_hold_mean"))
             add(e.name, f"{who} largest foothold shift", m.get("foothold_shift_max"), None, "m")
             add(e.name, f"{who} support polygon area", m.get("support_area"), None, "m^2")
             add(e.name, f"{who} CoM distance from polygon centre", m.get("com_from_centre"), None, "m")
@@ -397,6 +415,10 @@ def plot_wheel_lever(exps: list, path: Path) -> Path:
     fig, axes = plt.subplots(1, len(exps), figsize=(6.0 * len(exps), 3.8), squeeze=False)
     try:
         for ax, e in zip(axes[0], exps):
+            r = e.runs.get("exact-robust")
+            if r is not None and r.suf_exact is not None:
+                ax.plot(r.t, r.exact_values, ":", color=COLORS["exact-robust"], lw=1.8,
+                        label=f"exact-robust NLP 3, exact SUF (mean {np.mean(r.exact_values):.0f} N)")
             for who in ("baseline", "proposed"):
                 r = e.runs[who]
                 if r.suf is None:

@@ -273,3 +273,75 @@ def _solve_run(robot, inp, run, joints_free, tol: float, out: dict) -> None:
         basis = lp.h.getBasis()
         out["build_s"] += ts - tb
         out["solve_s"] += time.perf_counter() - ts
+
+
+# ---- the vertex radius: NLP 3's exact-robust variables of a given trajectory ---------------------------------
+@dataclass
+class VertexRadiusResult:
+    """Per mesh point the largest r with every force r d_v (d_v the vertices of `directions.sphere_vertices`)
+    resisted, each with its own response: r (M,) [N] and the responses (M, n_feet, 3, V) [N] (world foot-force
+    changes; zero for swing feet). The exact SUF lies in [ratio r, r]."""
+
+    t: np.ndarray
+    r: np.ndarray
+    responses: np.ndarray
+    vertices: int
+    ratio: float
+
+
+def vertex_radius_profile(robot: RobotDescription, traj: Trajectory, vertices: int, frame: str | None = None,
+                          *, mu: float | None = None, tau_max=None,
+                          violation_tol: float = VIOLATION_TOL) -> VertexRadiusResult:
+    """The vertex radius of `traj` at every mesh point (one LP per point, HiGHS): what the exact-robust NLP 3
+    maximises, so the baseline's value is a feasible warm start and a per-point floor for it."""
+    from scipy.optimize import linprog
+    from scipy.sparse import block_diag, csr_matrix, hstack
+
+    from roloma_planner.nlp.directions import inscribed_ratio, sphere_vertices
+
+    frame = frame or robot.ee_frame
+    robot.frame_id(frame)
+    inp = suf_inputs(robot, traj, frame, mu, tau_max)
+    _, _, _, _, groups, joints = classify_mesh_points(robot, inp, (), violation_tol)
+    D = sphere_vertices(vertices)
+    M, nf = traj.t.shape[0], len(robot.legs)
+    r = np.zeros(M)
+    resp = np.zeros((M, nf, 3, vertices))
+    joints_free = np.zeros(robot.nj, dtype=bool)
+    joints_free[joints] = True
+    for feet, points in groups.items():
+        adapt = np.zeros(nf, dtype=bool)
+        adapt[list(feet)] = True
+        ns = len(feet)
+        for k in points:
+            lp, _ = _point_lp(robot, inp, k, adapt, joints_free)
+            A, lo, hi = _lp_rows(lp)
+            A_resp, A_f = A[:, :3 * ns], A[:, 3 * ns:]
+            # x = [Δλ for vertex 0, ..., Δλ for vertex V-1, r]: vertex v's rows are A_resp Δλ_v + (A_f d_v) r
+            big = hstack([block_diag([csr_matrix(A_resp)] * vertices),
+                          csr_matrix(np.concatenate([A_f @ d for d in D]).reshape(-1, 1))]).tocsr()
+            lo_all, hi_all = np.tile(lo, vertices), np.tile(hi, vertices)
+            fin_hi, fin_lo = np.isfinite(hi_all), np.isfinite(lo_all)
+            A_ub = csr_matrix(np.vstack([big[fin_hi].toarray(), -big[fin_lo].toarray()]))
+            b_ub = np.concatenate([hi_all[fin_hi], -lo_all[fin_lo]])
+            c = np.zeros(big.shape[1])
+            c[-1] = -1.0
+            bounds = [(None, None)] * (big.shape[1] - 1) + [(0.0, FORCE_BOUND)]
+            sol = linprog(c, A_ub=A_ub, b_ub=b_ub, bounds=bounds, method="highs")
+            if sol.status != 0:
+                continue
+            r[k] = sol.x[-1]
+            x = sol.x[:-1].reshape(vertices, ns, 3)
+            resp[k, list(feet)] = np.transpose(x, (1, 2, 0))
+    return VertexRadiusResult(traj.t.copy(), r, resp, vertices, inscribed_ratio(vertices))
+
+
+def _lp_rows(lp: SupportLP) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The dense rows and row bounds of a support LP (as passed to HiGHS)."""
+    m = lp.h.getLp()
+    n, R = m.num_col_, m.num_row_
+    A = np.zeros((R, n))
+    start, index, value = (np.asarray(a) for a in (m.a_matrix_.start_, m.a_matrix_.index_, m.a_matrix_.value_))
+    for j in range(n):
+        A[index[start[j]:start[j + 1]], j] = value[start[j]:start[j + 1]]
+    return A, np.asarray(m.row_lower_), np.asarray(m.row_upper_)

@@ -4,7 +4,7 @@ Every size the NLP code needs comes from a `Layout` built with `Layout.of(robot)
 `roloma_planner.nlp` writes a literal size. All sizes are counts of scalar entries (dimensionless);
 the units given are those of the entries. For the ANYmal B with the Kinova arm and point feet:
 nx = nv = 24, n_tau = 18, n_feet = 4, n_base = 6, so n_lambda = 12, n_dyn_in = 126, n_dyn_rows = 48,
-n_knot_rows = 16, n_gain = 36, n_rob_in = 91, n_rob_params = 60, n_rob_rows = 74.
+n_knot_rows = 16, n_gain() = 36, n_rob_in() = 91, n_rob_params = 60, n_rob_rows = 74, n_vertex_rows = 44.
 """
 from __future__ import annotations
 
@@ -69,25 +69,25 @@ class Layout:
         return 6
 
     # ---- NLP 3 ----------------------------------------------------------------------------------------
-    @property
-    def n_gain(self) -> int:
-        """Entries of the force-gain matrix K̄_λ (foot-force entries x disturbance directions), row-major."""
-        return self.n_lambda * SPACE_DIM
+    # Both formulations hold per interval a scalar (ρ̃_k) and a (n_lambda x n_cols) response matrix, row-major:
+    # the paper's gain K̄_λ (n_cols = SPACE_DIM, Δλ = K̄_λ u) or the vertex responses Λ (n_cols = vertices, column v
+    # the foot forces' change for the force r d_v).
+    def n_gain(self, n_cols: int = SPACE_DIM) -> int:
+        """Entries of the response matrix (foot-force entries x columns), row-major."""
+        return self.n_lambda * n_cols
 
-    @property
-    def n_robust(self) -> int:
-        """NLP 3 decision variables per interval: the SUF ρ̃_k and the gains K̃_k."""
-        return 1 + self.n_gain
+    def n_robust(self, n_cols: int = SPACE_DIM) -> int:
+        """NLP 3 decision variables per interval: the scaled SUF (or vertex radius) ρ̃_k and the responses."""
+        return 1 + self.n_gain(n_cols)
 
     @property
     def n_balance_rows(self) -> int:
         """Rows of eq. 18: the base rows of the dynamics for every disturbance direction."""
         return self.n_base * SPACE_DIM
 
-    @property
-    def n_rob_in(self) -> int:
-        """Inputs of one robustness kernel: x_k, τ̃_k, λ̃_k, ρ̃_k, K̃_k."""
-        return self.nx + self.n_tau + self.n_lambda + self.n_robust
+    def n_rob_in(self, n_cols: int = SPACE_DIM) -> int:
+        """Inputs of one robustness kernel: x_k, τ̃_k, λ̃_k, ρ̃_k and the responses."""
+        return self.nx + self.n_tau + self.n_lambda + self.n_robust(n_cols)
 
     @property
     def n_rob_params(self) -> int:
@@ -96,5 +96,10 @@ class Layout:
 
     @property
     def n_rob_rows(self) -> int:
-        """Rows of one robustness kernel: eq. 18, eq. 16 (every pyramid row), eq. 19 (+τ and −τ)."""
+        """Rows of one (paper) robustness kernel: eq. 18, eq. 16 (every pyramid row), eq. 19 (+τ and −τ)."""
         return self.n_balance_rows + self.n_feet * PYRAMID_ROWS + 2 * self.n_tau
+
+    @property
+    def n_vertex_rows(self) -> int:
+        """Rows of the vertex kernel per vertex: base rows, every pyramid row, one row per joint torque."""
+        return self.n_base + self.n_feet * PYRAMID_ROWS + self.n_tau

@@ -9,6 +9,8 @@ from typing import Any
 
 from roloma_planner.schema import ConfigFile
 
+ROBUST_FORMULATIONS = ("vertices", "paper")     # NLP 3: exact-robust (`nlp.directions`), the paper's K̄
+
 
 @dataclass(frozen=True)
 class Nlp1Weights:
@@ -37,6 +39,8 @@ class Nlp1:
 @dataclass(frozen=True)
 class Nlp3:
     solver: str
+    formulation: str           # "vertices" (exact-robust, `nlp.directions`) or "paper" (the linear response K̄)
+    vertices: int              # force directions of the vertex formulation (6, 12 or 42)
     weights: Nlp3Weights
     ipopt: dict[str, Any]
 

@@ -41,7 +41,7 @@ import numpy as np
 
 from roloma_planner.model import mrp
 from roloma_planner.nlp.codegen import compile_function
-from roloma_planner.nlp.solver_settings import load_solver_settings
+from roloma_planner.nlp.solver_settings import ROBUST_FORMULATIONS, load_solver_settings
 from roloma_planner.model.contacts import PYRAMID_ROWS, ContactSchedule, friction_pyramid
 from roloma_planner.model.dynamics import SymbolicDynamics
 from roloma_planner.model.robot import RobotDescription
@@ -83,6 +83,7 @@ class Problem:
     task_params: dict = field(default_factory=dict)
     ee_frame: str | None = None              # default robot.ee_frame
     suf_frame: str | None = None             # disturbance frame of NLP 3 (default: ee_frame)
+    robust_formulation: str | None = None    # NLP 3: "vertices" (exact-robust) | "paper"; None: config/solver.yaml
     start: str = "fixed"                     # "fixed": knot 0 is q_start; "free": only the feet are at
                                              # their start footholds, the posture at rest is optimised
     suf_floor: np.ndarray | None = None      # (N,) [N] NLP 3: ρ_k >= floor_k (e.g. the baseline's SUF)
@@ -179,24 +180,24 @@ class Kernels:
         return (ca.Function("roloma_knot", [x, p], [gk]), ca.Function("roloma_knot_jac", [x, p], [ca.jacobian(gk, x)]),
                 ca.Function("roloma_knot_hess", [x, p, nu], [ca.triu(ca.hessian(ca.dot(nu, gk), x)[0])]))
 
-    def robust(self, frame: str) -> tuple[ca.Function, ca.Function, ca.Function]:
-        """(g, jac, hess) of the NLP 3 robustness rows for a disturbance at `frame` (cached).
+    def robust(self, frame: str, vertices: int = 0) -> tuple[ca.Function, ca.Function, ca.Function]:
+        """(g, jac, hess) of the NLP 3 robustness rows for a disturbance at `frame` (cached): the paper's
+        (`vertices` 0, `_robust_rows`) or the exact-robust vertex rows (`_vertex_rows`).
 
-        Inputs z = [x_k, τ̃_k, λ̃_k, ρ̃_k, K̃_k] with ρ = rho_scale ρ̃ and K̄_λ = lam_scale K̃ (12 x 3,
-        row-major), parameters p = the 4 x 5 x 3 friction pyramid rows. Rows: eq. 18 / (m g) (18),
-        eq. 16 / (m g) (20, feet in order, faces as `friction_pyramid`), eq. 19 / τ_max (36: +τ then −τ).
-        The norms are smoothed as sqrt(‖x‖² + ε²), which is differentiable everywhere, keeps a non-zero
-        gradient in the slack at x = 0 (a squared form would be degenerate where a force touches a
-        pyramid face) and is conservative: it tightens each cone by at most ε (`cone_eps`, N and N m).
+        Inputs z = [x_k, τ̃_k, λ̃_k, ρ̃_k, responses] with ρ = rho_scale ρ̃ and the responses lam_scale times the
+        scaled entries (row-major, 12 x 3 for the paper's K̄_λ, 12 x vertices for the vertex responses),
+        parameters p = the 4 x 5 x 3 friction pyramid rows.
         """
-        if frame in self._robust:
-            return self._robust[frame]
+        key = (frame, int(vertices))
+        if key in self._robust:
+            return self._robust[key]
         L = self.layout
-        z = ca.SX.sym("z", L.n_rob_in)
+        z = ca.SX.sym("z", L.n_rob_in(vertices or SPACE_DIM))
         p = ca.SX.sym("p", L.n_rob_params)
-        g = self._robust_rows(frame, z, p)
-        mu = ca.SX.sym("mu", L.n_rob_rows)
-        name = "roloma_rob_" + "".join(ch if ch.isalnum() else "_" for ch in frame)
+        g = self._vertex_rows(frame, int(vertices), z, p) if vertices else self._robust_rows(frame, z, p)
+        mu = ca.SX.sym("mu", g.numel())
+        name = "roloma_rob_" + (f"v{int(vertices)}_" if vertices else "") + "".join(
+            ch if ch.isalnum() else "_" for ch in frame)
         fg = ca.Function(name, [z, p], [g])
         fj = ca.Function(name + "_jac", [z, p], [ca.jacobian(g, z)])
         fh = ca.Function(name + "_hess", [z, p, mu], [ca.triu(ca.hessian(ca.dot(mu, g), z)[0])])
@@ -204,14 +205,50 @@ class Kernels:
             fg = compile_function(fg, with_jacobian=True)
             fj = compile_function(fj)
             fh = compile_function(fh)
-        self._robust[frame] = (fg, fj, fh)
-        return self._robust[frame]
+        self._robust[key] = (fg, fj, fh)
+        return self._robust[key]
 
-    def _robust_rows(self, frame: str, z: ca.SX, p: ca.SX) -> ca.SX:
-        """The scaled rows of eq. 18, 16 and 19 (see `robust`) as an SX expression of z and p."""
+    def _vertex_rows(self, frame: str, vertices: int, z: ca.SX, p: ca.SX) -> ca.SX:
+        """The exact-robust rows (`directions`): for every vertex d_v of the inscribed polytope its own response
+        Δλ_v resists the force r d_v (world, at `frame`), with v̇ kept:
+            base rows   (J_s^baseᵀ Δλ_v + J_e^baseᵀ r d_v) / (m g) = 0                          (n_base)
+            friction    a_iᵀ (λ_f + Δλ_v,f) / (m g) <= 0   for every pyramid row of every foot   (20)
+            torques     (τ − (J_s^limbsᵀ Δλ_v + J_e^limbsᵀ r d_v)) / τ_max in [−1, 1]            (n_tau)
+        Linear in the responses and r: no norms and no smoothing. Rows vertex-major (`Layout.n_vertex_rows` each).
+        """
+        from roloma_planner.nlp.directions import sphere_vertices
+
         L, dyn = self.layout, self._dynamics
         mg = self.id_row_scale[0]
-        o = np.cumsum([0, L.nx, L.n_tau, L.n_lambda, 1, L.n_gain])
+        o = np.cumsum([0, L.nx, L.n_tau, L.n_lambda, 1, L.n_gain(vertices)])
+        x, tk, lk, rk, kk = (z[o[i]:o[i + 1]] for i in range(5))
+        tau = ca.DM(self.tau_scale) * tk
+        lam = self.lam_scale * lk
+        r = self.rho_scale * rk
+        Lam = self.lam_scale * ca.reshape(kk, vertices, L.n_lambda).T                           # (12, V)
+        Js = ca.vertcat(*[dyn.frame_jacobian_expr(x, f)[0:3, :] for f in dyn.contact_frames])   # (12, nv)
+        Je = dyn.frame_jacobian_expr(x, frame)[0:3, :]                                          # (3, nv)
+        G = ca.mtimes(Js.T, Lam) + ca.mtimes(Je.T, ca.DM(sphere_vertices(vertices).T)) * r       # (nv, V)
+        A = ca.reshape(p, SPACE_DIM, L.n_feet * PYRAMID_ROWS).T                                 # (20, 3)
+        rows = []
+        for v in range(vertices):
+            rows.append(G[0:L.n_base, v] / mg)
+            for f in range(L.n_feet):
+                Af = A[PYRAMID_ROWS * f:PYRAMID_ROWS * (f + 1), :]
+                rows.append(ca.mtimes(Af, lam[3 * f:3 * f + 3] + Lam[3 * f:3 * f + 3, v]) / mg)
+            rows.append((tau - G[L.n_base:, v]) / ca.DM(self.tau_scale))
+        return ca.vertcat(*rows)
+
+    def _robust_rows(self, frame: str, z: ca.SX, p: ca.SX) -> ca.SX:
+        """The paper's scaled rows: eq. 18 / (m g) (18), eq. 16 / (m g) (20, feet in order, faces as
+        `friction_pyramid`), eq. 19 / τ_max (36: +τ then −τ), with z, p as `robust`.
+        The norms are smoothed as sqrt(‖x‖² + ε²), which is differentiable everywhere, keeps a non-zero
+        gradient in the slack at x = 0 (a squared form would be degenerate where a force touches a
+        pyramid face) and is conservative: it tightens each cone by at most ε (`cone_eps`, N and N m).
+        """
+        L, dyn = self.layout, self._dynamics
+        mg = self.id_row_scale[0]
+        o = np.cumsum([0, L.nx, L.n_tau, L.n_lambda, 1, L.n_gain()])
         x, tk, lk, rk, kk = (z[o[i]:o[i + 1]] for i in range(5))
         tau = ca.DM(self.tau_scale) * tk
         lam = self.lam_scale * lk
@@ -341,6 +378,8 @@ class Transcription:
         self.stance = sched.stance()
         self.robust = problem.objective == "robust"
         self.suf_frame = problem.suf_frame or self.ee_frame
+        self.robust_formulation, self.vertices = robust_formulation(problem.robust_formulation)
+        self.robust_cols = self.vertices or SPACE_DIM      # columns of the response matrix (see Layout)
         if self.robust:
             self.robot.frame_id(self.suf_frame)          # ValueError for an unknown frame
         self._index()
@@ -351,7 +390,7 @@ class Transcription:
     # -- variable layout (eq. 4) --
     def _index(self) -> None:
         N, L = self.N, self.layout
-        stage = L.n_stage + (L.n_robust if self.robust else 0)
+        stage = L.n_stage + (L.n_robust(self.robust_cols) if self.robust else 0)
         self.n_decision = stage * N + L.nx + L.nv
         n_ph = len(self.pb.schedule.phases)
         self.ifoot = (self.n_decision + np.arange(2 * n_ph).reshape(n_ph, 2)) if self.pb.optimize_footholds \
@@ -367,7 +406,7 @@ class Transcription:
         if self.robust:
             o = L.n_stage
             self.irho = base[:N] + o                                            # (N,)
-            self.iK = base[:N, None] + o + 1 + np.arange(L.n_gain)              # (N, n_gain)
+            self.iK = base[:N, None] + o + 1 + np.arange(L.n_gain(self.robust_cols))   # (N, n_gain)
             self.zrob = np.hstack([self.ix[:N], self.itau, self.ilam, self.irho[:, None], self.iK])
 
     def _bounds(self) -> None:
@@ -391,7 +430,7 @@ class Transcription:
         ub[self.ilam] = np.where(lam_free, np.inf, 0.0)
         if self.robust:
             lb[self.irho], ub[self.irho] = 0.0, np.inf
-            k_free = np.repeat(self.stance, SPACE_DIM * SPACE_DIM, axis=1)   # K̄ rows of swing feet are zero
+            k_free = np.repeat(self.stance, SPACE_DIM * self.robust_cols, axis=1)   # swing feet's rows are zero
             lb[self.iK] = np.where(k_free, -np.inf, 0.0)
             ub[self.iK] = np.where(k_free, np.inf, 0.0)
         box = pb.foothold_box
@@ -557,27 +596,42 @@ class Transcription:
         return out
 
     def _robust_block(self) -> "KernelBlock":
-        fg, fj, fh = self.kernels.robust(self.suf_frame)
+        fg, fj, fh = self.kernels.robust(self.suf_frame, self.vertices)
         L = self.layout
         n_bal, n_foot_params = L.n_balance_rows, PYRAMID_ROWS * SPACE_DIM
         sched = self.pb.schedule
         ip = sched.interval_phase()
         params = np.zeros((self.N, L.n_rob_params))
-        rows = []
+        rows, lo, hi = [], [], []
         for k in range(self.N):
-            rows += [(k, r) for r in range(n_bal)]
+            stance = []
             for f in range(L.n_feet):
                 ph = ip[k, f]
-                if ph < 0:
-                    continue
-                A = friction_pyramid(sched.phases[ph].normal, sched.phases[ph].mu)
-                params[k, n_foot_params * f:n_foot_params * (f + 1)] = A.ravel()
-                rows += [(k, n_bal + PYRAMID_ROWS * f + i) for i in range(PYRAMID_ROWS)]
+                if ph >= 0:
+                    A = friction_pyramid(sched.phases[ph].normal, sched.phases[ph].mu)
+                    params[k, n_foot_params * f:n_foot_params * (f + 1)] = A.ravel()
+                    stance.append(f)
+            if self.vertices:       # per vertex: base rows = 0, stance pyramid rows <= 0, torques in [-1, 1]
+                nr, fr0, tr0 = L.n_vertex_rows, L.n_base, L.n_base + L.n_feet * PYRAMID_ROWS
+                for v in range(self.vertices):
+                    rows += [(k, v * nr + r) for r in range(L.n_base)]
+                    lo += [0.0] * L.n_base
+                    hi += [0.0] * L.n_base
+                    rows += [(k, v * nr + fr0 + PYRAMID_ROWS * f + i) for f in stance for i in range(PYRAMID_ROWS)]
+                    lo += [-np.inf] * (PYRAMID_ROWS * len(stance))
+                    hi += [0.0] * (PYRAMID_ROWS * len(stance))
+                    rows += [(k, v * nr + tr0 + j) for j in range(L.n_tau)]
+                    lo += [-1.0] * L.n_tau
+                    hi += [1.0] * L.n_tau
+                continue
+            rows += [(k, r) for r in range(n_bal)]
+            rows += [(k, n_bal + PYRAMID_ROWS * f + i) for f in stance for i in range(PYRAMID_ROWS)]
             rows += [(k, n_bal + PYRAMID_ROWS * L.n_feet + j) for j in range(2 * L.n_tau)]
-        rows = np.array(rows, dtype=np.int64)
-        n = len(rows)
-        lo = np.where(rows[:, 1] < n_bal, 0.0, -np.inf)
-        return KernelBlock("robustness", fg, fj, fh, self.zrob, params, rows, lo, np.zeros(n))
+            n_new = n_bal + PYRAMID_ROWS * len(stance) + 2 * L.n_tau
+            lo += [0.0] * n_bal + [-np.inf] * (n_new - n_bal)
+            hi += [0.0] * n_new
+        return KernelBlock("robustness", fg, fj, fh, self.zrob, params, np.array(rows, dtype=np.int64),
+                           np.array(lo), np.array(hi))
 
     def build(self):
         """Returns (nlp dict, jac_g Function, hess_lag Function) with exact, assembled derivatives."""
@@ -694,15 +748,16 @@ class Transcription:
     def initial_guess(self, guess: Trajectory | None = None, suf_guess: tuple | None = None) -> np.ndarray:
         """Static standing guess (start pose, gravity-compensating torques and forces) or a trajectory.
 
-        NLP 3: `suf_guess` = (ρ (N,) [N], K̄_λ (N, 12, 3) [N]) from an SUF analysis of `guess`;
-        without it ρ = 0, K̄ = 0, which is feasible for the robustness rows of any feasible guess.
+        NLP 3: `suf_guess` = (ρ (N,) [N], responses (N, 12, columns) [N]: the paper's K̄_λ, or the vertex
+        responses) from an SUF analysis of `guess`; without it ρ = 0 and zero responses, which is feasible
+        for the robustness rows of any feasible guess.
         """
         K, L = self.kernels, self.layout
         z = np.zeros(self.n_decision)
         if self.robust and suf_guess is not None:
             rho, Kbar = suf_guess
             z[self.irho] = np.asarray(rho, dtype=float)[:self.N] / K.rho_scale
-            z[self.iK] = np.asarray(Kbar, dtype=float)[:self.N].reshape(self.N, L.n_gain) / K.lam_scale
+            z[self.iK] = np.asarray(Kbar, dtype=float)[:self.N].reshape(self.N, -1) / K.lam_scale
         if guess is not None and guess.n_intervals == self.N:
             for k in range(self.M):
                 z[self.ix[k]] = mrp.pin_q_to_xq(guess.q[k])
@@ -749,7 +804,13 @@ class Transcription:
         }
         t = np.arange(self.M) * self.h
         if self.robust:
-            meta["nlp3"] = {"frame": self.suf_frame, "rho": (z[self.irho] * self.kernels.rho_scale).tolist()}
+            rho = z[self.irho] * self.kernels.rho_scale
+            meta["nlp3"] = {"frame": self.suf_frame, "rho": rho.tolist(), "formulation": self.robust_formulation}
+            if self.vertices:      # rho is the vertex radius r; the exact SUF is at least ratio * r
+                from roloma_planner.nlp.directions import inscribed_ratio
+
+                meta["nlp3"].update(vertices=self.vertices, inscribed_ratio=inscribed_ratio(self.vertices),
+                                    certified_suf=(inscribed_ratio(self.vertices) * rho).tolist())
         tau = z[self.itau] * self.kernels.tau_scale
         lam = z[self.ilam].reshape(self.N, self.layout.n_feet, SPACE_DIM) * self.kernels.lam_scale
         return Trajectory(t, q, v, tau, lam, self.stance, meta)
@@ -830,6 +891,16 @@ def print_progress(it: int, f: float, viol: float, elapsed: float) -> None:
     if it % 10 == 0:
         print(f"{'iter':>5} {'objective':>13} {'constr viol':>12} {'time [s]':>9}", flush=True)
     print(f"{it:5d} {f:13.6e} {viol:12.3e} {elapsed:9.2f}", flush=True)
+
+
+def robust_formulation(name: str | None = None) -> tuple[str, int]:
+    """(formulation, vertices) of NLP 3: `name` or config/solver.yaml's nlp3.formulation; vertices is 0 for the
+    paper's. Raises PlanningError for an unknown name."""
+    cfg = load_solver_settings().nlp3
+    form = name or cfg.formulation
+    if form not in ROBUST_FORMULATIONS:
+        raise PlanningError(f"robust formulation must be one of {', '.join(ROBUST_FORMULATIONS)}, not '{form}'")
+    return form, (int(cfg.vertices) if form == "vertices" else 0)
 
 
 def solver_options(name: str = "ipopt", overrides: dict | None = None, section: str = "nlp1") -> dict:

@@ -186,16 +186,29 @@ def test_footstep_optimisation_more_robust_and_feet_moved(robot, footstep):
     np.testing.assert_allclose(nom.q[:, 7:19], np.tile(robot.q_standing[7:19], (len(nom.t), 1)), atol=1e-9)
 
 
-def test_cli_plan_robust_writes_npz(tmp_path, robot):
+@pytest.mark.parametrize("formulation", [None, "paper"])
+def test_cli_plan_robust_writes_npz(tmp_path, robot, formulation):
+    """`roloma plan --objective robust` solves the exact-robust NLP 3 (config/solver.yaml) unless the paper's
+    formulation is asked for; either keeps the planner's default floor: the baseline's value of its own robustness
+    variable (the vertex radius, or the paper's SUF), recomputed here from the returned trajectory."""
     from roloma_planner.cli.main import main
+    from roloma_planner.nlp.exact_suf import vertex_radius_profile
 
     out = tmp_path / "robust.npz"
-    assert main(["plan", "reach_point", "--objective", "robust", "--rate-hz", "10", "--quiet", "--out", str(out)]) == 0
+    extra = ["--robust-formulation", formulation] if formulation else []
+    assert main(["plan", "reach_point", "--objective", "robust", "--rate-hz", "10", "--quiet", "--out", str(out)]
+                + extra) == 0
     traj = Trajectory.load(out)
     assert traj.meta["objective"] == "robust"
+    assert traj.meta["nlp3"]["formulation"] == (formulation or "vertices")
     assert len(traj.meta["nlp3"]["rho"]) == traj.n_intervals
     assert "baseline" in traj.meta and len(traj.meta["baseline"]["suf"]) == len(traj.t)
     assert traj.meta["checks"]["eom_rel"] < 1e-6
-    # the robust plan (with the planner's default SUF floor) is never less robust than its baseline
-    s = suf_profile(robot, traj).suf
-    assert np.all(s >= np.asarray(traj.meta["baseline"]["suf"]) - SUF_TOL)
+    N = traj.n_intervals
+    if formulation == "paper":
+        s = suf_profile(robot, traj).suf
+        assert np.all(s >= np.asarray(traj.meta["baseline"]["suf"]) - SUF_TOL)
+    else:
+        V = traj.meta["nlp3"]["vertices"]
+        r = vertex_radius_profile(robot, traj, V).r[:N]
+        assert np.all(r >= np.asarray(traj.meta["baseline"]["vertex_radius"])[:N] - SUF_TOL)

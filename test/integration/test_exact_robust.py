@@ -1,0 +1,75 @@
+"""The exact-robust NLP 3 (`formulation: vertices`): wheel and lever with the start fixed, as the running system
+plans them. Everything is recomputed from the returned trajectories: the exact SUF with the support-LP inradius
+(`exact_suf`), the vertex radius with one LP per mesh point, the physics with Pinocchio (`verify`).
+
+What holds by construction and is checked here: the NLP's certificate (the exact SUF >= the inscribed ratio x the
+vertex radius at every mesh point), the floor (the vertex radius never below the baseline's) and, from both, the
+exact SUF never below the inscribed ratio x the baseline's vertex radius. The measured gain of the exact SUF's mean
+is small (+2 % at 12 vertices; the bound over every posture with these footholds is +9 %, `test_suf_bound`).
+"""
+import os
+
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
+import numpy as np  # noqa: E402
+import pytest  # noqa: E402
+
+from roloma_planner.cli import experiments as ex  # noqa: E402
+from roloma_planner.nlp.exact_suf import exact_suf_profile, vertex_radius_profile  # noqa: E402
+from roloma_planner.nlp.verify import check_trajectory  # noqa: E402
+
+pytestmark = pytest.mark.timeout(400)
+RATE = 25.0
+TOL = 1e-3           # [N] LP and NLP tolerances (the NLP's constraints hold to 1e-7 relative)
+
+
+def _experiment(task, robot):
+    e = ex.wheel_lever(task, rate_hz=RATE, start="fixed", floor=True, warm=None, robot=robot,
+                       formulations=("vertices",))
+    assert e.success, {k: r.status for k, r in e.runs.items()}
+    return e
+
+
+@pytest.fixture(scope="module")
+def wheel(robot):
+    return _experiment("turn_wheel", robot)
+
+
+@pytest.fixture(scope="module")
+def lever(robot):
+    return _experiment("pull_lever", robot)
+
+
+@pytest.mark.parametrize("name", ["wheel", "lever"])
+def test_exact_robust_plan_is_physical(robot, name, request):
+    traj = request.getfixturevalue(name).runs["exact-robust"].trajectory
+    chk = check_trajectory(robot, traj)
+    assert chk["eom_rel"] < 1e-6 and chk["stance_drift"] < 1e-3 and chk["ee_pos_err"] < 1e-3, chk
+    assert chk["friction_viol"] <= 1e-6 and chk["tau_viol"] <= 1e-6, chk
+    assert traj.meta["nlp3"]["formulation"] == "vertices"
+    np.testing.assert_allclose(traj.q[0], request.getfixturevalue(name).runs["baseline"].trajectory.q[0], atol=1e-9)
+
+
+@pytest.mark.parametrize("name", ["wheel", "lever"])
+def test_certificate_floor_and_exact_gain(robot, name, request):
+    e = request.getfixturevalue(name)
+    base, rob = e.runs["baseline"].trajectory, e.runs["exact-robust"].trajectory
+    V, N = rob.meta["nlp3"]["vertices"], rob.n_intervals
+    vr_base, vr_rob = vertex_radius_profile(robot, base, V), vertex_radius_profile(robot, rob, V)
+    exact_base, exact_rob = exact_suf_profile(robot, base).suf, exact_suf_profile(robot, rob).suf
+    ratio = vr_rob.ratio
+    # the certificate, on both plans: ratio r <= exact SUF <= r
+    for vr, exact in ((vr_base, exact_base), (vr_rob, exact_rob)):
+        assert np.all(ratio * vr.r <= exact + TOL) and np.all(exact <= vr.r + TOL)
+    # the NLP's own claim (its variables) holds on the returned plan
+    assert np.all(np.asarray(rob.meta["nlp3"]["certified_suf"]) <= exact_rob[:N] + TOL)
+    # the floor: the vertex radius never below the baseline's; so the exact SUF is never below ratio x that
+    assert np.all(vr_rob.r[:N] >= vr_base.r[:N] - TOL)
+    assert np.all(exact_rob[:N] >= ratio * vr_base.r[:N] - TOL)
+    gain = 100.0 * (exact_rob.mean() / exact_base.mean() - 1.0)
+    margin = exact_rob - exact_base
+    print(f"{name}: exact SUF {exact_base.mean():.1f} -> {exact_rob.mean():.1f} N ({gain:+.1f} %), smallest "
+          f"per-point margin {margin.min():+.2f} N at mesh point {int(margin.argmin())}; vertex radius "
+          f"{vr_base.r.mean():.1f} -> {vr_rob.r.mean():.1f} N")
+    assert gain > 1.0
+    assert e.metrics["exact_robust"]["increase_pct"] == pytest.approx(gain, abs=1e-6)
