@@ -24,14 +24,15 @@ def _cmd_prepare(args: argparse.Namespace) -> int:
 
     from roloma_planner.config import cache_dir
     from roloma_planner.model.robot import load_robot
-    from roloma_planner.nlp.transcription import kernels_for
+    from roloma_planner.nlp.transcription import kernels_for, robust_formulation
     from roloma_sim.meshes import ensure_meshes
 
     meshes = ensure_meshes()
     print(f"[prepare] {len(meshes)} visual meshes ready in {cache_dir() / 'meshes'}", flush=True)
     t0 = time.perf_counter()
     robot = load_robot()
-    kernels_for(robot, robot.ee_frame)
+    kernels = kernels_for(robot, robot.ee_frame)
+    kernels.robust(robot.ee_frame, robust_formulation()[1])      # NLP 3 of the configured formulation
     print(f"[prepare] NLP kernels ready in {cache_dir() / 'codegen'} ({time.perf_counter() - t0:.1f} s)")
     from roloma_planner.system.host_latency import witness_binary
 

@@ -104,6 +104,7 @@ class ContactSchedule:
 
 
 PYRAMID_ROWS = 5       # rows of `friction_pyramid`: four faces and the normal row
+FACE_NAMES = ("face 0", "face 1", "face 2", "face 3", "normal")   # the rows' names, in that order
 
 
 def friction_pyramid(normal: np.ndarray, mu: float) -> np.ndarray:

@@ -26,9 +26,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from roloma_planner.model.contacts import PYRAMID_ROWS
+from roloma_planner.model.contacts import FACE_NAMES, PYRAMID_ROWS
 from roloma_planner.model.robot import RobotDescription
-from roloma_planner.nlp.robustness import FACE_NAMES, VIOLATION_TOL, classify_mesh_points, suf_inputs
+from roloma_planner.nlp.robustness import VIOLATION_TOL, classify_mesh_points, suf_inputs
 from roloma_planner.requests import SufStats
 from roloma_planner.trajectory import Trajectory
 
@@ -293,11 +293,13 @@ def vertex_radius_profile(robot: RobotDescription, traj: Trajectory, vertices: i
                           *, mu: float | None = None, tau_max=None,
                           violation_tol: float = VIOLATION_TOL) -> VertexRadiusResult:
     """The vertex radius of `traj` at every mesh point (one LP per point, HiGHS): what the exact-robust NLP 3
-    maximises, so the baseline's value is a feasible warm start and a per-point floor for it."""
+    maximises (the same rows: every vertex's response for the base, friction and leg torques; the arm's torques
+    for the whole ball of radius r), so the baseline's value is a feasible warm start and a per-point floor for it."""
     from scipy.optimize import linprog
     from scipy.sparse import block_diag, csr_matrix, hstack
 
     from roloma_planner.nlp.directions import inscribed_ratio, sphere_vertices
+    from roloma_planner.nlp.transcription import CONE_EPS
 
     frame = frame or robot.ee_frame
     robot.frame_id(frame)
@@ -309,6 +311,9 @@ def vertex_radius_profile(robot: RobotDescription, traj: Trajectory, vertices: i
     resp = np.zeros((M, nf, 3, vertices))
     joints_free = np.zeros(robot.nj, dtype=bool)
     joints_free[joints] = True
+    arm = np.array(robot.arm_joint_indices, dtype=int)
+    ratio = inscribed_ratio(vertices)
+    eps = CONE_EPS[1]                     # [N m] NLP 3's smoothing of the arm's torque norms
     for feet, points in groups.items():
         adapt = np.zeros(nf, dtype=bool)
         adapt[list(feet)] = True
@@ -316,6 +321,12 @@ def vertex_radius_profile(robot: RobotDescription, traj: Trajectory, vertices: i
         for k in points:
             lp, _ = _point_lp(robot, inp, k, adapt, joints_free)
             A, lo, hi = _lp_rows(lp)
+            # the arm's torques depend on the force alone: the whole ball of radius r, as NLP 3's ball rows
+            keep = np.ones(A.shape[0], dtype=bool)
+            keep[robot.n_base + arm] = False
+            A, lo, hi = A[keep], lo[keep], hi[keep]
+            je = np.sqrt(np.sum(inp.Je[k][:, robot.n_base + arm] ** 2, axis=0) + eps ** 2)
+            r_arm = float(np.min(np.maximum(inp.tau_max[arm] - np.abs(inp.tau[k, arm]), 0.0) / je))
             A_resp, A_f = A[:, :3 * ns], A[:, 3 * ns:]
             # x = [Δλ for vertex 0, ..., Δλ for vertex V-1, r]: vertex v's rows are A_resp Δλ_v + (A_f d_v) r
             big = hstack([block_diag([csr_matrix(A_resp)] * vertices),
@@ -326,14 +337,15 @@ def vertex_radius_profile(robot: RobotDescription, traj: Trajectory, vertices: i
             b_ub = np.concatenate([hi_all[fin_hi], -lo_all[fin_lo]])
             c = np.zeros(big.shape[1])
             c[-1] = -1.0
-            bounds = [(None, None)] * (big.shape[1] - 1) + [(0.0, FORCE_BOUND)]
+            bounds = [(None, None)] * (big.shape[1] - 1) + [(0.0, min(FORCE_BOUND, r_arm))]
             sol = linprog(c, A_ub=A_ub, b_ub=b_ub, bounds=bounds, method="highs")
             if sol.status != 0:
                 continue
             r[k] = sol.x[-1]
             x = sol.x[:-1].reshape(vertices, ns, 3)
             resp[k, list(feet)] = np.transpose(x, (1, 2, 0))
-    return VertexRadiusResult(traj.t.copy(), r, resp, vertices, inscribed_ratio(vertices))
+    return VertexRadiusResult(traj.t.copy(), r, resp, vertices, ratio)
+
 
 
 def _lp_rows(lp: SupportLP) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

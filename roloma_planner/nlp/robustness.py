@@ -39,14 +39,13 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from roloma_planner.model.contacts import PYRAMID_ROWS, friction_pyramid
+from roloma_planner.model.contacts import FACE_NAMES, PYRAMID_ROWS, friction_pyramid
 from roloma_planner.model.robot import RobotDescription
 from roloma_planner.nlp.layout import Layout
 from roloma_planner.trajectory import Trajectory
 from roloma_planner.requests import SufProfile, SufStats
 
 VIOLATION_TOL = 1e-6         # [N], [N m]: a current margin below -tol is a violated constraint
-FACE_NAMES = ("face 0", "face 1", "face 2", "face 3", "normal")
 
 
 # ---- results -------------------------------------------------------------------------------------

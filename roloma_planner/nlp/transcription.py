@@ -42,7 +42,7 @@ import numpy as np
 from roloma_planner.model import mrp
 from roloma_planner.nlp.codegen import compile_function
 from roloma_planner.nlp.solver_settings import ROBUST_FORMULATIONS, load_solver_settings
-from roloma_planner.model.contacts import PYRAMID_ROWS, ContactSchedule, friction_pyramid
+from roloma_planner.model.contacts import FACE_NAMES, PYRAMID_ROWS, ContactSchedule, friction_pyramid
 from roloma_planner.model.dynamics import SymbolicDynamics
 from roloma_planner.model.robot import RobotDescription
 from roloma_planner.model.statics import static_torques_forces
@@ -120,6 +120,9 @@ class PlanningError(ValueError):
 
 
 # ---- kernels ----------------------------------------------------------------------------------------
+CONE_EPS = (1e-2, 1e-3)      # [N], [N m] smoothing of the NLP 3 norms (friction cones, torques)
+
+
 class Kernels:
     """Per-interval and per-knot SX kernels with exact derivatives, compiled to C (cached).
 
@@ -136,7 +139,7 @@ class Kernels:
         self.lam_scale = mg / self.layout.n_feet
         self.id_row_scale = np.concatenate([[mg] * 3, [mg * 1.0] * 3, robot.tau_max])
         self.rho_scale = 100.0                      # [N] per unit of the scaled SUF variable
-        self.cone_eps = (1e-2, 1e-3)                # [N], [N m] smoothing of the NLP 3 cone norms
+        self.cone_eps = CONE_EPS
         self._dynamics = SymbolicDynamics(robot)
         self._compile = compile
         self._robust: dict[str, tuple] = {}
@@ -214,8 +217,13 @@ class Kernels:
             base rows   (J_s^baseᵀ Δλ_v + J_e^baseᵀ r d_v) / (m g) = 0                          (n_base)
             friction    a_iᵀ (λ_f + Δλ_v,f) / (m g) <= 0   for every pyramid row of every foot   (20)
             torques     (τ − (J_s^limbsᵀ Δλ_v + J_e^limbsᵀ r d_v)) / τ_max in [−1, 1]            (n_tau)
-        Linear in the responses and r: no norms and no smoothing. Rows vertex-major (`Layout.n_vertex_rows` each).
+        Linear in the responses and r. Rows vertex-major (`Layout.n_vertex_rows` each), then 2 n_tau ball rows
+            (±τ_j + r sqrt(‖J_e[:, j]‖² + ε²)) / τ_max <= 1
+        which the transcription uses instead of the vertex torque rows for the joints no foot moves (the arm: their
+        Δτ = −J_eᵀ f depends on the force alone, so the whole ball of radius r is asked exactly, as tight a proxy of
+        the exact SUF as the vertices are elsewhere; ε = cone_eps[1] N m, conservative).
         """
+
         from roloma_planner.nlp.directions import sphere_vertices
 
         L, dyn = self.layout, self._dynamics
@@ -237,6 +245,8 @@ class Kernels:
                 Af = A[PYRAMID_ROWS * f:PYRAMID_ROWS * (f + 1), :]
                 rows.append(ca.mtimes(Af, lam[3 * f:3 * f + 3] + Lam[3 * f:3 * f + 3, v]) / mg)
             rows.append((tau - G[L.n_base:, v]) / ca.DM(self.tau_scale))
+        nrm = ca.sqrt(ca.sum1(Je[:, L.n_base:] ** 2).T + self.cone_eps[1] ** 2) * r
+        rows += [(nrm + tau) / ca.DM(self.tau_scale), (nrm - tau) / ca.DM(self.tau_scale)]
         return ca.vertcat(*rows)
 
     def _robust_rows(self, frame: str, z: ca.SX, p: ca.SX) -> ca.SX:
@@ -611,18 +621,8 @@ class Transcription:
                     A = friction_pyramid(sched.phases[ph].normal, sched.phases[ph].mu)
                     params[k, n_foot_params * f:n_foot_params * (f + 1)] = A.ravel()
                     stance.append(f)
-            if self.vertices:       # per vertex: base rows = 0, stance pyramid rows <= 0, torques in [-1, 1]
-                nr, fr0, tr0 = L.n_vertex_rows, L.n_base, L.n_base + L.n_feet * PYRAMID_ROWS
-                for v in range(self.vertices):
-                    rows += [(k, v * nr + r) for r in range(L.n_base)]
-                    lo += [0.0] * L.n_base
-                    hi += [0.0] * L.n_base
-                    rows += [(k, v * nr + fr0 + PYRAMID_ROWS * f + i) for f in stance for i in range(PYRAMID_ROWS)]
-                    lo += [-np.inf] * (PYRAMID_ROWS * len(stance))
-                    hi += [0.0] * (PYRAMID_ROWS * len(stance))
-                    rows += [(k, v * nr + tr0 + j) for j in range(L.n_tau)]
-                    lo += [-1.0] * L.n_tau
-                    hi += [1.0] * L.n_tau
+            if self.vertices:
+                self._vertex_selection(k, stance, rows, lo, hi)
                 continue
             rows += [(k, r) for r in range(n_bal)]
             rows += [(k, n_bal + PYRAMID_ROWS * f + i) for f in stance for i in range(PYRAMID_ROWS)]
@@ -632,6 +632,35 @@ class Transcription:
             hi += [0.0] * n_new
         return KernelBlock("robustness", fg, fj, fh, self.zrob, params, np.array(rows, dtype=np.int64),
                            np.array(lo), np.array(hi))
+
+    def _vertex_selection(self, k: int, stance: list[int], rows: list, lo: list, hi: list) -> None:
+        """The vertex kernel's rows used at interval k: per vertex the base rows (= 0), the stance feet's four
+        pyramid faces (<= 0; the normal row is implied by them for μ > 0, see `robustness._build_group`) and the
+        torques of the leg joints (in [-1, 1]); once, the ball rows of the arm joints (<= 1)."""
+        L = self.layout
+        nr, fr0, tr0 = L.n_vertex_rows, L.n_base, L.n_base + L.n_feet * PYRAMID_ROWS
+        legs = [j for leg in self.robot.legs for j in self.robot.leg_joint_indices(leg)]
+        arm = [j for j in range(L.n_tau) if j not in legs]
+        faces = [i for i in range(PYRAMID_ROWS) if FACE_NAMES[i] != "normal" or not self._mu_positive(k)]
+        for v in range(self.vertices):
+            rows += [(k, v * nr + r) for r in range(L.n_base)]
+            lo += [0.0] * L.n_base
+            hi += [0.0] * L.n_base
+            rows += [(k, v * nr + fr0 + PYRAMID_ROWS * f + i) for f in stance for i in faces]
+            lo += [-np.inf] * (len(faces) * len(stance))
+            hi += [0.0] * (len(faces) * len(stance))
+            rows += [(k, v * nr + tr0 + j) for j in legs]
+            lo += [-1.0] * len(legs)
+            hi += [1.0] * len(legs)
+        ball0 = self.vertices * nr
+        rows += [(k, ball0 + s * L.n_tau + j) for s in range(2) for j in arm]
+        lo += [-np.inf] * (2 * len(arm))
+        hi += [1.0] * (2 * len(arm))
+
+    def _mu_positive(self, k: int) -> bool:
+        """Every stance phase of interval k has a positive friction coefficient."""
+        ip = self.pb.schedule.interval_phase()[k]
+        return all(self.pb.schedule.phases[ph].mu > 0.0 for ph in ip if ph >= 0)
 
     def build(self):
         """Returns (nlp dict, jac_g Function, hess_lag Function) with exact, assembled derivatives."""
