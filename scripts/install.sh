@@ -88,6 +88,17 @@ if ! stamp_ok colcon "$h" || [ ! -x "$VENV/colcon/bin/colcon" ]; then
   stamp_set colcon "$h"
 fi
 
-# 7. Generated assets (visual meshes converted from Collada), cached in .cache/roloma.
+# 7. The peer (Crocoddyl + mim-solvers) in its own venv (.venv/peers), for `roloma bench peers`; the file is the
+#    whole lock (see its header for why a venv of its own).
+h=$(hash_of requirements-peers.txt)
+if ! stamp_ok peers "$h" || [ ! -x "$VENV/peers/bin/python" ]; then
+  log "Crocoddyl peer (pinned, .venv/peers)"
+  "$PY" -m venv --clear "$VENV/peers"
+  "$VENV/peers/bin/python" -m pip install -q --disable-pip-version-check pip==24.3.1
+  "$VENV/peers/bin/python" -m pip install -q --disable-pip-version-check --no-deps -r requirements-peers.txt
+  stamp_set peers "$h"
+fi
+
+# 8. Generated assets (visual meshes converted from Collada), cached in .cache/roloma.
 "$VENV/bin/roloma" prepare
 log "ok: activate with 'source .venv/bin/activate' or call .venv/bin/roloma"

@@ -141,7 +141,7 @@ def _cmd_demo(args: argparse.Namespace) -> int:
 # benchmark name -> module with main(argv) in bench/
 BENCHMARKS = {"dynamics": "bench.bench_dynamics", "nlp1": "bench.bench_nlp1", "nlp2": "bench.bench_nlp2",
               "nlp3": "bench.bench_nlp3", "sim": "bench.bench_sim", "latency": "bench.bench_latency",
-              "pace": "bench.bench_pace", "library": "bench.bench_library"}
+              "pace": "bench.bench_pace", "library": "bench.bench_library", "peers": "bench.bench_peers"}
 
 
 def _cmd_bench(args: argparse.Namespace) -> int:
