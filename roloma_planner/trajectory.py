@@ -85,6 +85,21 @@ class Trajectory:
         """(N, 24) accelerations of the transcription: (v_{k+1} - v_k) / h."""
         return np.diff(self.v, axis=0) / self.h
 
+    def with_hold(self, seconds: float) -> "Trajectory":
+        """This trajectory followed by `seconds` [s] (rounded up to whole intervals) of holding its last knot:
+        the same configuration at rest, the last interval's torques, contact forces and stance. What a robot
+        that keeps its final pose is asked to do (e.g. while it is pushed), instead of a stream that ends."""
+        n = int(np.ceil(max(0.0, float(seconds)) / self.h - 1e-9))
+        if n == 0:
+            return self
+        t = np.concatenate([self.t, self.t[-1] + self.h * np.arange(1, n + 1)])
+        q = np.concatenate([self.q, np.repeat(self.q[-1:], n, axis=0)])
+        v = np.concatenate([self.v, np.zeros((n, self.v.shape[1]))])
+        tau = np.concatenate([self.tau, np.repeat(self.tau[-1:], n, axis=0)])
+        lam = np.concatenate([self.lam, np.repeat(self.lam[-1:], n, axis=0)])
+        stance = np.concatenate([self.stance, np.repeat(self.stance[-1:], n, axis=0)])
+        return Trajectory(t, q, v, tau, lam, stance, {**self.meta, "held_after_s": n * self.h})
+
     # ---- files -----------------------------------------------------------------------------------
     def save(self, path: str | Path) -> Path:
         path = Path(path)

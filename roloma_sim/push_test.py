@@ -85,7 +85,8 @@ def run_push_test(trajectory=None, *, frame: str | None = None, directions: int 
                   settle: float = 0.5, pose: str = "standing", robot=None, progress=None) -> dict:
     """Push test for a held pose (`trajectory` None; `pose` standing = arm up, or parked) or during a
     `Trajectory` (the ramp starts at `push_start` [s] after its start, default the task phase start; a push
-    start at or after its duration pushes the held final pose, for up to `hold_after` [s] past the end).
+    start at or after its duration pushes the held final pose, for up to `hold_after` [s] past the end, the final
+    knot streamed as a hold: `Trajectory.with_hold`).
     directions: a count (`push_directions`) or a list of unit vectors (world). Returns a dict with `results`
     (one PushResult dict per direction), `worst` and the settings. progress(done, total, result): after each
     direction (e.g. a progress bar)."""
@@ -142,13 +143,14 @@ def _advance_to_push(sim: Simulator, trajectory, push_start: float | None, settl
                      hold_after: float) -> tuple[TrajectoryStreamer | None, float, dict[int, np.ndarray]]:
     """Run `sim` up to the push start: `settle` [s] for a held pose, else stream `trajectory` up to
     `push_start` [s] after its start (default its `reach_time`) and record an unpushed reference run of
-    the end effector to the end (+`hold_after` s), then rewind. Returns (streamer or None, stop time [s] (inf when
-    held), end-effector position [m, world] per control tick of the reference run)."""
+    the end effector to the end (+`hold_after` s holding the last knot), then rewind. Returns (streamer or None,
+    stop time [s] (inf when held), end-effector position [m, world] per control tick of the reference run)."""
     nominal_ee: dict[int, np.ndarray] = {}
     if trajectory is None:
         sim.run(settle)
         return None, math.inf, nominal_ee
-    streamer = TrajectoryStreamer(trajectory, sim)
+    # the robot keeps the final pose after the motion (a stream that ends would blend it to the safe stand)
+    streamer = TrajectoryStreamer(trajectory.with_hold(hold_after + sim.control_dt), sim)
     sim.pre_tick_hooks.append(streamer)
     tp = trajectory.meta.get("task_params") or {}
     t_push = streamer.t_start + (float(tp.get("reach_time", 0.0)) if push_start is None else float(push_start))

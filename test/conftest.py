@@ -85,6 +85,17 @@ def wheel_10hz():
     return _plan("turn_wheel", params={"rate_hz": 10})
 
 
+@pytest.fixture(scope="session")
+def footstep_20hz(robot):
+    """The footstep experiment (reach_point, `experiments.footstep_optimisation`) at 20 Hz: runs nominal
+    (footholds given), baseline (footholds optimised, NLP 1) and proposed (footholds optimised, paper's NLP 3)."""
+    from roloma_planner.cli import experiments as ex
+
+    e = ex.footstep_optimisation(rate_hz=20.0, robot=robot)
+    assert e.success, {k: r.status for k, r in e.runs.items()}
+    return e
+
+
 def _planner_key() -> str:
     """Hash of everything a default turn_wheel plan depends on (planner sources and configs)."""
     import hashlib

@@ -530,23 +530,25 @@ def _push_metrics(failed: list[dict]) -> dict:
             "final_worst_over_paper": worst[0]["measured_n"] / worst[0]["paper_suf_n"] if worst else None,
             "final_min_measured_n": min((r["measured_n"] for r in failed if r["point"] == "final"), default=None),
             "over_exact_along": [round(r["measured_n"] / r["exact_along_n"], 3) for r in failed
-                                 if r["exact_along_n"] > 0]}
+                                 if r["exact_along_n"] > 0],
+            "over_pd_along": [round(r["measured_n"] / r["pd_along_n"], 3) for r in failed if r["pd_along_n"] > 0]}
 
 
 def _push_changes(labels: list[str], metrics: dict, rows: list[dict]) -> dict:
-    """'<task> change': "<task> proposed" against "<task> baseline" at the held final pose in each plan's exact
-    worst direction [%] for the measured force, the exact and the paper's SUF: which prediction moves with it."""
+    """'<task> <run> change': "<task> <run>" (run: proposed or exact-robust, the robust plans) against
+    "<task> baseline" at the held final pose in each plan's exact worst direction [%] for the measured force,
+    the exact and the paper's SUF: which prediction moves with it."""
     out = {}
     for label in labels:
         task, _, who = label.rpartition(" ")
         base, prop = metrics.get(f"{task} baseline"), metrics.get(label)
-        if who != "proposed" or not base or not prop or base["final_worst_measured_n"] is None \
+        if who not in ROBUST_RUNS.values() or not base or not prop or base["final_worst_measured_n"] is None \
                 or prop["final_worst_measured_n"] is None:
             continue
         b, p = (next(r for r in rows if r["plan"] == lab and r["point"] == "final" and r["direction"] == "exact worst")
                 for lab in (f"{task} baseline", label))
-        out[f"{task} change"] = {key: 100.0 * (p[key] / b[key] - 1.0)
-                                 for key in ("measured_n", "exact_suf_n", "paper_suf_n")}
+        out[f"{label} change"] = {key: 100.0 * (p[key] / b[key] - 1.0)
+                                 for key in ("measured_n", "pd_along_n", "exact_suf_n", "paper_suf_n")}
     return out
 
 
@@ -554,13 +556,17 @@ def push_decision(plans: dict[str, Run], *, n_others: int = 4, robot: RobotDescr
                   progress=None) -> Experiment:
     """Push every plan (label -> Run with its trajectory, paper and exact SUF) at its held final pose and at
     mid-motion, from the exact worst direction, its opposite and `n_others` axes. Each trial's measured
-    capacity [N] stands beside the paper's SUF, the exact SUF and the exact capacity along the pushed direction
-    (`oracles.direction_sweep_max_force`) at the mesh point the push starts from (mid-motion: and the smallest
-    exact SUF until the failure). Metrics: measured / prediction ratios per plan."""
+    capacity [N] stands beside the paper's SUF, the exact SUF, the exact capacity along the pushed direction
+    (`oracles.direction_sweep_max_force`) and what the PD controller's own response holds along it
+    (`pd_response.pd_capacity`, config/controller.yaml's gains) at the mesh point the push starts from
+    (mid-motion: and the smallest exact SUF until the failure). Metrics: measured / prediction ratios per plan."""
     from roloma_planner.nlp.oracles import direction_sweep_max_force, mesh_point_inputs
+    from roloma_planner.nlp.pd_response import pd_capacity
+    from roloma_sim.control.controller import ControllerConfig
     from roloma_sim.push_test import run_push_test
 
     robot = robot or load_robot()
+    ctrl = ControllerConfig.from_yaml(robot)
     rows, metrics = [], {}
     for label, run in plans.items():
         traj, exact, paper = run.trajectory, run.suf_exact, run.suf
@@ -577,11 +583,13 @@ def push_decision(plans: dict[str, Run], *, n_others: int = 4, robot: RobotDescr
             q, tau, lam, stance, normals, mu = mesh_point_inputs(robot, traj, k)
             for (name, d), r in zip(dirs, rep["results"]):
                 along = direction_sweep_max_force(robot, q, tau, lam, stance, robot.ee_frame, d, normals, mu)
+                pd, binds = pd_capacity(robot, q, tau, lam, stance, normals, mu, robot.ee_frame, d, ctrl.kp,
+                                        ctrl.tau_max)
                 row = {"plan": label, "point": point, "t_s": float(traj.t[k] - traj.t[0]), "direction": name,
                        "unit": [round(float(x), 3) for x in d], "measured_n": r["survived_n"],
                        "failure": r["failure"], "detail": r["detail"], "ee_deviation_m": r["ee_deviation_m"],
                        "paper_suf_n": float(paper.suf[k]), "exact_suf_n": float(exact.suf[k]),
-                       "exact_along_n": along}
+                       "exact_along_n": along, "pd_along_n": pd, "pd_binding": binds}
                 if point == "mid" and r["failure_time_s"] is not None:
                     t_fail = traj.t[k] + r["failure_time_s"]
                     window = (traj.t >= traj.t[k]) & (traj.t <= t_fail)

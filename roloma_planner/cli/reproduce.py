@@ -85,11 +85,9 @@ def run_experiments(rate: float, which=EXPERIMENTS, progress=None, bar=None) -> 
         "footstep": lambda: ex.footstep_optimisation(rate_hz=rate, robot=robot, progress=progress,
                                                      formulations=("paper", "vertices")),
         "rope_pull": lambda: ex.rope_pull(rate_hz=rate, robot=robot, progress=progress),
-        # pushes in the simulator on the wheel and lever plans (planned here unless wheel_lever ran first)
-        "pushes": lambda: ex.push_decision(
-            {f"{e.name} {lab}": r for e in (out["wheel_lever"] if isinstance(out.get("wheel_lever"), list) else
-                                            calls["wheel_lever"]()) for lab, r in e.runs.items()},
-            n_others=2 if rate <= QUICK_RATE else 4, robot=robot, progress=progress),
+        # pushes in the simulator on the wheel, lever and footstep plans (planned here unless their experiments ran)
+        "pushes": lambda: ex.push_decision(_push_plans(out, calls), n_others=2 if rate <= QUICK_RATE else 4,
+                                           robot=robot, progress=progress),
     }
     out = {}
     for i, name in enumerate(which):
@@ -105,6 +103,18 @@ def run_experiments(rate: float, which=EXPERIMENTS, progress=None, bar=None) -> 
         if progress:
             progress(f"{name} done in {time.perf_counter() - t0:.1f} s")
     return out
+
+
+PUSHED_RUNS = ("baseline", "proposed", "exact-robust")
+
+
+def _push_plans(out: dict, calls: dict) -> dict:
+    """label -> Run of the plans the push experiment pushes: the wheel's, the lever's and the footstep
+    experiment's baseline, paper-robust ('proposed') and exact-robust runs, reused from `out` when those
+    experiments ran (else planned with `calls`)."""
+    wl = out.get("wheel_lever") if isinstance(out.get("wheel_lever"), list) else calls["wheel_lever"]()
+    fs = out.get("footstep") if not isinstance(out.get("footstep", ""), str) else calls["footstep"]()
+    return {f"{e.name} {lab}": r for e in [*wl, fs] for lab, r in e.runs.items() if lab in PUSHED_RUNS}
 
 
 def reproduce(out_dir, rate: float, which=EXPERIMENTS, progress=_print, bar=None) -> int:
@@ -324,7 +334,7 @@ def _write_markdown(path: Path, res: dict, rows: list[dict], rate: float, wall_s
               "contact_switching": "Sec. 4.5 / Fig. 6: making and breaking contacts (right-hind foot lifted)",
               "footstep": "Sec. 5 / Fig. 9-10: contact location optimisation",
               "rope_pull": "Sec. 4.6 / Fig. 8: rope pull while stepping backwards (static crawl)",
-              "pushes": "Fig. 11 analogue: simulated pushes against the paper's and the exact SUF"}
+              "pushes": "Fig. 11 analogue: simulated pushes against the PD controller's response, the exact and the paper's SUF"}
     by_exp: dict[str, list] = {}
     for r in rows:
         by_exp.setdefault(r["experiment"], []).append(r)
@@ -360,41 +370,55 @@ def push_table(e) -> list[str]:
              f"{st['rates_n_per_s']['mid']:g} N/s from mid-motion) through the 400 Hz controller until a foot slides "
              f"{pr['slip_threshold'] * 100:g} cm or lifts, the base tilts {pr['tilt_threshold_deg']:g} deg, or a joint "
              f"is at its torque limit for {pr['saturation_time']:g} s. 'exact along' = the largest force in the "
-             "pushed direction that any admissible response resists; the gripper's deviation measures the PD gains.",
+             "pushed direction that any admissible response resists; 'PD along' = the force at which the joint PD "
+             "controller's own quasi-static response (its joints as springs, feet pinned) first lets a foot slip or "
+             "lift or a joint saturate; the gripper's deviation measures the PD gains.",
              ]
     changes = {k[:-len(" change")]: v for k, v in e.metrics.items() if k.endswith(" change")}
     if changes:
-        lines += ["", "Proposed (NLP 3) against baseline at the held final pose, pushed in each plan's exact worst "
-                  "direction: which prediction moves with the measured capacity.", "",
-                  "| task | measured | exact SUF | paper's SUF |", "|---|---|---|---|"]
-        lines += [f"| {task} | {c['measured_n']:+.1f} % | {c['exact_suf_n']:+.1f} % | {c['paper_suf_n']:+.1f} % |"
-                  for task, c in changes.items()]
-    lines += ["", "| plan | point | direction | measured [N] | failure | exact along [N] | exact SUF [N] | "
-              "paper SUF [N] | measured / exact along | measured / paper SUF | gripper moved [cm] |",
-              "|---|---|---|---|---|---|---|---|---|---|---|"]
+        lines += ["", "Robust plans (NLP 3: paper's formulation 'proposed', exact-robust) against their baseline at the "
+                  "held final pose, pushed in each plan's exact worst direction: which prediction moves with the "
+                  "measured capacity.", "",
+                  "| plan against baseline | measured | PD along | exact SUF | paper's SUF |", "|---|---|---|---|---|"]
+        lines += [f"| {task} | {c['measured_n']:+.1f} % | {c['pd_along_n']:+.1f} % | {c['exact_suf_n']:+.1f} % | "
+                  f"{c['paper_suf_n']:+.1f} % |" for task, c in changes.items()]
+    lines += ["", "| plan | point | direction | measured [N] | failure | PD along [N] | PD binds | exact along [N] | "
+              "exact SUF [N] | paper SUF [N] | measured / PD along | measured / exact along | measured / paper SUF | "
+              "gripper moved [cm] |", "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+
+    def ratio(a, b):
+        return a / b if b > 0 else float("nan")
+
     for r in e.extra["rows"]:
-        ratio = r["measured_n"] / r["exact_along_n"] if r["exact_along_n"] > 0 else float("nan")
         lines.append(f"| {r['plan']} | {r['point']} | {r['direction']} | {r['measured_n']:.1f} | {r['failure']} | "
-                     f"{r['exact_along_n']:.1f} | {r['exact_suf_n']:.1f} | {r['paper_suf_n']:.1f} | {ratio:.2f} | "
-                     f"{r['measured_n'] / r['paper_suf_n']:.2f} | {100 * r['ee_deviation_m']:.1f} |")
+                     f"{r['pd_along_n']:.1f} | {r['pd_binding']} | {r['exact_along_n']:.1f} | {r['exact_suf_n']:.1f} | "
+                     f"{r['paper_suf_n']:.1f} | {ratio(r['measured_n'], r['pd_along_n']):.2f} | "
+                     f"{ratio(r['measured_n'], r['exact_along_n']):.2f} | {ratio(r['measured_n'], r['paper_suf_n']):.2f} | "
+                     f"{100 * r['ee_deviation_m']:.1f} |")
     return lines
 
 
 def plot_pushes(e, path: Path) -> Path:
-    """Per plan at its held final pose: measured capacity per direction beside the exact capacity along it, with
-    the exact and the paper's SUF as lines."""
+    """Per plan at its held final pose: measured capacity per direction beside what the PD controller's response
+    and the exact capacity predict along it, with the exact and the paper's SUF as lines."""
     import numpy as np
 
     plt = _plt()
     rows = [r for r in e.extra["rows"] if r["point"] == "final"]
     plans = list(dict.fromkeys(r["plan"] for r in rows))
-    fig, axes = plt.subplots(1, max(1, len(plans)), figsize=(4.2 * max(1, len(plans)), 3.8), squeeze=False)
+    ncol = min(3, max(1, len(plans)))
+    nrow = -(-max(1, len(plans)) // ncol)
+    fig, axes = plt.subplots(nrow, ncol, figsize=(4.6 * ncol, 3.6 * nrow), squeeze=False)
     try:
-        for ax, plan in zip(axes[0], plans):
+        for ax in axes.ravel()[len(plans):]:
+            ax.set_visible(False)
+        for ax, plan in zip(axes.ravel(), plans):
             mine = [r for r in rows if r["plan"] == plan]
             x = np.arange(len(mine))
-            ax.bar(x - 0.2, [r["measured_n"] for r in mine], 0.4, label="measured (simulated push)")
-            ax.bar(x + 0.2, [r["exact_along_n"] for r in mine], 0.4, label="exact, along the push", alpha=0.6)
+            ax.bar(x - 0.27, [r["measured_n"] for r in mine], 0.27, label="measured (simulated push)")
+            ax.bar(x, [r["pd_along_n"] for r in mine], 0.27, label="PD controller's response, along the push",
+                   alpha=0.7)
+            ax.bar(x + 0.27, [r["exact_along_n"] for r in mine], 0.27, label="exact, along the push", alpha=0.6)
             ax.axhline(mine[0]["exact_suf_n"], color="C2", ls="--", label="exact SUF")
             ax.axhline(mine[0]["paper_suf_n"], color="C3", ls=":", label="paper's SUF")
             ax.set_xticks(x, [r["direction"] for r in mine], rotation=35, ha="right", fontsize=8)

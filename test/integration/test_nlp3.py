@@ -46,10 +46,9 @@ def switching(robot):
 
 
 @pytest.fixture(scope="module")
-def footstep(robot):
-    e = ex.footstep_optimisation(rate_hz=RATE_SWITCH, robot=robot)
-    assert e.success, {k: r.status for k, r in e.runs.items()}
-    return e
+def footstep(footstep_20hz):
+    assert footstep_20hz.settings["rate_hz"] == RATE_SWITCH
+    return footstep_20hz
 
 
 def _nlp1_checks(robot, traj):

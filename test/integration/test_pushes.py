@@ -5,19 +5,27 @@ import pytest
 
 from roloma_planner.cli import experiments as ex
 from roloma_planner.nlp.exact_suf import exact_suf_profile
+from roloma_planner.nlp.oracles import mesh_point_inputs
+from roloma_planner.nlp.pd_response import pd_capacity
 from roloma_planner.nlp.robustness import suf_profile
+from roloma_sim.control.controller import ControllerConfig
 from roloma_sim.push_test import run_push_test
 
 BALANCE_FAILURES = {"slip", "lift", "tilt", "saturation"}
 
 
-@pytest.mark.parametrize("plan_fixture", ["wheel_25hz", "lever_25hz"])
-def test_measured_capacity_does_not_exceed_the_exact_suf(robot, plan_fixture, request):
+@pytest.mark.parametrize("plan_fixture", ["wheel_25hz", "lever_25hz", "footstep proposed"])
+def test_measured_capacity_below_the_exact_suf_and_at_the_pd_response(robot, plan_fixture, request):
     """Physics check: pushed slowly at the held final pose from the exact SUF's worst direction, the robot fails
     by losing balance or contact, at a force no more than 10 % above the exact SUF of that mesh point (the largest
     ball of forces any admissible response resists: nothing the controller does can beat it by more than what
-    the pose's deflection under the push changes)."""
-    traj = request.getfixturevalue(plan_fixture)
+    the pose's deflection under the push changes). What the force follows is the PD controller's own response: its
+    capacity (`pd_response.pd_capacity`) is within [0.9, 1.35] of the measured force. 'footstep proposed': the
+    footstep experiment's robust plan, its footholds optimised and its base tilted ~30 deg."""
+    if plan_fixture.startswith("footstep "):
+        traj = request.getfixturevalue("footstep_20hz").runs[plan_fixture.split()[1]].trajectory
+    else:
+        traj = request.getfixturevalue(plan_fixture)
     exact = exact_suf_profile(robot, traj)
     k = traj.t.shape[0] - 1
     d = exact.direction[k]
@@ -27,6 +35,15 @@ def test_measured_capacity_does_not_exceed_the_exact_suf(robot, plan_fixture, re
     assert r["failure"] in BALANCE_FAILURES, r
     assert r["survived_n"] <= 1.10 * exact.suf[k], (r, exact.suf[k])
     assert r["survived_n"] > 0.3 * exact.suf[k], (r, exact.suf[k])   # the push did load the robot
+    # what the measurement follows: the PD controller's own quasi-static response predicts the onset of the
+    # failure (a foot leaving its cone or lifting, a joint saturating); the trial ends a little later (a foot
+    # must slide 2 cm, a joint stay saturated 0.1 s, and a foot that slides sheds load onto the others)
+    ctrl = ControllerConfig.from_yaml(robot)
+    q, tau, lam, stance, normals, mu = mesh_point_inputs(robot, traj, k)
+    pd, binds = pd_capacity(robot, q, tau, lam, stance, normals, mu, robot.ee_frame, d, ctrl.kp, ctrl.tau_max)
+    print(f"{plan_fixture}: measured {r['survived_n']:.1f} N ({r['failure']}), PD response {pd:.1f} N ({binds}), "
+          f"exact SUF {exact.suf[k]:.1f} N")
+    assert 0.9 * pd <= r["survived_n"] <= 1.35 * pd, (r, pd, binds)
 
 
 def test_protocol_failures_saturation_and_reported_gripper_deviation(robot, wheel_25hz):
@@ -60,6 +77,8 @@ def test_push_decision_puts_measurements_beside_both_predictions(robot, wheel_25
         assert r["exact_suf_n"] == pytest.approx(run.suf_exact.suf[k]) and r["paper_suf_n"] == pytest.approx(
             run.suf.suf[k])
         assert r["exact_along_n"] >= r["exact_suf_n"] - 1e-6     # the inradius is the smallest along any direction
+        assert r["pd_along_n"] > 0        # (not bounded by 'exact along': the simulator's cones are circular, μ)
+        assert r["pd_binding"].endswith(("slips", "lifts", "saturates")), r
         assert r["measured_n"] > 0 and r["failure"] in BALANCE_FAILURES | {"none"}
         if r["point"] == "mid" and r["failure"] != "none":
             assert r["exact_suf_window_min_n"] <= r["exact_suf_n"] + 1e-9
@@ -72,3 +91,16 @@ def test_push_decision_puts_measurements_beside_both_predictions(robot, wheel_25
     assert sum(ln.startswith("| turn_wheel baseline |") for ln in table) == len(rows)
     png = plot_pushes(e, tmp_path / "pushes.png")
     assert png.stat().st_size > 10_000
+
+
+def test_held_final_pose_is_kept_not_blended_to_the_stand(robot, footstep_20hz):
+    """Pushes at the held final pose push the plan's pose: its last knot is streamed as a hold
+    (`Trajectory.with_hold`). A robot left at the end of its stream would blend to the safe stand after the
+    controller's stand timeout, and the footstep plan's ~30 deg base tilt would fall back towards level with its
+    feet sliding. Here a negligible push (under 1 N over 8 s) ends with no failure and the tilt kept."""
+    traj = footstep_20hz.runs["proposed"].trajectory
+    rep = run_push_test(traj, directions=[np.array([1.0, 0.0, 0.0])], push_start=traj.duration + 0.3, rate=0.1,
+                        max_force=0.8, hold_after=10.0, robot=robot, **ex.PUSH_PROTOCOL)
+    r = rep["results"][0]
+    assert r["failure"] == "none" and r["detail"] == "reached max force", r
+    assert r["survived_n"] == pytest.approx(0.8, abs=0.01)
