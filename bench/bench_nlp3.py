@@ -12,7 +12,10 @@ change of the exact SUF's mean from the baseline. Reported: the NLP 3 solver
 wall time ("NLP 3") and the total including the warm start (NLP 1 set-up + solve, SUF analysis,
 NLP 3 set-up + solve). IPOPT's own timing statistics (print_timing_statistics, written to a temporary
 output file) split the NLP 3 time into the KKT solves (MUMPS factorisation + back-solves), the
-function/derivative evaluations (compiled kernels) and the rest of IPOPT.
+function/derivative evaluations (compiled kernels) and the rest of IPOPT. With the floor, the exact-robust
+formulation also re-solves with exact cuts until no mesh point is below the baseline's exact SUF
+(`planner._exact_floor`): its NLP 3 time and iterations include those re-solves (`exact_floor_resolves`), IPOPT's
+breakdown is of the last one.
 
 --ipopt: IPOPT options for NLP 3 on top of config/solver.yaml, default `experiments.NLP3_OPTIONS`
 (monotone barrier from μ = 1e-5, see there); '{}' measures the configuration alone.
@@ -147,7 +150,8 @@ def _solve_one(robot, pb, form: str, r1, nlp1_total: float, exact1: float, floor
            "iterations": r3.iterations, "nlp1_s": r1.solve_time_s, "nlp1_iterations": r1.iterations,
            "nlp1_build_s": r1.stats["build_s"], "nlp3_build_s": r3.stats["build_s"],
            "suf_s": (r3.trajectory.meta.get("baseline", {}).get("suf_solve_s") if r3.trajectory else None),
-           "exact_increase_pct": 100.0 * (exact3 / exact1 - 1.0), "timing": _breakdown(tm, r3.solve_time_s)}
+           "exact_increase_pct": 100.0 * (exact3 / exact1 - 1.0), "timing": _breakdown(tm, r3.solve_time_s),
+           "exact_floor": r3.stats.get("exact_floor")}
     return rec, r3.stats
 
 
@@ -179,6 +183,8 @@ def _row(rate, form, start, floor, ipopt, runs, per: list, st) -> dict:
             "exact_increase_median_pct": med("exact_increase_pct"),
             "nlp1_median_s": med("nlp1_s"), "suf_median_s": med("suf_s"),
             "build_median_s": med("nlp3_build_s"), "timing_median": timing,
+            "exact_floor_resolves": statistics.median([(p.get("exact_floor") or {}).get("rounds", 0) for p in use])
+            if use else 0,
             "statuses": [p["status"] for p in per], "paper": PAPER.get(rate, {})}
 
 

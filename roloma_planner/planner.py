@@ -86,6 +86,8 @@ def solve_robust(problem, guess=None, solver=None, solver_options=None, progress
         rob_pb.suf_floor = rho
     res = solve(rob_pb, guess=guess, solver=solver, options=solver_options, progress=progress,
                 suf_guess=(w * rho, w * gains))
+    if vertices and floor and res.success:
+        res = _exact_floor(rob_pb, guess, res, vertices, frame, solver, solver_options, progress)
     total = time.perf_counter() - t0
     res.stats["total_s"] = total
     res.stats["baseline_solve_s"] = base_stats.get("solve_s")
@@ -96,3 +98,81 @@ def solve_robust(problem, guess=None, solver=None, solver_options=None, progress
             res.trajectory.meta["baseline"]["vertex_radius"] = vr.r.tolist()
         res.trajectory.meta["solver"]["total_s"] = total
     return res
+
+
+EXACT_FLOOR_TOL = 1e-3      # [N] a mesh point is below the baseline if its exact SUF is lower by more than this
+EXACT_CUT_MARGIN = 2e-3     # relative: a cut asks this much more than the baseline's exact SUF
+EXACT_CUT_NEAR = 1e-2       # relative: cuts also go where the plan is less than this above the baseline (measured on
+                            # the wheel and lever at 25 Hz: 2 re-solves instead of 2-3, 15 s instead of 17-20 s)
+
+
+def _exact_floor(rob_pb, guess, res: SolveResult, vertices: int, frame: str, solver, solver_options,
+                 progress) -> SolveResult:
+    """Keep the exact-robust plan's exact SUF at or above the baseline's (`guess`) at every mesh point: the vertex
+    radius floor alone does not (the exact SUF is only certified >= ratio x it). Up to
+    config/solver.yaml's nlp3.exact_floor_rounds times: at each mesh point k where the plan's exact SUF is below the
+    baseline's (or less than EXACT_CUT_NEAR above it), add an exact cut (`Problem.exact_cuts`: the force (1 + margin) x the baseline's exact SUF along the
+    plan's worst direction at k, resisted by a response of its own) and re-solve from the plan's primal-dual point.
+    The baseline resists every cut but for the margin, so the re-solves are feasible in practice; one that fails
+    leaves the previous plan. Returns the last successful solve, its solve time and iterations those of all solves;
+    stats["exact_floor"] says how many re-solves and cuts were used and how many mesh points are still below."""
+    import copy
+    import time
+
+    from roloma_planner.nlp.exact_suf import exact_suf_profile
+    from roloma_planner.nlp.solver_settings import load_solver_settings
+
+    rounds = int(load_solver_settings().nlp3.exact_floor_rounds)
+    robot = rob_pb.robot
+    t0 = time.perf_counter()
+    base = exact_suf_profile(robot, guess, frame).suf
+    cuts: list = list(rob_pb.exact_cuts)
+    used = 0
+    below = None
+    solve_s, iterations = res.solve_time_s, res.iterations
+    first = {"first_solve_s": res.solve_time_s, "first_iterations": res.iterations}
+    for rnd in range(rounds + 1):
+        ex = exact_suf_profile(robot, res.trajectory, frame)
+        if rnd == 0:
+            first["margin_before_n"] = float(np.min(ex.suf - base))
+        below = int(np.count_nonzero(ex.suf < base - EXACT_FLOOR_TOL))
+        if below == 0 or rnd == rounds:
+            break
+        # cut where the plan is below and where it is about to be (the re-solve moves what is not held)
+        dips = np.nonzero(ex.suf < base + EXACT_CUT_NEAR * base)[0]
+        n_lambda = 3 * len(robot.foot_frames)
+        old = np.asarray(res.trajectory.meta["nlp3"].get("cut_responses", []), dtype=float).reshape(len(cuts),
+                                                                                                     n_lambda)
+        new = [(int(k), (1.0 + EXACT_CUT_MARGIN) * base[k] * ex.direction[k]) for k in dips]
+        cuts = cuts + new
+        pb = copy.copy(rob_pb)
+        pb.exact_cuts = cuts
+        cut_guess = np.vstack([old] + [_cut_response(robot, res.trajectory, k, f, frame) for k, f in new])
+        # the previous solve's primal-dual point for everything but the new cuts' responses
+        r2 = solve(pb, guess=res.trajectory, solver=solver, options=solver_options, progress=progress,
+                   cut_guess=cut_guess, warm_start=res)
+        solve_s, iterations = solve_s + r2.solve_time_s, iterations + max(r2.iterations, 0)
+        if not r2.success:
+            break
+        res, used = r2, rnd + 1
+    # the NLP 3 solve is all of them: times and iterations summed
+    res.solve_time_s, res.iterations = solve_s, iterations
+    res.stats.update(solve_s=solve_s, iterations=iterations)
+    res.stats["exact_floor"] = {"rounds": used, "cuts": len(res.trajectory.meta["nlp3"].get("exact_cuts", [])),
+                                "points_below": below, "margin_after_n": float(np.min(ex.suf - base)),
+                                "time_s": time.perf_counter() - t0, **first}
+    res.trajectory.meta["solver"].update(solve_s=solve_s, iterations=iterations,
+                                         exact_floor=res.stats["exact_floor"])
+    return res
+
+
+def _cut_response(robot: RobotDescription, traj, k: int, force: np.ndarray, frame: str) -> np.ndarray:
+    """A guess of the response (n_lambda,) [N] with which interval k of `traj` resists `force` (world): the
+    response to the largest force along it the plan resists (an LP), scaled up to the force (the base rows are
+    then met, the friction and torque rows nearly)."""
+    from roloma_planner.nlp.oracles import direction_sweep_response, mesh_point_inputs
+
+    q, tau, lam, stance, normals, mu = mesh_point_inputs(robot, traj, k)
+    F = float(np.linalg.norm(force))
+    alpha, dlam = direction_sweep_response(robot, q, tau, lam, stance, frame, force / F, normals, mu)
+    return (dlam * (F / alpha) if alpha > 0 else dlam).reshape(-1)

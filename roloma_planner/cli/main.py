@@ -33,6 +33,7 @@ def _cmd_prepare(args: argparse.Namespace) -> int:
     robot = load_robot()
     kernels = kernels_for(robot, robot.ee_frame)
     kernels.robust(robot.ee_frame, robust_formulation()[1])      # NLP 3 of the configured formulation
+    kernels.cut(robot.ee_frame)                                  # and its exact cuts (`planner._exact_floor`)
     print(f"[prepare] NLP kernels ready in {cache_dir() / 'codegen'} ({time.perf_counter() - t0:.1f} s)")
     from roloma_planner.system.host_latency import witness_binary
 

@@ -100,6 +100,11 @@ class Layout:
         return self.n_balance_rows + self.n_feet * PYRAMID_ROWS + 2 * self.n_tau
 
     @property
+    def n_cut_in(self) -> int:
+        """Inputs of the exact-cut kernel: x_k, τ̃_k, λ̃_k and the cut's own response Δλ̃."""
+        return self.nx + self.n_tau + 2 * self.n_lambda
+
+    @property
     def n_vertex_rows(self) -> int:
         """Rows of the vertex kernel per vertex: base rows, every pyramid row, one row per joint torque."""
         return self.n_base + self.n_feet * PYRAMID_ROWS + self.n_tau

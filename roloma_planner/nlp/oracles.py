@@ -45,6 +45,13 @@ def direction_sweep_max_force(robot: RobotDescription, q, tau, lam, stance, fram
     return _sweep_lp(robot, q, tau, lam, stance, frame, normals, mu, tau_max, fixed_legs)(u)
 
 
+def direction_sweep_response(robot: RobotDescription, q, tau, lam, stance, frame, u, normals, mu,
+                             tau_max=None) -> tuple[float, np.ndarray]:
+    """(α, Δλ): `direction_sweep_max_force` and the response that resists α u: the stance feet's force changes
+    (n_feet, 3) [N, world]."""
+    return _sweep_lp(robot, q, tau, lam, stance, frame, normals, mu, tau_max)(u, response=True)
+
+
 def direction_sweep(robot: RobotDescription, q, tau, lam, stance, frame, dirs, normals, mu,
                     tau_max=None, fixed_legs=()) -> np.ndarray:
     """`direction_sweep_max_force` for many directions (n, 3) at one mesh point (Jacobians once)."""
@@ -85,16 +92,18 @@ def _sweep_lp(robot, q, tau, lam, stance, frame, normals, mu, tau_max=None, fixe
     c = np.zeros(nz)
     c[-1] = -1.0
 
-    def solve(u: np.ndarray) -> float:
+    def solve(u: np.ndarray, response: bool = False):
+        dlam = np.zeros((nf, 3))
         if not ok:
-            return 0.0
+            return (0.0, dlam) if response else 0.0
         u = np.asarray(u, dtype=float) / np.linalg.norm(u)
         Aeq = Aeq0.copy()
         Aeq[:, -1] = Je.T @ u
         res = linprog(c, A_ub=A_ub, b_ub=b_ub, A_eq=Aeq, b_eq=np.zeros(nv), bounds=bounds, method="highs")
         if res.status != 0:
-            return 0.0
-        return float(res.x[-1])
+            return (0.0, dlam) if response else 0.0
+        dlam[feet] = res.x[:3 * ns].reshape(ns, 3)
+        return (float(res.x[-1]), dlam) if response else float(res.x[-1])
 
     return solve
 

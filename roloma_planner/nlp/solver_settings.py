@@ -41,6 +41,7 @@ class Nlp3:
     solver: str
     formulation: str           # "vertices" (exact-robust, `nlp.directions`) or "paper" (the linear response K̄)
     vertices: int              # force directions of the vertex formulation (6, 12 or 42)
+    exact_floor_rounds: int    # vertices + floor: re-solves with exact cuts until no interval is below the baseline
     weights: Nlp3Weights
     ipopt: dict[str, Any]
 

@@ -87,6 +87,8 @@ class Problem:
     start: str = "fixed"                     # "fixed": knot 0 is q_start; "free": only the feet are at
                                              # their start footholds, the posture at rest is optimised
     suf_floor: np.ndarray | None = None      # (N,) [N] NLP 3: ρ_k >= floor_k (e.g. the baseline's SUF)
+    exact_cuts: list = field(default_factory=list)   # NLP 3: (mesh point k, force (3,) [N, world] at suf_frame)
+                                             # that the robot must resist at k with a response of its own
     optimize_footholds: bool = False         # Sec. 5: the xy of every stance phase's foothold is a
                                              # decision variable (flat ground), within foothold_box
     foothold_box: float = 0.15               # [m] max |Δx|, |Δy| from the given foothold
@@ -113,6 +115,8 @@ class SolveResult:
     iterations: int
     solve_time_s: float
     stats: dict
+    primal_dual: dict | None = None      # x, lam_x, lam_g of the solver and n_fric (friction rows, last): for a
+                                         # warm start of the same problem with more exact cuts (`solve`)
 
 
 class PlanningError(ValueError):
@@ -201,6 +205,42 @@ class Kernels:
         mu = ca.SX.sym("mu", g.numel())
         name = "roloma_rob_" + (f"v{int(vertices)}_" if vertices else "") + "".join(
             ch if ch.isalnum() else "_" for ch in frame)
+        fg = ca.Function(name, [z, p], [g])
+        fj = ca.Function(name + "_jac", [z, p], [ca.jacobian(g, z)])
+        fh = ca.Function(name + "_hess", [z, p, mu], [ca.triu(ca.hessian(ca.dot(mu, g), z)[0])])
+        if self._compile:
+            fg = compile_function(fg, with_jacobian=True)
+            fj = compile_function(fj)
+            fh = compile_function(fh)
+        self._robust[key] = (fg, fj, fh)
+        return self._robust[key]
+
+    def cut(self, frame: str) -> tuple[ca.Function, ca.Function, ca.Function]:
+        """(g, jac, hess) of one exact cut (cached): a given force f (world, at `frame`) resisted by its own response
+        Δλ, rows as `_vertex_rows` for one vertex (base rows, every foot's pyramid rows, the torques) with r d_v
+        replaced by f. Inputs z = [x_k, τ̃_k, λ̃_k, Δλ̃] (Δλ = lam_scale Δλ̃), p = [the 4 x 5 x 3 pyramid rows, f]."""
+        key = (frame, "cut")
+        if key in self._robust:
+            return self._robust[key]
+        L, dyn = self.layout, self._dynamics
+        z = ca.SX.sym("z", L.n_cut_in)
+        p = ca.SX.sym("p", L.n_rob_params + SPACE_DIM)
+        mg = self.id_row_scale[0]
+        o = np.cumsum([0, L.nx, L.n_tau, L.n_lambda, L.n_lambda])
+        x, tk, lk, dk = (z[o[i]:o[i + 1]] for i in range(4))
+        tau, lam, dlam = ca.DM(self.tau_scale) * tk, self.lam_scale * lk, self.lam_scale * dk
+        Js = ca.vertcat(*[dyn.frame_jacobian_expr(x, f)[0:3, :] for f in dyn.contact_frames])
+        Je = dyn.frame_jacobian_expr(x, frame)[0:3, :]
+        G = ca.mtimes(Js.T, dlam) + ca.mtimes(Je.T, p[L.n_rob_params:])
+        A = ca.reshape(p[:L.n_rob_params], SPACE_DIM, L.n_feet * PYRAMID_ROWS).T
+        rows = [G[0:L.n_base] / mg]
+        for f in range(L.n_feet):
+            Af = A[PYRAMID_ROWS * f:PYRAMID_ROWS * (f + 1), :]
+            rows.append(ca.mtimes(Af, lam[3 * f:3 * f + 3] + dlam[3 * f:3 * f + 3]) / mg)
+        rows.append((tau - G[L.n_base:]) / ca.DM(self.tau_scale))
+        g = ca.vertcat(*rows)
+        mu = ca.SX.sym("mu", g.numel())
+        name = "roloma_cut_" + "".join(ch if ch.isalnum() else "_" for ch in frame)
         fg = ca.Function(name, [z, p], [g])
         fj = ca.Function(name + "_jac", [z, p], [ca.jacobian(g, z)])
         fh = ca.Function(name + "_hess", [z, p, mu], [ca.triu(ca.hessian(ca.dot(mu, g), z)[0])])
@@ -418,6 +458,16 @@ class Transcription:
             self.irho = base[:N] + o                                            # (N,)
             self.iK = base[:N, None] + o + 1 + np.arange(L.n_gain(self.robust_cols))   # (N, n_gain)
             self.zrob = np.hstack([self.ix[:N], self.itau, self.ilam, self.irho[:, None], self.iK])
+        cuts = self.pb.exact_cuts if self.robust else []
+        # a cut at mesh point k uses x_k and the torques and forces of interval min(k, N - 1), as the SUF profiles
+        self.cut_k = np.array([int(k) for k, _ in cuts], dtype=np.int64)
+        if np.any((self.cut_k < 0) | (self.cut_k > N)):
+            raise PlanningError(f"exact cuts must be at mesh points 0..{N}")
+        self.cut_i = np.minimum(self.cut_k, N - 1)
+        self.icut = self.n_decision + np.arange(len(cuts) * L.n_lambda).reshape(len(cuts), L.n_lambda)
+        self.n_decision += self.icut.size
+        self.zcut = np.hstack([self.ix[self.cut_k], self.itau[self.cut_i], self.ilam[self.cut_i], self.icut]) \
+            if len(cuts) else np.zeros((0, L.n_cut_in), dtype=np.int64)
 
     def _bounds(self) -> None:
         rb, pb, N, nb = self.robot, self.pb, self.N, self.layout.n_base
@@ -443,6 +493,9 @@ class Transcription:
             k_free = np.repeat(self.stance, SPACE_DIM * self.robust_cols, axis=1)   # swing feet's rows are zero
             lb[self.iK] = np.where(k_free, -np.inf, 0.0)
             ub[self.iK] = np.where(k_free, np.inf, 0.0)
+            c_free = lam_free[self.cut_i]
+            lb[self.icut] = np.where(c_free, -np.inf, 0.0)
+            ub[self.icut] = np.where(c_free, np.inf, 0.0)
         box = pb.foothold_box
         for i, ph in enumerate(pb.schedule.phases if pb.optimize_footholds else []):
             lb[self.ifoot[i]] = ph.foothold[:2] - box
@@ -603,7 +656,43 @@ class Transcription:
                            self.knot_rows, self.knot_lo, self.knot_hi, self.knot_lin)]
         if self.robust:
             out.append(self._robust_block())
+        if self.cut_k.size:
+            out.append(self._cut_block())
         return out
+
+    def _cut_block(self) -> "KernelBlock":
+        """The exact cuts' rows: per cut the base rows (= 0), the stance feet's pyramid faces (<= 0; the normal row
+        as `_vertex_selection`) and every joint's torque (in [-1, 1])."""
+        fg, fj, fh = self.kernels.cut(self.suf_frame)
+        L = self.layout
+        sched = self.pb.schedule
+        ip = sched.interval_phase()
+        n_foot_params = PYRAMID_ROWS * SPACE_DIM
+        params = np.zeros((self.cut_k.size, L.n_rob_params + SPACE_DIM))
+        rows, lo, hi = [], [], []
+        fr0, tr0 = L.n_base, L.n_base + L.n_feet * PYRAMID_ROWS
+        for c, (_, force) in enumerate(self.pb.exact_cuts):
+            k = int(self.cut_i[c])
+            faces = [i for i in range(PYRAMID_ROWS) if FACE_NAMES[i] != "normal" or not self._mu_positive(k)]
+            stance = []
+            for f in range(L.n_feet):
+                ph = ip[k, f]
+                if ph >= 0:
+                    A = friction_pyramid(sched.phases[ph].normal, sched.phases[ph].mu)
+                    params[c, n_foot_params * f:n_foot_params * (f + 1)] = A.ravel()
+                    stance.append(f)
+            params[c, L.n_rob_params:] = np.asarray(force, dtype=float)
+            rows += [(c, r) for r in range(L.n_base)]
+            lo += [0.0] * L.n_base
+            hi += [0.0] * L.n_base
+            rows += [(c, fr0 + PYRAMID_ROWS * f + i) for f in stance for i in faces]
+            lo += [-np.inf] * (len(faces) * len(stance))
+            hi += [0.0] * (len(faces) * len(stance))
+            rows += [(c, tr0 + j) for j in range(L.n_tau)]
+            lo += [-1.0] * L.n_tau
+            hi += [1.0] * L.n_tau
+        return KernelBlock("exact cuts", fg, fj, fh, self.zcut, params, np.array(rows, dtype=np.int64),
+                           np.array(lo), np.array(hi))
 
     def _robust_block(self) -> "KernelBlock":
         fg, fj, fh = self.kernels.robust(self.suf_frame, self.vertices)
@@ -774,12 +863,14 @@ class Transcription:
         return lbg, ubg
 
     # -- initial guess --
-    def initial_guess(self, guess: Trajectory | None = None, suf_guess: tuple | None = None) -> np.ndarray:
+    def initial_guess(self, guess: Trajectory | None = None, suf_guess: tuple | None = None,
+                      cut_guess=None) -> np.ndarray:
         """Static standing guess (start pose, gravity-compensating torques and forces) or a trajectory.
 
         NLP 3: `suf_guess` = (ρ (N,) [N], responses (N, 12, columns) [N]: the paper's K̄_λ, or the vertex
         responses) from an SUF analysis of `guess`; without it ρ = 0 and zero responses, which is feasible
-        for the robustness rows of any feasible guess.
+        for the robustness rows of any feasible guess. `cut_guess`: (n_cuts, 12) [N] responses of the exact cuts
+        (default zero).
         """
         K, L = self.kernels, self.layout
         z = np.zeros(self.n_decision)
@@ -800,6 +891,8 @@ class Transcription:
             z[self.ilam] = lam.reshape(self.N, L.n_lambda) / K.lam_scale
         for i, ph in enumerate(self.pb.schedule.phases if self.pb.optimize_footholds else []):
             z[self.ifoot[i]] = ph.foothold[:2]
+        if cut_guess is not None and self.cut_k.size:
+            z[self.icut] = np.asarray(cut_guess, dtype=float).reshape(self.cut_k.size, -1) / K.lam_scale
         return np.clip(z, self.lbx, self.ubx)
 
     def _foothold(self, z: np.ndarray, phase: int) -> np.ndarray:
@@ -840,6 +933,10 @@ class Transcription:
 
                 meta["nlp3"].update(vertices=self.vertices, inscribed_ratio=inscribed_ratio(self.vertices),
                                     certified_suf=(inscribed_ratio(self.vertices) * rho).tolist())
+            if self.cut_k.size:
+                meta["nlp3"]["exact_cuts"] = [{"k": int(k), "force": np.asarray(f, dtype=float).tolist()}
+                                              for k, f in pb.exact_cuts]
+                meta["nlp3"]["cut_responses"] = (z[self.icut] * self.kernels.lam_scale).tolist()
         tau = z[self.itau] * self.kernels.tau_scale
         lam = z[self.ilam].reshape(self.N, self.layout.n_feet, SPACE_DIM) * self.kernels.lam_scale
         return Trajectory(t, q, v, tau, lam, self.stance, meta)
@@ -942,7 +1039,7 @@ def solver_options(name: str = "ipopt", overrides: dict | None = None, section: 
 
 def solve(problem: Problem, guess: Trajectory | None = None, solver: str | None = None,
           options: dict | None = None, progress=print_progress, kernels: Kernels | None = None,
-          suf_guess: tuple | None = None) -> SolveResult:
+          suf_guess: tuple | None = None, cut_guess=None, warm_start: SolveResult | None = None) -> SolveResult:
     """Solve NLP 1. `progress(it, f, viol, elapsed)` is called per iteration (None: silent).
 
     solver: the CasADi nlpsol plugin; only "ipopt" accepts the exact assembled derivatives (`jac_g`,
@@ -960,6 +1057,8 @@ def solve(problem: Problem, guess: Trajectory | None = None, solver: str | None 
         raise PlanningError(f"solver '{name}' is not supported: roloma hands the NLP solver exact assembled "
                             "derivatives (jac_g, hess_lag), which only the CasADi 'ipopt' plugin accepts")
     plugin_opts = solver_options(name, options, section)
+    if warm_start is not None:
+        plugin_opts = {**plugin_opts, **WARM_START_IPOPT}
     opts = {"jac_g": jac_g, "hess_lag": hess_lag, "print_time": False, "calc_lam_p": False,
             "ipopt": plugin_opts}
     if progress is not None:
@@ -967,9 +1066,12 @@ def solve(problem: Problem, guess: Trajectory | None = None, solver: str | None 
         opts["iteration_callback"] = cb
     S = ca.nlpsol(section, name, nlp, opts)
     build_s = time.perf_counter() - t_build
-    z0 = tr.initial_guess(guess, suf_guess)
+    z0 = tr.initial_guess(guess, suf_guess, cut_guess)
+    warm = {}
+    if warm_start is not None:
+        z0, warm = _warm_point(warm_start.primal_dual, tr, z0)
     t0 = time.perf_counter()
-    sol = S(x0=z0, lbx=tr.lbx, ubx=tr.ubx, lbg=lbg, ubg=ubg)
+    sol = S(x0=z0, lbx=tr.lbx, ubx=tr.ubx, lbg=lbg, ubg=ubg, **warm)
     wall = time.perf_counter() - t0
     st = S.stats()
     z = np.asarray(sol["x"]).ravel()
@@ -983,4 +1085,28 @@ def solve(problem: Problem, guess: Trajectory | None = None, solver: str | None 
              "t_proc_nlp_hess_l": st.get("t_proc_nlp_hess_l"), "t_wall_total": st.get("t_wall_total")}
     traj = tr.unpack(z, stats)
     reason = "" if success else f"solver did not converge: {status} after {iters} iterations"
-    return SolveResult(success, status, reason, traj, iters, wall, stats)
+    pd = {"x": z, "lam_x": np.asarray(sol["lam_x"]).ravel(), "lam_g": np.asarray(sol["lam_g"]).ravel(),
+          "n_fric": tr.n_fric}
+    return SolveResult(success, status, reason, traj, iters, wall, stats, pd)
+
+
+# IPOPT from a primal-dual point near the optimum (a re-solve with a few more rows): start with a small barrier
+# parameter and keep the point where it is
+WARM_START_IPOPT = {"warm_start_init_point": "yes", "mu_init": 1e-8, "warm_start_bound_push": 1e-8,
+                    "warm_start_slack_bound_push": 1e-8, "warm_start_mult_bound_push": 1e-8}
+
+
+def _warm_point(prev: dict, tr: "Transcription", z0: np.ndarray) -> tuple[np.ndarray, dict]:
+    """(x0, {lam_x0, lam_g0}) from the previous solve of the same problem with fewer exact cuts: its variables
+    and multipliers where they still are (the new cuts' responses are appended to the variables, their rows
+    inserted before the linear friction rows), `z0`'s values and zero multipliers for what is new."""
+    nx_old, ng_old = prev["x"].size, prev["lam_g"].size
+    if nx_old > z0.size or ng_old > tr.ng or prev["n_fric"] != tr.n_fric:
+        raise ValueError("warm start from a different problem")
+    x0 = z0.copy()
+    x0[:nx_old] = prev["x"]
+    lam_x = np.zeros(z0.size)
+    lam_x[:nx_old] = prev["lam_x"]
+    head = ng_old - prev["n_fric"]
+    lam_g = np.concatenate([prev["lam_g"][:head], np.zeros(tr.ng - ng_old), prev["lam_g"][head:]])
+    return np.clip(x0, tr.lbx, tr.ubx), {"lam_x0": lam_x, "lam_g0": lam_g}

@@ -4,8 +4,10 @@ plans them. Everything is recomputed from the returned trajectories: the exact S
 
 What holds by construction and is checked here: the NLP's certificate (the exact SUF >= the inscribed ratio x the
 vertex radius at every mesh point), the floor (the vertex radius never below the baseline's) and, from both, the
-exact SUF never below the inscribed ratio x the baseline's vertex radius. The measured gain of the exact SUF's mean
-is small (+2 % at 12 vertices; the bound over every posture with these footholds is +9 %, `test_suf_bound`).
+exact SUF never below the inscribed ratio x the baseline's vertex radius. What the exact cuts add
+(`planner._exact_floor`): the exact SUF itself never below the baseline's at any mesh point. The measured gain of
+the exact SUF's mean is small (+3 % at 12 vertices; the bound over every posture with these footholds is +9 %,
+`test_suf_bound`).
 """
 import os
 
@@ -72,4 +74,7 @@ def test_certificate_floor_and_exact_gain(robot, name, request):
           f"per-point margin {margin.min():+.2f} N at mesh point {int(margin.argmin())}; vertex radius "
           f"{vr_base.r.mean():.1f} -> {vr_rob.r.mean():.1f} N")
     assert gain > 1.0
+    # never below the baseline: the exact SUF at every mesh point, the last knot included
+    assert np.all(margin >= -TOL), (margin.min(), int(margin.argmin()))
+    assert rob.meta["solver"]["exact_floor"]["points_below"] == 0
     assert e.metrics["exact_robust"]["increase_pct"] == pytest.approx(gain, abs=1e-6)
