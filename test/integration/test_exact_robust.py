@@ -78,3 +78,40 @@ def test_certificate_floor_and_exact_gain(robot, name, request):
     assert np.all(margin >= -TOL), (margin.min(), int(margin.argmin()))
     assert rob.meta["solver"]["exact_floor"]["points_below"] == 0
     assert e.metrics["exact_robust"]["increase_pct"] == pytest.approx(gain, abs=1e-6)
+
+
+def _unseen_start(robot):
+    """The standing pose moved by (0.08 m, 0.04 m) and turned by -0.2 rad about z: a pose no default was tuned on."""
+    import pinocchio as pin
+
+    q = robot.q_standing.copy()
+    q[:2] += (0.08, 0.04)
+    R = pin.rpy.rpyToMatrix(0.0, 0.0, -0.2) @ pin.Quaternion(q[6], q[3], q[4], q[5]).toRotationMatrix()
+    quat = pin.Quaternion(R)
+    q[3:7] = (quat.x, quat.y, quat.z, quat.w)
+    return q
+
+
+@pytest.mark.parametrize("task", ["turn_wheel", "pull_lever"])
+def test_never_below_the_baseline_at_an_unseen_pose(robot, task):
+    """From an unseen start pose (start fixed, as the running system plans): the exact-robust plan is physical and
+    its exact SUF is at or above the baseline's at every mesh point, its mean higher."""
+    import copy
+
+    from roloma_planner.nlp.transcription import solve
+    from roloma_planner.planner import solve_robust
+    from roloma_planner.tasks import get_task
+
+    pb = get_task(task).problem(robot, _unseen_start(robot), None, {"rate_hz": RATE}, "robust", start="fixed")
+    pb.robust_formulation = "vertices"
+    b = copy.copy(pb)
+    b.objective = "baseline"
+    r1 = solve(b, progress=None)
+    assert r1.success, r1.reason
+    r3 = solve_robust(pb, guess=r1.trajectory, progress=None)
+    assert r3.success, r3.reason
+    chk = check_trajectory(robot, r3.trajectory)
+    assert chk["eom_rel"] < 1e-6 and chk["friction_viol"] <= 1e-6 and chk["tau_viol"] <= 1e-6, chk
+    base, rob = exact_suf_profile(robot, r1.trajectory).suf, exact_suf_profile(robot, r3.trajectory).suf
+    assert np.all(rob >= base - TOL), ((rob - base).min(), int((rob - base).argmin()))
+    assert rob.mean() > base.mean()
