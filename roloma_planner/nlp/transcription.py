@@ -202,9 +202,14 @@ class Kernels:
         z = ca.SX.sym("z", L.n_rob_in(vertices or SPACE_DIM))
         p = ca.SX.sym("p", L.n_rob_params)
         g = self._vertex_rows(frame, int(vertices), z, p) if vertices else self._robust_rows(frame, z, p)
-        mu = ca.SX.sym("mu", g.numel())
         name = "roloma_rob_" + (f"v{int(vertices)}_" if vertices else "") + "".join(
             ch if ch.isalnum() else "_" for ch in frame)
+        self._robust[key] = self._row_kernels(name, z, p, g)
+        return self._robust[key]
+
+    def _row_kernels(self, name: str, z: ca.SX, p: ca.SX, g: ca.SX) -> tuple[ca.Function, ca.Function, ca.Function]:
+        """(g, jac, upper-triangular Hessian of μᵀg) of rows g(z, p), compiled unless compilation is off."""
+        mu = ca.SX.sym("mu", g.numel())
         fg = ca.Function(name, [z, p], [g])
         fj = ca.Function(name + "_jac", [z, p], [ca.jacobian(g, z)])
         fh = ca.Function(name + "_hess", [z, p, mu], [ca.triu(ca.hessian(ca.dot(mu, g), z)[0])])
@@ -212,8 +217,7 @@ class Kernels:
             fg = compile_function(fg, with_jacobian=True)
             fj = compile_function(fj)
             fh = compile_function(fh)
-        self._robust[key] = (fg, fj, fh)
-        return self._robust[key]
+        return fg, fj, fh
 
     def cut(self, frame: str) -> tuple[ca.Function, ca.Function, ca.Function]:
         """(g, jac, hess) of one exact cut (cached): a given force f (world, at `frame`) resisted by its own response
@@ -238,17 +242,8 @@ class Kernels:
             Af = A[PYRAMID_ROWS * f:PYRAMID_ROWS * (f + 1), :]
             rows.append(ca.mtimes(Af, lam[3 * f:3 * f + 3] + dlam[3 * f:3 * f + 3]) / mg)
         rows.append((tau - G[L.n_base:]) / ca.DM(self.tau_scale))
-        g = ca.vertcat(*rows)
-        mu = ca.SX.sym("mu", g.numel())
         name = "roloma_cut_" + "".join(ch if ch.isalnum() else "_" for ch in frame)
-        fg = ca.Function(name, [z, p], [g])
-        fj = ca.Function(name + "_jac", [z, p], [ca.jacobian(g, z)])
-        fh = ca.Function(name + "_hess", [z, p, mu], [ca.triu(ca.hessian(ca.dot(mu, g), z)[0])])
-        if self._compile:
-            fg = compile_function(fg, with_jacobian=True)
-            fj = compile_function(fj)
-            fh = compile_function(fh)
-        self._robust[key] = (fg, fj, fh)
+        self._robust[key] = self._row_kernels(name, z, p, ca.vertcat(*rows))
         return self._robust[key]
 
     def _vertex_rows(self, frame: str, vertices: int, z: ca.SX, p: ca.SX) -> ca.SX:
@@ -665,22 +660,13 @@ class Transcription:
         as `_vertex_selection`) and every joint's torque (in [-1, 1])."""
         fg, fj, fh = self.kernels.cut(self.suf_frame)
         L = self.layout
-        sched = self.pb.schedule
-        ip = sched.interval_phase()
-        n_foot_params = PYRAMID_ROWS * SPACE_DIM
         params = np.zeros((self.cut_k.size, L.n_rob_params + SPACE_DIM))
         rows, lo, hi = [], [], []
         fr0, tr0 = L.n_base, L.n_base + L.n_feet * PYRAMID_ROWS
         for c, (_, force) in enumerate(self.pb.exact_cuts):
             k = int(self.cut_i[c])
             faces = [i for i in range(PYRAMID_ROWS) if FACE_NAMES[i] != "normal" or not self._mu_positive(k)]
-            stance = []
-            for f in range(L.n_feet):
-                ph = ip[k, f]
-                if ph >= 0:
-                    A = friction_pyramid(sched.phases[ph].normal, sched.phases[ph].mu)
-                    params[c, n_foot_params * f:n_foot_params * (f + 1)] = A.ravel()
-                    stance.append(f)
+            stance = self._pyramid_params(k, params[c])
             params[c, L.n_rob_params:] = np.asarray(force, dtype=float)
             rows += [(c, r) for r in range(L.n_base)]
             lo += [0.0] * L.n_base
@@ -697,19 +683,11 @@ class Transcription:
     def _robust_block(self) -> "KernelBlock":
         fg, fj, fh = self.kernels.robust(self.suf_frame, self.vertices)
         L = self.layout
-        n_bal, n_foot_params = L.n_balance_rows, PYRAMID_ROWS * SPACE_DIM
-        sched = self.pb.schedule
-        ip = sched.interval_phase()
+        n_bal = L.n_balance_rows
         params = np.zeros((self.N, L.n_rob_params))
         rows, lo, hi = [], [], []
         for k in range(self.N):
-            stance = []
-            for f in range(L.n_feet):
-                ph = ip[k, f]
-                if ph >= 0:
-                    A = friction_pyramid(sched.phases[ph].normal, sched.phases[ph].mu)
-                    params[k, n_foot_params * f:n_foot_params * (f + 1)] = A.ravel()
-                    stance.append(f)
+            stance = self._pyramid_params(k, params[k])
             if self.vertices:
                 self._vertex_selection(k, stance, rows, lo, hi)
                 continue
@@ -721,6 +699,20 @@ class Transcription:
             hi += [0.0] * n_new
         return KernelBlock("robustness", fg, fj, fh, self.zrob, params, np.array(rows, dtype=np.int64),
                            np.array(lo), np.array(hi))
+
+    def _pyramid_params(self, k: int, out: np.ndarray) -> list[int]:
+        """Write interval k's friction-pyramid rows of every stance foot (5 x 3 each, foot-major) into the first
+        `Layout.n_rob_params` entries of `out` (swing feet stay zero); returns the stance feet."""
+        sched = self.pb.schedule
+        ip = sched.interval_phase()
+        n = PYRAMID_ROWS * SPACE_DIM
+        stance = []
+        for f in range(self.layout.n_feet):
+            ph = ip[k, f]
+            if ph >= 0:
+                out[n * f:n * (f + 1)] = friction_pyramid(sched.phases[ph].normal, sched.phases[ph].mu).ravel()
+                stance.append(f)
+        return stance
 
     def _vertex_selection(self, k: int, stance: list[int], rows: list, lo: list, hi: list) -> None:
         """The vertex kernel's rows used at interval k: per vertex the base rows (= 0), the stance feet's four
