@@ -33,12 +33,18 @@ from bench.calibration import emit
 PEER_PYTHON = Path(__file__).resolve().parents[1] / ".venv" / "peers" / "bin" / "python"
 PEER_SCRIPT = Path(__file__).resolve().parent / "peers" / "crocoddyl_peer.py"
 # CSQP settings: SQP steps until the KKT residual is below `tolerance` (at most max_iter), each QP (ADMM) to
-# qp_eps_abs within max_qp_iters; Baumgarte gains of the contacts (Crocoddyl's examples' [0, 50]); a small state
+# qp_eps_abs within max_qp_iters; Baumgarte gains of the contacts (Crocoddyl's examples' [0, 50]); a state
 # regularisation (without it the base drifts: stance drift 0.8 m, 200 iterations in 295 s, not converged); the
-# end-effector positions as constraints (ee_weight 0; > 0 makes them a penalty). Measured on the wheel at 25 Hz:
-# not converged in 30-100 iterations with any of these (see the issue's note); max_iter bounds the run.
-PEER_SETTINGS = {"tolerance": 1e-4, "max_iter": 50, "max_qp_iters": 200, "qp_eps_abs": 1e-4,
-                 "baumgarte": [0.0, 50.0], "state_weight": 1e-3, "ee_weight": 0.0}
+# end-effector positions as a penalty (ee_weight > 0; 0 makes them constraints). Measured at 25 Hz, from the
+# standing pose (bench/peers/crocoddyl_peer.py run directly, 2 cores, load ~1.5):
+#   EE as constraints, state weight 1e-3: not converged in 50-200 iterations (KKT 1.1-1.9, EE off 2-5 cm);
+#   EE penalty 1e3, state weight 1e-3: not converged in 200 (KKT 1.2, constraints 2e-2, EE off 4 mm);
+#   EE penalty 1e3, state weight 1e-2: not converged (146 iterations, KKT 4e-2, EE off 3 mm);
+#   EE penalty 1e3, state weight 3e-2 (these): wheel converged in 166 iterations (KKT 1e-4, EE off 2.3 mm),
+#   lever KKT 1.2e-3 after 200 (EE off 3.6 mm). So the peer's result solves a penalised problem, not NLP 1's
+#   exact one: the checks report its end-effector error.
+PEER_SETTINGS = {"tolerance": 1e-4, "max_iter": 300, "max_qp_iters": 200, "qp_eps_abs": 1e-4,
+                 "baumgarte": [0.0, 50.0], "state_weight": 3e-2, "ee_weight": 1e3}
 
 
 def peer_spec(robot, problem) -> dict:
