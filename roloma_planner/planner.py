@@ -109,10 +109,11 @@ EXACT_CUT_NEAR = 1e-2       # relative: cuts also go where the plan is less than
 def _exact_floor(rob_pb, guess, res: SolveResult, vertices: int, frame: str, solver, solver_options,
                  progress) -> SolveResult:
     """Keep the exact-robust plan's exact SUF at or above the baseline's (`guess`) at every mesh point: the vertex
-    radius floor alone does not (the exact SUF is only certified >= ratio x it). Up to
-    config/solver.yaml's nlp3.exact_floor_rounds times: at each mesh point k where the plan's exact SUF is below the
-    baseline's (or less than EXACT_CUT_NEAR above it), add an exact cut (`Problem.exact_cuts`: the force (1 + margin) x the baseline's exact SUF along the
-    plan's worst direction at k, resisted by a response of its own) and re-solve from the plan's primal-dual point.
+    radius floor alone does not (the exact SUF is only certified >= ratio x it). Up to config/solver.yaml's
+    nlp3.exact_floor_rounds times: at each mesh point k where the plan's exact SUF is below the baseline's (or less
+    than EXACT_CUT_NEAR above it), add an exact cut (`Problem.exact_cuts`: the force (1 + EXACT_CUT_MARGIN) x the
+    baseline's exact SUF along the plan's worst direction at k, resisted by a response of its own) and re-solve
+    from the plan's primal-dual point.
     The baseline resists every cut but for the margin, so the re-solves are feasible in practice; one that fails
     leaves the previous plan. Returns the last successful solve, its solve time and iterations those of all solves;
     stats["exact_floor"] says how many re-solves and cuts were used and how many mesh points are still below."""
