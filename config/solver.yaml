@@ -24,7 +24,10 @@ nlp3:
   formulation: vertices   # exact-robust: a response per vertex of a polytope inscribed in the sphere of forces
                           # (roloma_planner.nlp.directions); "paper": the paper's linear response K-bar (Sec. 3.4.3)
   vertices: 12            # icosahedron: the exact SUF is at least 0.795 x the vertex radius (6: 0.577, 42: 0.934)
-  exact_floor_rounds: 3   # with the floor: re-solves adding exact cuts where the exact SUF is below the baseline's
+  exact_floor_rounds: 0   # with the floor: re-solves adding exact cuts where the exact SUF is below the baseline's
+                          # (planner._exact_floor). Off: from the default and an unseen pose 2-3 re-solves (+6 s) end
+                          # with no mesh point below; from a settled simulator state 3 re-solves took 93 s and left 8
+                          # points below (-3.6 N): not yet reliable enough for the running system
   weights:            # objective: -rho * mean(SUF / 100 N) + optional baseline-style regularisation
     rho: 1.0
     tau: 0.1

@@ -49,10 +49,13 @@ WARM = 0.8
 
 
 def solve_robust(problem, guess=None, solver=None, solver_options=None, progress=print_progress,
-                 suf_frame: str | None = None, floor: bool = True, warm: float | None = None) -> SolveResult:
+                 suf_frame: str | None = None, floor: bool = True, warm: float | None = None,
+                 exact_floor_rounds: int | None = None) -> SolveResult:
     """NLP 3, warm-started as the paper suggests: NLP 1 (baseline) first, its SUF analysis (conic,
     global per mesh point) gives ρ and K̄_λ, then NLP 3 from that point. The result's meta carries
-    the baseline's solve statistics and SUF (`meta["baseline"]`)."""
+    the baseline's solve statistics and SUF (`meta["baseline"]`). exact_floor_rounds (exact-robust with the floor):
+    re-solves with exact cuts (`_exact_floor`), default the problem's, else config/solver.yaml's
+    nlp3.exact_floor_rounds."""
     import copy
     import time
 
@@ -86,8 +89,14 @@ def solve_robust(problem, guess=None, solver=None, solver_options=None, progress
         rob_pb.suf_floor = rho
     res = solve(rob_pb, guess=guess, solver=solver, options=solver_options, progress=progress,
                 suf_guess=(w * rho, w * gains))
-    if vertices and floor and res.success:
-        res = _exact_floor(rob_pb, guess, res, vertices, frame, solver, solver_options, progress)
+    if exact_floor_rounds is None:
+        exact_floor_rounds = problem.exact_floor_rounds
+    if exact_floor_rounds is None:
+        from roloma_planner.nlp.solver_settings import load_solver_settings
+
+        exact_floor_rounds = int(load_solver_settings().nlp3.exact_floor_rounds)
+    if vertices and floor and res.success and exact_floor_rounds > 0:
+        res = _exact_floor(rob_pb, guess, res, exact_floor_rounds, frame, solver, solver_options, progress)
     total = time.perf_counter() - t0
     res.stats["total_s"] = total
     res.stats["baseline_solve_s"] = base_stats.get("solve_s")
@@ -106,34 +115,44 @@ EXACT_CUT_NEAR = 1e-2       # relative: cuts also go where the plan is less than
                             # the wheel and lever at 25 Hz: 2 re-solves instead of 2-3, 15 s instead of 17-20 s)
 
 
-def _exact_floor(rob_pb, guess, res: SolveResult, vertices: int, frame: str, solver, solver_options,
+def _exact_floor(rob_pb, guess, res: SolveResult, rounds: int, frame: str, solver, solver_options,
                  progress) -> SolveResult:
     """Keep the exact-robust plan's exact SUF at or above the baseline's (`guess`) at every mesh point: the vertex
-    radius floor alone does not (the exact SUF is only certified >= ratio x it). Up to config/solver.yaml's
-    nlp3.exact_floor_rounds times: at each mesh point k where the plan's exact SUF is below the baseline's (or less
-    than EXACT_CUT_NEAR above it), add an exact cut (`Problem.exact_cuts`: the force (1 + EXACT_CUT_MARGIN) x the
-    baseline's exact SUF along the plan's worst direction at k, resisted by a response of its own) and re-solve
-    from the plan's primal-dual point.
-    The baseline resists every cut but for the margin, so the re-solves are feasible in practice; one that fails
+    radius floor alone does not (the exact SUF is only certified >= ratio x it). Up to `rounds` times: at each
+    mesh point k where the plan's exact SUF is below the baseline's (or less than EXACT_CUT_NEAR above it), add an
+    exact cut (`Problem.exact_cuts`: the force (1 + EXACT_CUT_MARGIN) x the baseline's exact SUF along the plan's
+    worst direction at k, resisted by a response of its own) and re-solve from the plan's primal-dual point. The
+    baseline resists every cut but for the margin, so the re-solves are feasible in practice; one that fails
     leaves the previous plan. Returns the last successful solve, its solve time and iterations those of all solves;
-    stats["exact_floor"] says how many re-solves and cuts were used and how many mesh points are still below."""
+    stats["exact_floor"] says how many re-solves and cuts were used and how many mesh points are still below (or
+    the exact SUF analysis's error, which ends the rounds with the last plan it analysed)."""
     import copy
     import time
 
     from roloma_planner.nlp.exact_suf import exact_suf_profile
-    from roloma_planner.nlp.solver_settings import load_solver_settings
 
-    rounds = int(load_solver_settings().nlp3.exact_floor_rounds)
     robot = rob_pb.robot
     t0 = time.perf_counter()
-    base = exact_suf_profile(robot, guess, frame).suf
     cuts: list = list(rob_pb.exact_cuts)
     used = 0
     below = None
     solve_s, iterations = res.solve_time_s, res.iterations
     first = {"first_solve_s": res.solve_time_s, "first_iterations": res.iterations}
-    for rnd in range(rounds + 1):
+    try:
+        base = exact_suf_profile(robot, guess, frame).suf
         ex = exact_suf_profile(robot, res.trajectory, frame)
+    except RuntimeError as e:       # the analysis did not converge: NLP 3's plan stands as it is
+        res.stats["exact_floor"] = {"error": str(e), "rounds": 0}
+        res.trajectory.meta["solver"]["exact_floor"] = res.stats["exact_floor"]
+        return res
+    for rnd in range(rounds + 1):
+        if rnd > 0:
+            try:
+                ex_new = exact_suf_profile(robot, r2.trajectory, frame)
+            except RuntimeError as e:
+                first["error"] = str(e)
+                break
+            res, used, ex = r2, rnd, ex_new
         if rnd == 0:
             first["margin_before_n"] = float(np.min(ex.suf - base))
         below = int(np.count_nonzero(ex.suf < base - EXACT_FLOOR_TOL))
@@ -155,7 +174,6 @@ def _exact_floor(rob_pb, guess, res: SolveResult, vertices: int, frame: str, sol
         solve_s, iterations = solve_s + r2.solve_time_s, iterations + max(r2.iterations, 0)
         if not r2.success:
             break
-        res, used = r2, rnd + 1
     # the NLP 3 solve is all of them: times and iterations summed
     res.solve_time_s, res.iterations = solve_s, iterations
     res.stats.update(solve_s=solve_s, iterations=iterations)

@@ -230,7 +230,8 @@ def wheel_lever(task: str = "turn_wheel", rate_hz: float = 25.0, start: str = "f
                 warm: float | None = 0.8, base_offset=(0.0, 0.0, 0.0), params: dict | None = None,
                 robot: RobotDescription | None = None, progress=None,
                 solver_options: dict | None = None, nlp3_options: dict | None = None,
-                posture_bound_every: int = 0, formulations=("paper",)) -> Experiment:
+                posture_bound_every: int = 0, formulations=("paper",),
+                exact_floor_rounds: int | None = None) -> Experiment:
     """Baseline (min torque/force, NLP 1) vs proposed (max SUF, NLP 3) for `turn_wheel` or
     `pull_lever` from the standing pose moved by base_offset (x [m], y [m], yaw [deg]).
 
@@ -240,7 +241,8 @@ def wheel_lever(task: str = "turn_wheel", rate_hz: float = 25.0, start: str = "f
     posture_bound_every > 0: also the exact SUF's bound over every posture at every n-th mesh point.
     formulations: the NLP 3 formulations to solve from the same baseline: "paper" (run "proposed", the paper's
     linear response) and/or "vertices" (run "exact-robust"); metrics "exact" / "exact_robust" compare their exact
-    SUF with the baseline's."""
+    SUF with the baseline's. exact_floor_rounds: the exact-robust NLP 3's re-solves with exact cuts when the floor
+    is on (`planner.solve_robust`; None: config/solver.yaml)."""
     robot = robot or load_robot()
     t = _task(task)
     pr = dict(params or {})
@@ -248,6 +250,7 @@ def wheel_lever(task: str = "turn_wheel", rate_hz: float = 25.0, start: str = "f
     if start == "free":
         pr.setdefault("reach_time", 0.0)
     pb = t.problem(robot, _q_start(robot, base_offset), None, pr, "robust", start=start)
+    pb.exact_floor_rounds = exact_floor_rounds
     unknown = set(formulations) - set(ROBUST_RUNS)
     if unknown or not formulations:
         raise ValueError(f"formulations must be among {', '.join(ROBUST_RUNS)}, not {sorted(unknown)}")

@@ -89,6 +89,8 @@ class Problem:
     suf_floor: np.ndarray | None = None      # (N,) [N] NLP 3: ρ_k >= floor_k (e.g. the baseline's SUF)
     exact_cuts: list = field(default_factory=list)   # NLP 3: (mesh point k, force (3,) [N, world] at suf_frame)
                                              # that the robot must resist at k with a response of its own
+    exact_floor_rounds: int | None = None    # NLP 3 (exact-robust, floor): re-solves with exact cuts
+                                             # (`planner.solve_robust`); None: config/solver.yaml
     optimize_footholds: bool = False         # Sec. 5: the xy of every stance phase's foothold is a
                                              # decision variable (flat ground), within foothold_box
     foothold_box: float = 0.15               # [m] max |Δx|, |Δy| from the given foothold

@@ -23,11 +23,12 @@ from roloma_planner.nlp.verify import check_trajectory  # noqa: E402
 pytestmark = pytest.mark.timeout(400)
 RATE = 25.0
 TOL = 1e-3           # [N] LP and NLP tolerances (the NLP's constraints hold to 1e-7 relative)
+EXACT_FLOOR_ROUNDS = 3   # re-solves with exact cuts (off in config/solver.yaml: see there)
 
 
 def _experiment(task, robot):
     e = ex.wheel_lever(task, rate_hz=RATE, start="fixed", floor=True, warm=None, robot=robot,
-                       formulations=("vertices",))
+                       formulations=("vertices",), exact_floor_rounds=EXACT_FLOOR_ROUNDS)
     assert e.success, {k: r.status for k, r in e.runs.items()}
     return e
 
@@ -108,7 +109,7 @@ def test_never_below_the_baseline_at_an_unseen_pose(robot, task):
     b.objective = "baseline"
     r1 = solve(b, progress=None)
     assert r1.success, r1.reason
-    r3 = solve_robust(pb, guess=r1.trajectory, progress=None)
+    r3 = solve_robust(pb, guess=r1.trajectory, progress=None, exact_floor_rounds=EXACT_FLOOR_ROUNDS)
     assert r3.success, r3.reason
     chk = check_trajectory(robot, r3.trajectory)
     assert chk["eom_rel"] < 1e-6 and chk["friction_viol"] <= 1e-6 and chk["tau_viol"] <= 1e-6, chk
