@@ -145,6 +145,7 @@ def _exact_floor(rob_pb, guess, res: SolveResult, rounds: int, frame: str, solve
         res.stats["exact_floor"] = {"error": str(e), "rounds": 0}
         res.trajectory.meta["solver"]["exact_floor"] = res.stats["exact_floor"]
         return res
+    r2 = res                        # the last re-solve (none yet)
     for rnd in range(rounds + 1):
         if rnd > 0:
             try:
