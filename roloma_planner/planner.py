@@ -11,6 +11,7 @@ import numpy as np
 from roloma_planner.model.robot import RobotDescription, load_robot
 from roloma_planner.tasks import get_task
 from roloma_planner.nlp.exact_suf import vertex_radius_profile
+from roloma_planner.nlp.layout import Layout
 from roloma_planner.nlp.transcription import SolveResult, print_progress, robust_formulation, solve
 from roloma_planner.requests import Pose
 
@@ -132,10 +133,8 @@ def _exact_floor(rob_pb, guess, res: SolveResult, rounds: int, frame: str, solve
     from roloma_planner.nlp.exact_suf import exact_suf_profile
 
     robot = rob_pb.robot
+    n_lambda = Layout.of(robot).n_lambda
     t0 = time.perf_counter()
-    cuts: list = list(rob_pb.exact_cuts)
-    used = 0
-    below = None
     solve_s, iterations = res.solve_time_s, res.iterations
     first = {"first_solve_s": res.solve_time_s, "first_iterations": res.iterations}
     try:
@@ -145,29 +144,18 @@ def _exact_floor(rob_pb, guess, res: SolveResult, rounds: int, frame: str, solve
         res.stats["exact_floor"] = {"error": str(e), "rounds": 0}
         res.trajectory.meta["solver"]["exact_floor"] = res.stats["exact_floor"]
         return res
-    r2 = res                        # the last re-solve (none yet)
-    for rnd in range(rounds + 1):
-        if rnd > 0:
-            try:
-                ex_new = exact_suf_profile(robot, r2.trajectory, frame)
-            except RuntimeError as e:
-                first["error"] = str(e)
-                break
-            res, used, ex = r2, rnd, ex_new
-        if rnd == 0:
-            first["margin_before_n"] = float(np.min(ex.suf - base))
-        below = int(np.count_nonzero(ex.suf < base - EXACT_FLOOR_TOL))
-        if below == 0 or rnd == rounds:
+    first["margin_before_n"] = float(np.min(ex.suf - base))
+    cuts, used = list(rob_pb.exact_cuts), 0       # the cuts of `res`'s problem
+    for rnd in range(1, rounds + 1):
+        if not np.any(ex.suf < base - EXACT_FLOOR_TOL):
             break
         # cut where the plan is below and where it is about to be (the re-solve moves what is not held)
         dips = np.nonzero(ex.suf < base + EXACT_CUT_NEAR * base)[0]
-        n_lambda = 3 * len(robot.foot_frames)
+        new = [(int(k), (1.0 + EXACT_CUT_MARGIN) * base[k] * ex.direction[k]) for k in dips]
+        pb = copy.copy(rob_pb)
+        pb.exact_cuts = cuts + new
         old = np.asarray(res.trajectory.meta["nlp3"].get("cut_responses", []), dtype=float).reshape(len(cuts),
                                                                                                      n_lambda)
-        new = [(int(k), (1.0 + EXACT_CUT_MARGIN) * base[k] * ex.direction[k]) for k in dips]
-        cuts = cuts + new
-        pb = copy.copy(rob_pb)
-        pb.exact_cuts = cuts
         cut_guess = np.vstack([old] + [_cut_response(robot, res.trajectory, k, f, frame) for k, f in new])
         # the previous solve's primal-dual point for everything but the new cuts' responses
         r2 = solve(pb, guess=res.trajectory, solver=solver, options=solver_options, progress=progress,
@@ -175,6 +163,13 @@ def _exact_floor(rob_pb, guess, res: SolveResult, rounds: int, frame: str, solve
         solve_s, iterations = solve_s + r2.solve_time_s, iterations + max(r2.iterations, 0)
         if not r2.success:
             break
+        try:
+            ex_r2 = exact_suf_profile(robot, r2.trajectory, frame)
+        except RuntimeError as e:
+            first["error"] = str(e)
+            break
+        res, ex, cuts, used = r2, ex_r2, pb.exact_cuts, rnd
+    below = int(np.count_nonzero(ex.suf < base - EXACT_FLOOR_TOL))
     # the NLP 3 solve is all of them: times and iterations summed
     res.solve_time_s, res.iterations = solve_s, iterations
     res.stats.update(solve_s=solve_s, iterations=iterations)

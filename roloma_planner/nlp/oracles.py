@@ -42,25 +42,26 @@ def direction_sweep_max_force(robot: RobotDescription, q, tau, lam, stance, fram
     normal row), torque limits and equations of motion with v̇ fixed. LP with HiGHS; 0 if the current
     state already violates a constraint or the LP is infeasible. `fixed_legs`: legs whose Δλ and Δτ
     are zero (a leg fault)."""
-    return _sweep_lp(robot, q, tau, lam, stance, frame, normals, mu, tau_max, fixed_legs)(u)
+    return _sweep_lp(robot, q, tau, lam, stance, frame, normals, mu, tau_max, fixed_legs)(u)[0]
 
 
 def direction_sweep_response(robot: RobotDescription, q, tau, lam, stance, frame, u, normals, mu,
                              tau_max=None) -> tuple[float, np.ndarray]:
     """(α, Δλ): `direction_sweep_max_force` and the response that resists α u: the stance feet's force changes
     (n_feet, 3) [N, world]."""
-    return _sweep_lp(robot, q, tau, lam, stance, frame, normals, mu, tau_max)(u, response=True)
+    return _sweep_lp(robot, q, tau, lam, stance, frame, normals, mu, tau_max)(u)
 
 
 def direction_sweep(robot: RobotDescription, q, tau, lam, stance, frame, dirs, normals, mu,
                     tau_max=None, fixed_legs=()) -> np.ndarray:
     """`direction_sweep_max_force` for many directions (n, 3) at one mesh point (Jacobians once)."""
     solve = _sweep_lp(robot, q, tau, lam, stance, frame, normals, mu, tau_max, fixed_legs)
-    return np.array([solve(u) for u in np.asarray(dirs, dtype=float)])
+    return np.array([solve(u)[0] for u in np.asarray(dirs, dtype=float)])
 
 
 def _sweep_lp(robot, q, tau, lam, stance, frame, normals, mu, tau_max=None, fixed_legs=()):
-    """LP data for the direction sweep at one mesh point; returns a function u -> max α.
+    """LP data for the direction sweep at one mesh point; returns a function u -> (max α, the response Δλ
+    (n_feet, 3) [N] that resists α u).
 
     Variables z = [Δλ (3 per adaptable stance foot), Δτ (n_j), α]; equalities J_sᵀ Δλ + [0; Δτ]
     + J_eᵀ u α = 0 (all nv rows of the dynamics: Sᵀ Δτ + J_sᵀ Δλ + J_eᵀ f = 0), friction rows A (λ + Δλ) ≤ 0, bounds |τ + Δτ| ≤ τ_max."""
@@ -92,18 +93,18 @@ def _sweep_lp(robot, q, tau, lam, stance, frame, normals, mu, tau_max=None, fixe
     c = np.zeros(nz)
     c[-1] = -1.0
 
-    def solve(u: np.ndarray, response: bool = False):
+    def solve(u: np.ndarray) -> tuple[float, np.ndarray]:
         dlam = np.zeros((nf, 3))
         if not ok:
-            return (0.0, dlam) if response else 0.0
+            return 0.0, dlam
         u = np.asarray(u, dtype=float) / np.linalg.norm(u)
         Aeq = Aeq0.copy()
         Aeq[:, -1] = Je.T @ u
         res = linprog(c, A_ub=A_ub, b_ub=b_ub, A_eq=Aeq, b_eq=np.zeros(nv), bounds=bounds, method="highs")
         if res.status != 0:
-            return (0.0, dlam) if response else 0.0
+            return 0.0, dlam
         dlam[feet] = res.x[:3 * ns].reshape(ns, 3)
-        return (float(res.x[-1]), dlam) if response else float(res.x[-1])
+        return float(res.x[-1]), dlam
 
     return solve
 

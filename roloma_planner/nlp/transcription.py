@@ -231,7 +231,6 @@ class Kernels:
         L, dyn = self.layout, self._dynamics
         z = ca.SX.sym("z", L.n_cut_in)
         p = ca.SX.sym("p", L.n_rob_params + SPACE_DIM)
-        mg = self.id_row_scale[0]
         o = np.cumsum([0, L.nx, L.n_tau, L.n_lambda, L.n_lambda])
         x, tk, lk, dk = (z[o[i]:o[i + 1]] for i in range(4))
         tau, lam, dlam = ca.DM(self.tau_scale) * tk, self.lam_scale * lk, self.lam_scale * dk
@@ -239,14 +238,23 @@ class Kernels:
         Je = dyn.frame_jacobian_expr(x, frame)[0:3, :]
         G = ca.mtimes(Js.T, dlam) + ca.mtimes(Je.T, p[L.n_rob_params:])
         A = ca.reshape(p[:L.n_rob_params], SPACE_DIM, L.n_feet * PYRAMID_ROWS).T
+        rows = self._response_rows(A, tau, lam, dlam, G)
+        name = "roloma_cut_" + "".join(ch if ch.isalnum() else "_" for ch in frame)
+        self._robust[key] = self._row_kernels(name, z, p, ca.vertcat(*rows))
+        return self._robust[key]
+
+    def _response_rows(self, A: ca.SX, tau: ca.SX, lam: ca.SX, dlam: ca.SX, G: ca.SX) -> list:
+        """The rows of one response Δλ (`dlam`, 12) to one force, G = J_sᵀ Δλ + J_eᵀ f (nv): the base rows / (m g),
+        every foot's pyramid rows A_f (λ_f + Δλ_f) / (m g) (A: 20 x 3), the torques (τ − G_limbs) / τ_max;
+        `Layout.n_vertex_rows` rows in that order."""
+        L = self.layout
+        mg = self.id_row_scale[0]
         rows = [G[0:L.n_base] / mg]
         for f in range(L.n_feet):
             Af = A[PYRAMID_ROWS * f:PYRAMID_ROWS * (f + 1), :]
             rows.append(ca.mtimes(Af, lam[3 * f:3 * f + 3] + dlam[3 * f:3 * f + 3]) / mg)
         rows.append((tau - G[L.n_base:]) / ca.DM(self.tau_scale))
-        name = "roloma_cut_" + "".join(ch if ch.isalnum() else "_" for ch in frame)
-        self._robust[key] = self._row_kernels(name, z, p, ca.vertcat(*rows))
-        return self._robust[key]
+        return rows
 
     def _vertex_rows(self, frame: str, vertices: int, z: ca.SX, p: ca.SX) -> ca.SX:
         """The exact-robust rows (`directions`): for every vertex d_v of the inscribed polytope its own response
@@ -264,7 +272,6 @@ class Kernels:
         from roloma_planner.nlp.directions import sphere_vertices
 
         L, dyn = self.layout, self._dynamics
-        mg = self.id_row_scale[0]
         o = np.cumsum([0, L.nx, L.n_tau, L.n_lambda, 1, L.n_gain(vertices)])
         x, tk, lk, rk, kk = (z[o[i]:o[i + 1]] for i in range(5))
         tau = ca.DM(self.tau_scale) * tk
@@ -277,11 +284,7 @@ class Kernels:
         A = ca.reshape(p, SPACE_DIM, L.n_feet * PYRAMID_ROWS).T                                 # (20, 3)
         rows = []
         for v in range(vertices):
-            rows.append(G[0:L.n_base, v] / mg)
-            for f in range(L.n_feet):
-                Af = A[PYRAMID_ROWS * f:PYRAMID_ROWS * (f + 1), :]
-                rows.append(ca.mtimes(Af, lam[3 * f:3 * f + 3] + Lam[3 * f:3 * f + 3, v]) / mg)
-            rows.append((tau - G[L.n_base:, v]) / ca.DM(self.tau_scale))
+            rows += self._response_rows(A, tau, lam, Lam[:, v], G[:, v])
         nrm = ca.sqrt(ca.sum1(Je[:, L.n_base:] ** 2).T + self.cone_eps[1] ** 2) * r
         rows += [(nrm + tau) / ca.DM(self.tau_scale), (nrm - tau) / ca.DM(self.tau_scale)]
         return ca.vertcat(*rows)
@@ -423,6 +426,7 @@ class Transcription:
                                 f"problem has {N} / {self.layout.n_feet}")
         sched.validate()
         self.stance = sched.stance()
+        self.interval_phase = sched.interval_phase()     # (N, n_feet) stance phase per interval, or -1
         self.robust = problem.objective == "robust"
         self.suf_frame = problem.suf_frame or self.ee_frame
         self.robust_formulation, self.vertices = robust_formulation(problem.robust_formulation)
@@ -625,7 +629,7 @@ class Transcription:
     # -- friction pyramids (linear in λ) --
     def _friction_rows(self) -> None:
         sched = self.pb.schedule
-        ip = sched.interval_phase()
+        ip = self.interval_phase
         r, c, val = [], [], []
         n = 0
         for k in range(self.N):
@@ -658,27 +662,16 @@ class Transcription:
         return out
 
     def _cut_block(self) -> "KernelBlock":
-        """The exact cuts' rows: per cut the base rows (= 0), the stance feet's pyramid faces (<= 0; the normal row
-        as `_vertex_selection`) and every joint's torque (in [-1, 1])."""
+        """The exact cuts' rows: per cut one response's rows (`_response_selection`) with every joint's torque."""
         fg, fj, fh = self.kernels.cut(self.suf_frame)
         L = self.layout
         params = np.zeros((self.cut_k.size, L.n_rob_params + SPACE_DIM))
         rows, lo, hi = [], [], []
-        fr0, tr0 = L.n_base, L.n_base + L.n_feet * PYRAMID_ROWS
         for c, (_, force) in enumerate(self.pb.exact_cuts):
             k = int(self.cut_i[c])
-            faces = [i for i in range(PYRAMID_ROWS) if FACE_NAMES[i] != "normal" or not self._mu_positive(k)]
             stance = self._pyramid_params(k, params[c])
             params[c, L.n_rob_params:] = np.asarray(force, dtype=float)
-            rows += [(c, r) for r in range(L.n_base)]
-            lo += [0.0] * L.n_base
-            hi += [0.0] * L.n_base
-            rows += [(c, fr0 + PYRAMID_ROWS * f + i) for f in stance for i in faces]
-            lo += [-np.inf] * (len(faces) * len(stance))
-            hi += [0.0] * (len(faces) * len(stance))
-            rows += [(c, tr0 + j) for j in range(L.n_tau)]
-            lo += [-1.0] * L.n_tau
-            hi += [1.0] * L.n_tau
+            self._response_selection(c, 0, k, stance, range(L.n_tau), rows, lo, hi)
         return KernelBlock("exact cuts", fg, fj, fh, self.zcut, params, np.array(rows, dtype=np.int64),
                            np.array(lo), np.array(hi))
 
@@ -706,44 +699,51 @@ class Transcription:
         """Write interval k's friction-pyramid rows of every stance foot (5 x 3 each, foot-major) into the first
         `Layout.n_rob_params` entries of `out` (swing feet stay zero); returns the stance feet."""
         sched = self.pb.schedule
-        ip = sched.interval_phase()
         n = PYRAMID_ROWS * SPACE_DIM
         stance = []
         for f in range(self.layout.n_feet):
-            ph = ip[k, f]
+            ph = self.interval_phase[k, f]
             if ph >= 0:
                 out[n * f:n * (f + 1)] = friction_pyramid(sched.phases[ph].normal, sched.phases[ph].mu).ravel()
                 stance.append(f)
         return stance
 
     def _vertex_selection(self, k: int, stance: list[int], rows: list, lo: list, hi: list) -> None:
-        """The vertex kernel's rows used at interval k: per vertex the base rows (= 0), the stance feet's four
-        pyramid faces (<= 0; the normal row is implied by them for μ > 0, see `robustness._build_group`) and the
-        torques of the leg joints (in [-1, 1]); once, the ball rows of the arm joints (<= 1)."""
+        """The vertex kernel's rows used at interval k: per vertex one response's rows (`_response_selection`) with
+        the torques of the leg joints; once, the ball rows of the arm joints (<= 1)."""
         L = self.layout
-        nr, fr0, tr0 = L.n_vertex_rows, L.n_base, L.n_base + L.n_feet * PYRAMID_ROWS
+        nr = L.n_vertex_rows
         legs = [j for leg in self.robot.legs for j in self.robot.leg_joint_indices(leg)]
         arm = [j for j in range(L.n_tau) if j not in legs]
-        faces = [i for i in range(PYRAMID_ROWS) if FACE_NAMES[i] != "normal" or not self._mu_positive(k)]
         for v in range(self.vertices):
-            rows += [(k, v * nr + r) for r in range(L.n_base)]
-            lo += [0.0] * L.n_base
-            hi += [0.0] * L.n_base
-            rows += [(k, v * nr + fr0 + PYRAMID_ROWS * f + i) for f in stance for i in faces]
-            lo += [-np.inf] * (len(faces) * len(stance))
-            hi += [0.0] * (len(faces) * len(stance))
-            rows += [(k, v * nr + tr0 + j) for j in legs]
-            lo += [-1.0] * len(legs)
-            hi += [1.0] * len(legs)
+            self._response_selection(k, v * nr, k, stance, legs, rows, lo, hi)
         ball0 = self.vertices * nr
         rows += [(k, ball0 + s * L.n_tau + j) for s in range(2) for j in arm]
         lo += [-np.inf] * (2 * len(arm))
         hi += [1.0] * (2 * len(arm))
 
+    def _response_selection(self, inst: int, r0: int, k: int, stance: list[int], joints, rows: list, lo: list,
+                            hi: list) -> None:
+        """The rows of one response (`Kernels._response_rows`, from kernel row r0 of instance `inst`) used at interval
+        k: the base rows (= 0), the stance feet's pyramid faces (<= 0; the normal row is implied by the four faces
+        for μ > 0, see `robustness._build_group`) and the torques of `joints` (in [-1, 1])."""
+        L = self.layout
+        fr0, tr0 = r0 + L.n_base, r0 + L.n_base + L.n_feet * PYRAMID_ROWS
+        faces = [i for i in range(PYRAMID_ROWS) if FACE_NAMES[i] != "normal" or not self._mu_positive(k)]
+        joints = list(joints)
+        rows += [(inst, r0 + r) for r in range(L.n_base)]
+        lo += [0.0] * L.n_base
+        hi += [0.0] * L.n_base
+        rows += [(inst, fr0 + PYRAMID_ROWS * f + i) for f in stance for i in faces]
+        lo += [-np.inf] * (len(faces) * len(stance))
+        hi += [0.0] * (len(faces) * len(stance))
+        rows += [(inst, tr0 + j) for j in joints]
+        lo += [-1.0] * len(joints)
+        hi += [1.0] * len(joints)
+
     def _mu_positive(self, k: int) -> bool:
         """Every stance phase of interval k has a positive friction coefficient."""
-        ip = self.pb.schedule.interval_phase()[k]
-        return all(self.pb.schedule.phases[ph].mu > 0.0 for ph in ip if ph >= 0)
+        return all(self.pb.schedule.phases[ph].mu > 0.0 for ph in self.interval_phase[k] if ph >= 0)
 
     def build(self):
         """Returns (nlp dict, jac_g Function, hess_lag Function) with exact, assembled derivatives."""
