@@ -39,6 +39,9 @@ class ExecutionSpec:
     release_at_end: bool = True             # release the grasp after the last sample
     expected_prop_motion_rad: float | None = None   # planned change of the prop joint (signed)
     min_prop_motion_ratio: float = MIN_PROP_MOTION_RATIO
+    lift_body: str = ""                     # a prop body whose rise is the task's outcome (the bucket)
+    expected_lift_m: float | None = None    # [m] its planned rise, measured while the grasp still holds
+    min_lift_ratio: float = MIN_PROP_MOTION_RATIO
 
     @classmethod
     def from_meta(cls, meta: dict) -> "ExecutionSpec":
@@ -52,8 +55,8 @@ class ExecutionSpec:
 
 def judge(spec: ExecutionSpec, measured: dict) -> dict:
     """The task's outcome from what the robot did. `measured` (from `roloma_sim.outcome.TaskMonitor`):
-    outcome (completed | failed | aborted), reason, prop_motion_rad {joint: change}, grasped (prop or ""),
-    fell, tracking_error_max_rad, late_samples. Returns `measured` plus done (bool), why_not (list of
+    outcome (completed | failed | aborted), reason, prop_motion_rad {joint: change}, lift_m {body: rise [m]
+    while the grasp held}, grasped (prop or ""), fell, tracking_error_max_rad, late_samples. Returns `measured` plus done (bool), why_not (list of
     reasons), prop_motion_planned_rad / _achieved_rad / _ratio."""
     out = dict(measured)
     out.update(prop=spec.prop, prop_joint=spec.prop_joint)
@@ -74,6 +77,15 @@ def judge(spec: ExecutionSpec, measured: dict) -> dict:
         if not (ratio >= spec.min_prop_motion_ratio):
             why.append(f"{spec.prop_joint} moved {math.degrees(achieved):.1f} deg of the planned "
                        f"{math.degrees(planned):.1f} deg ({100 * ratio:.0f} % < {100 * spec.min_prop_motion_ratio:.0f} %)")
+    if spec.lift_body and spec.expected_lift_m is not None:
+        rise = (measured.get("lift_m") or {}).get(spec.lift_body)
+        ratio = float(rise) / spec.expected_lift_m if rise is not None and spec.expected_lift_m > 0 else math.nan
+        out.update(lift_planned_m=spec.expected_lift_m, lift_achieved_m=rise, lift_ratio=ratio)
+        if rise is None:
+            why.append(f"{spec.lift_body}: no rise measured while held")
+        elif not (ratio >= spec.min_lift_ratio):
+            why.append(f"{spec.lift_body} rose {100 * rise:.1f} cm of the planned {100 * spec.expected_lift_m:.1f} cm "
+                       f"({100 * ratio:.0f} % < {100 * spec.min_lift_ratio:.0f} %)")
     err = measured.get("tracking_error_max_rad")
     if err is not None and not (np.isfinite(err) and err <= MAX_TRACKING_ERROR_RAD):
         why.append(f"tracking error {err:.2f} rad > {MAX_TRACKING_ERROR_RAD} rad")

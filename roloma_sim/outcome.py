@@ -4,6 +4,8 @@
 autonomous execution of a trajectory and ends completed, failed or aborted) and measures, per task:
 - outcome and reason (from the mode switcher: completed = last sample applied and held);
 - every prop hinge's change over the task [rad];
+- every free prop body's rise [m] (height above its height at the start) at the last tick the grasp held (a
+  bucket lifted by a rope falls back once the handle is released);
 - the prop grasped during the task ("" = none);
 - whether the robot fell (base tilt beyond the limit or the base on the ground);
 - the largest joint tracking error |q_ref - q| [rad] while the controller tracked the stream;
@@ -35,6 +37,7 @@ class TaskMonitor:
                 self._finish(sim, "aborted", "replaced by a new trajectory")
             self._task_obj = task
             self.current = {"trajectory_id": task.task_id, "t_start": sim.t, "props0": sim.prop_angles(),
+                            "heights0": {b: float(p[2]) for b, p in sim.prop_positions().items()}, "lift": {},
                             "grasped": "", "fell": False, "tracking_error_max_rad": 0.0,
                             "late0": sim.controller.counters["late"],
                             "missing0": sim.controller.counters["missing"], "tracked_ticks": 0}
@@ -43,6 +46,9 @@ class TaskMonitor:
             return
         if sim.grasps.active and not cur["grasped"]:
             cur["grasped"] = sim.grasps.active_prop or ""
+        if sim.grasps.active and cur["heights0"]:
+            cur["lift"] = {b: float(p[2]) - cur["heights0"][b] for b, p in sim.prop_positions().items()
+                           if b in cur["heights0"]}
         if sim.fell:
             cur["fell"] = True
         c = sim.controller
@@ -62,7 +68,7 @@ class TaskMonitor:
         props = sim.prop_angles()
         res = {"trajectory_id": cur["trajectory_id"], "outcome": outcome, "reason": reason,
                "prop_motion_rad": {j: float(props[j] - a) for j, a in cur["props0"].items() if j in props},
-               "grasped": cur["grasped"], "fell": bool(cur["fell"] or sim.fell),
+               "lift_m": cur["lift"], "grasped": cur["grasped"], "fell": bool(cur["fell"] or sim.fell),
                "tracking_error_max_rad": cur["tracking_error_max_rad"],
                "late_samples": int(sim.controller.counters["late"] - cur["late0"]),
                "missing_samples": int(sim.controller.counters["missing"] - cur["missing0"]),

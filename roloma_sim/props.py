@@ -183,14 +183,37 @@ def _fit_gate(spec, p: dict, drawn: dict, c, R, offset: float) -> dict:
 
 
 def _fit_bucket(spec, p: dict, drawn: dict, c, R, offset: float) -> dict:
-    """Platform, handle and bucket on the floor, the mast down to it; the rope as long as its path handle ->
+    """The handle at p['handle_height'] [m] on its pegs, the pulley's inlet p['pulley_distance'] [m] further along x
+    and p['pulley_height'] [m] above the handle (its outlet 10 cm further, the bucket below it, the mast beside it on
+    the floor), the bucket's mass p['bucket_mass'] [kg] (inertia scaled with it); the rope as long as its path handle ->
     pulley -> bucket with the bucket standing on the floor, plus p['rope_slack'] [m]."""
+    hh, d, top = float(p["handle_height"]), float(p["pulley_distance"]), float(p["handle_height"] + p["pulley_height"])
+    if not (0.1 <= hh <= 1.5 and 0.2 <= d <= 3.0 and 0.05 <= p["pulley_height"] and p["bucket_mass"] > 0):
+        raise ValueError(f"bucket: handle_height {hh} m (0.1..1.5), pulley_distance {d} m (0.2..3), "
+                         f"pulley_height {p['pulley_height']} m (>= 0.05), bucket_mass {p['bucket_mass']} kg (> 0)")
     _floor_frames(spec, offset)
+    hz = hh + offset                                         # in the *_floor frames (on the MuJoCo floor)
+    spec.body("bucket_handle").pos = [0.0, 0.0, hz]
+    spec.site("bucket_target").pos = [0.0, 0.0, hz]
+    base_top = 2.0 * float(spec.geom("bucket_base").size[2])
+    half = 0.5 * (hz - 0.015 - base_top)                     # pegs from the base up to the bar's underside
+    for g in ("bucket_peg0", "bucket_peg1"):
+        spec.geom(g).size = [0.01, 0.01, half]
+        spec.geom(g).pos = [0.0, float(spec.geom(g).pos[1]), base_top + half]
+    wheel_z = top - 0.045                                    # the rope runs over the wheel's top
+    spec.site("bucket_pulley_in").pos = [d, 0.0, top]
+    spec.site("bucket_pulley_out").pos = [d + 0.1, 0.0, top]
+    spec.geom("bucket_pulley").pos = [d + 0.05, 0.0, wheel_z]
+    spec.geom("bucket_mast").fromto = [d + 0.05, -0.2, 0.0, d + 0.05, -0.2, wheel_z]
     _to_floor(spec.geom("bucket_mast"), -offset)
+    spec.geom("bucket_arm").fromto = [d + 0.05, -0.2, wheel_z, d + 0.05, 0.0, wheel_z]
     bucket = spec.body("bucket_bucket")
-    a = [0.0, 0.0, -offset] + _pos(spec.body("bucket_handle")) + _pos(spec.site("bucket_rope_a"))
+    bucket.pos = [d + 0.1, 0.0, float(bucket.pos[2])]
+    k = float(p["bucket_mass"]) / float(bucket.mass)
+    bucket.mass, bucket.inertia = float(p["bucket_mass"]), [k * x for x in bucket.inertia]
+    a = np.array([0.0, 0.0, hh]) + _pos(spec.site("bucket_rope_a"))
     top_in, top_out = _pos(spec.site("bucket_pulley_in")), _pos(spec.site("bucket_pulley_out"))
-    b = [bucket.pos[0], bucket.pos[1], -offset] + _pos(spec.site("bucket_rope_b"))
+    b = np.array([bucket.pos[0], bucket.pos[1], bucket.pos[2] - offset]) + _pos(spec.site("bucket_rope_b"))
     length = float(np.linalg.norm(top_in - a) + np.linalg.norm(top_out - top_in) + np.linalg.norm(b - top_out))
     spec.tendon("bucket_rope").range = [0.0, length + float(p["rope_slack"])]
     return {"bucket_mass": float(bucket.mass), "rope_length": length}
@@ -268,7 +291,7 @@ def build_props(scene, placements: Sequence[PropPlacement]) -> list[PropInfo]:
 
 
 # ---- layouts ----------------------------------------------------------------------------------------------
-TASK_PROPS = {"turn_wheel": "wheel", "pull_lever": "lever"}
+TASK_PROPS = {"turn_wheel": "wheel", "pull_lever": "lever", "pull_rope": "bucket"}
 
 
 def task_placement(robot, task: str, q_start: np.ndarray | None = None, params: dict | None = None,
@@ -293,10 +316,30 @@ def task_placement(robot, task: str, q_start: np.ndarray | None = None, params: 
         p = {**load_config(f"tasks/{task}"), **params}
         pos = np.asarray(target_position, dtype=float)
         R = np.asarray(target_rotation, dtype=float).reshape(3, 3)
-    return PropPlacement(kind, kind, pos, R, {k: float(p[k]) for k in prop_parameters(kind) if k in p})
+    given = {k: float(p[k]) for k in prop_parameters(kind) if k in p}
+    if kind == "bucket":         # the target is the handle's rest pose: its height is the handle's
+        given["handle_height"] = float(pos[2])
+    return PropPlacement(kind, kind, pos, R, given)
 
 
 MIN_PROP_GAP = 0.35     # [m] horizontal distance below which two hinge props would overlap
+
+
+def _footprint(pl: PropPlacement) -> np.ndarray:
+    """(n, 2) [m, world] points along a prop's ground footprint: a hinge prop's target; the bucket's handle, pulley
+    and bucket (its file frame's x axis, `_fit_bucket`'s geometry)."""
+    p = np.asarray(pl.position, dtype=float)[:2]
+    if pl.kind != "bucket":
+        return p[None, :]
+    d = float({**prop_parameters("bucket"), **pl.params}["pulley_distance"])
+    x = _prop_frame(pl)[1][:2, 0]
+    return p + np.outer([0.0, 0.5 * d, d, d + 0.1], x)
+
+
+def _footprint_gap(a: PropPlacement, b: PropPlacement) -> float:
+    """[m] the smallest horizontal distance between the footprints of two props."""
+    fa, fb = _footprint(a), _footprint(b)
+    return float(np.min(np.linalg.norm(fa[:, None, :] - fb[None, :, :], axis=2)))
 
 
 def default_layout(robot, task: str | None = "turn_wheel", primary: PropPlacement | None = None,
@@ -321,8 +364,8 @@ def default_layout(robot, task: str | None = "turn_wheel", primary: PropPlacemen
             pl = task_placement(robot, task_name)
             # at its own default target if that is clear of the props already placed (the default wheel and
             # lever targets stand side by side in front of the robot); else at a station further left
-            clear = all(np.linalg.norm(np.asarray(pl.position)[:2] - np.asarray(o.position)[:2]) > MIN_PROP_GAP
-                        for o in placements if o.kind in ("wheel", "lever"))
+            clear = all(_footprint_gap(pl, o) > MIN_PROP_GAP for o in placements if o.kind in ("wheel", "lever",
+                                                                                                 "bucket"))
             if not clear:
                 pl.position = np.asarray(pl.position) + side
                 side = side + np.array([0.0, 2.5, 0.0])
@@ -448,6 +491,15 @@ class GraspManager:
     def active_prop(self) -> str | None:
         """The prop of the held grasp point (None if none)."""
         return self.points[self.active]["prop"] if self.active is not None else None
+
+    def constraint_force(self, data: mujoco.MjData) -> np.ndarray | None:
+        """The held grasp's constraint force (efc_force of its equality rows: 3 translational [N], then 3 rotational
+        [N m] for a weld), or None when nothing is held or the rows are not in this step's constraints."""
+        if self.active is None:
+            return None
+        eq = self.points[self.active]["eq"]
+        rows = np.nonzero((data.efc_type == mujoco.mjtConstraint.mjCNSTR_EQUALITY) & (data.efc_id == eq))[0]
+        return data.efc_force[rows].copy() if rows.size else None
 
     def residual(self, data: mujoco.MjData) -> float:
         """[m] distance between the end effector and the held grasp point (0 if none)."""

@@ -1,7 +1,8 @@
 # Pull a rope handle backwards along a line with the gripper while stepping backwards with a
 # prescribed static crawl gait (the paper's Sec. 4.6 bucket task, Fig. 7-8: loco-manipulation).
-# The rope and bucket are not modelled (as in the paper): the task is the handle's path and the
-# footstep sequence; the bucket acts as a disturbance the SUF should cover.
+# The rope runs from the handle over a pulley down to a bucket (models/props/bucket.xml, the same
+# parameter names): its tension, the bucket's weight plus what accelerates it, is in the plan's dynamics
+# as a known force at the gripper once the handle is grasped (Problem.ee_load).
 description: Pull a rope handle backwards while stepping back with a static crawl gait
 duration: 5.0            # [s] whole motion
 rate_hz: 50.0            # [Hz] transcription rate
@@ -20,6 +21,9 @@ pos_tol: 0.0             # [m] per-axis tolerance on the handle path
 angle_tol_deg: 35.0      # gripper approach axis within this angle of approach_in_base
 ee_approach_axis: [1.0, 0.0, 0.0]          # gripper approach direction in the end-effector frame
 approach_in_base: [1.0, 0.0, -1.0]         # grasp the handle from above and in front (normalised)
+bucket_mass: 1.1         # [kg] the planned bucket (the paper's empty bucket)
+pulley_distance: 1.0     # [m] the pulley's inlet from the handle's start, along the target frame's x (away from the robot)
+pulley_height: 0.5       # [m] the pulley's inlet above the handle's start
 target_in_base:          # handle start position relative to the start base frame
   position: [0.80, 0.0, 0.45]
   rpy_deg: [0.0, 0.0, 0.0]

@@ -13,6 +13,7 @@ the problem, a dict of metrics and the paper's figures for comparison (`PAPER`).
 - `contact_switching`      Sec. 4.5 / Fig. 6: the right-hind foot is lifted while the gripper holds still.
 - `footstep_optimisation`  Sec. 5 / Fig. 9-10: nominal / baseline / proposed with foothold xy optimised.
 - `rope_pull`              Sec. 4.6 / Fig. 8: loco-manipulation, rope pulled while stepping backwards.
+- `bucket_weights`         Sec. 4.6: the rope pull executed with the bucket heavier each trial until it fails.
 
 NLP 3 ("proposed") is always warm-started from the baseline trajectory of the same experiment (the
 baseline is solved once and is the comparison), via `planner.solve_robust(guess=...)`.
@@ -506,6 +507,87 @@ def rope_pull(rate_hz: float = 20.0, start: str = "free", floor: bool = False, w
     settings = {"task": "pull_rope", "rate_hz": rate_hz, "start": start, "floor": floor, "warm": warm,
                 "params": pr}
     return Experiment("rope_pull", runs, metrics, PAPER["rope_pull"], settings, extra)
+
+
+def bucket_weights(rate_hz: float = 20.0, start_kg: float | None = None, step_kg: float = 1.0, max_trials: int = 8,
+                   robot: RobotDescription | None = None, progress=None) -> Experiment:
+    """Sec. 4.6's incremental-weight test, executed in the simulator: the rope pull planned (NLP 1, start fixed at
+    the standing robot, as the running system plans it) for the task's bucket mass, then executed with the bucket
+    `step_kg` heavier each trial until the lift fails (`roloma_sim.weight_test`).
+
+    Beside the measured heaviest lift, what the plan predicts for the extra weight Δm g pulling along the rope
+    (its direction at each mesh point of the pull, from the plan's rope load): the smallest exact capacity along the
+    rope over the pull (`direction_sweep_max_force`), the PD-held robot's capacity along it (`pd_capacity`: a foot
+    slips or lifts or a joint saturates), the paper's and the exact SUF (any direction), and the arm's compliance:
+    the gripper's quasi-static give along the rope per newton at the final pose under the PD gains, which shortens
+    the rise by as much (the heaviest lift it predicts starts from the first trial's measured rise)."""
+    import pinocchio as pin
+
+    from roloma_planner.nlp.oracles import direction_sweep_max_force, mesh_point_inputs
+    from roloma_planner.nlp.pd_response import pd_capacity, pd_response
+    from roloma_sim.control.controller import ControllerConfig
+    from roloma_sim.weight_test import run_weight_test
+
+    robot = robot or load_robot()
+    t = _task("pull_rope")
+    pb = t.problem(robot, robot.q_standing, None, {"rate_hz": rate_hz}, "baseline", start="fixed")
+    m0 = float(pb.task_params["bucket_mass"])
+    _log(progress, f"weights: NLP 1 for a {m0:g} kg bucket, {pb.n_intervals} intervals")
+    run = _run(robot, "baseline", solve(pb, progress=None), None)
+    if not run.success:
+        raise RuntimeError(f"the rope pull did not solve: {run.status}")
+    traj = run.trajectory
+    rows = run_weight_test(traj, m0 if start_kg is None else start_kg, step_kg, max_trials, robot=robot,
+                           progress=progress)
+    g = float(np.linalg.norm(robot.model.gravity.linear))
+    ctrl = ControllerConfig.from_yaml(robot)
+    load = np.asarray(traj.meta["ee_load_n"], dtype=float)
+    pull = [k for k in range(traj.n_intervals) if np.linalg.norm(load[k]) > 0]
+    along, pd_along, binds = [], [], []
+    for k in pull:
+        u = load[k] / np.linalg.norm(load[k])
+        q, tau, lam, stance, normals, mu = mesh_point_inputs(robot, traj, k)
+        along.append(direction_sweep_max_force(robot, q, tau, lam, stance, robot.ee_frame, u, normals, mu))
+        c, why = pd_capacity(robot, q, tau, lam, stance, normals, mu, robot.ee_frame, u, ctrl.kp, ctrl.tau_max)
+        pd_along.append(c)
+        binds.append(why)
+    kf = traj.n_intervals                                      # the final pose, rope along the last interval's load
+    u = load[-1] / np.linalg.norm(load[-1])
+    q, tau, lam, stance, normals, mu = mesh_point_inputs(robot, traj, kf)
+    r = pd_response(robot, q, lam, stance, robot.ee_frame, u, ctrl.kp)
+    d = robot.model.createData()
+    pin.computeJointJacobians(robot.model, d, q)
+    pin.framesForwardKinematics(robot.model, d, q)
+    Je = pin.getFrameJacobian(robot.model, d, robot.frame_id(robot.ee_frame), pin.LOCAL_WORLD_ALIGNED)[:3]
+    compliance = float(u @ (Je @ r.dq))                      # [m/N] the gripper's give along the rope
+    spec_ratio = float(traj.meta["execution"]["min_lift_ratio"])
+    planned = float(traj.meta["execution"]["expected_lift_m"])
+    first = rows[0]
+    lifted = [rw["mass_kg"] for rw in rows if rw["lifted"]]
+    failed = next((rw for rw in rows if not rw["lifted"]), None)
+    i_min = int(np.argmin(along))
+    j_min = int(np.argmin(pd_along))
+    window = slice(pull[0], pull[-1] + 2)
+    metrics = {
+        "planned_mass_kg": m0, "planned_rise_m": planned, "min_rise_ratio": spec_ratio,
+        "heaviest_lifted_kg": max(lifted) if lifted else None,
+        "failed_kg": failed["mass_kg"] if failed else None, "failure": failed["failure"] if failed else None,
+        "exact_along_rope_min_n": float(along[i_min]), "exact_along_rope_min_t_s": float(traj.t[pull[i_min]]),
+        "pd_along_rope_min_n": float(pd_along[j_min]), "pd_along_rope_binding": binds[j_min],
+        "pd_along_rope_min_t_s": float(traj.t[pull[j_min]]),
+        "paper_suf_min_n": float(run.suf_values[window].min()), "exact_suf_min_n": float(run.exact_values[window].min()),
+        "gripper_compliance_mm_per_n": 1e3 * compliance,
+        "predicted_heaviest_kg": {
+            "exact along the rope": m0 + float(along[i_min]) / g,
+            "PD along the rope": m0 + float(pd_along[j_min]) / g,
+            "paper's SUF": m0 + float(run.suf_values[window].min()) / g,
+            "exact SUF": m0 + float(run.exact_values[window].min()) / g,
+            "arm compliance": (first["mass_kg"] + ((first["lift_m"] or 0.0) - spec_ratio * planned) / (compliance * g)
+                               if compliance > 0 else None)},
+    }
+    settings = {"task": "pull_rope", "rate_hz": rate_hz, "start": "fixed", "step_kg": step_kg,
+                "max_trials": max_trials}
+    return Experiment("bucket_weights", {"baseline": run}, metrics, PAPER["rope_pull"], settings, {"rows": rows})
 
 
 # ---- beyond the paper: simulated pushes against both SUF predictions (its Fig. 11 analogue) ----------------

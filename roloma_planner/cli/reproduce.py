@@ -26,7 +26,7 @@ import time
 import traceback
 from pathlib import Path
 
-EXPERIMENTS = ("wheel_lever", "contact_switching", "footstep", "rope_pull", "pushes")
+EXPERIMENTS = ("wheel_lever", "contact_switching", "footstep", "rope_pull", "bucket_weights", "pushes")
 QUICK_RATE = 20.0
 FULL_RATE = 50.0
 COLORS = {"baseline": "tab:blue", "proposed": "tab:orange", "nominal": "tab:blue", "exact-robust": "tab:green"}
@@ -85,6 +85,7 @@ def run_experiments(rate: float, which=EXPERIMENTS, progress=None, bar=None) -> 
         "footstep": lambda: ex.footstep_optimisation(rate_hz=rate, robot=robot, progress=progress,
                                                      formulations=("paper", "vertices")),
         "rope_pull": lambda: ex.rope_pull(rate_hz=rate, robot=robot, progress=progress),
+        "bucket_weights": lambda: ex.bucket_weights(rate_hz=rate, robot=robot, progress=progress),
         # pushes in the simulator on the wheel, lever and footstep plans (planned here unless their experiments ran)
         "pushes": lambda: ex.push_decision(_push_plans(out, calls), n_others=2 if rate <= QUICK_RATE else 4,
                                            robot=robot, progress=progress),
@@ -249,6 +250,15 @@ def table_rows(res: dict) -> list[dict]:
         c = e.metrics.get("comparison", {})
         add(e.name, "mean increase proposed vs baseline", c.get("increase_pct"), None, "%")
         add(e.name, "bucket lifted on the real robot", None, e.paper.get("lifted_kg"), "kg")
+    e = res.get("bucket_weights")
+    if e is not None and not isinstance(e, str):
+        m = e.metrics
+        add(e.name, "heaviest bucket lifted (same plan, executed)", m.get("heaviest_lifted_kg"),
+            e.paper.get("lifted_kg"), "kg")
+        add(e.name, "first failed bucket", m.get("failed_kg"), e.paper.get("failed_kg"), "kg")
+        add(e.name, "how it failed (paper: the handle slipped)", m.get("failure"), None, "")
+        for name, v in (m.get("predicted_heaviest_kg") or {}).items():
+            add(e.name, f"heaviest lift predicted by {name}", v, None, "kg")
     return rows
 
 
@@ -347,6 +357,8 @@ def _write_markdown(path: Path, res: dict, rows: list[dict], rate: float, wall_s
             if e.name == "pushes":
                 lines += push_table(e) + [""]
                 continue
+            if e.name == "bucket_weights":
+                lines += weight_table(e) + [""]
             st = e.settings
             lines.append(f"Settings: start `{st.get('start')}`, SUF floor {st.get('floor')}, warm start "
                          f"{st.get('warm')}. Solver status: " +
@@ -360,6 +372,28 @@ def _write_markdown(path: Path, res: dict, rows: list[dict], rate: float, wall_s
             lines.append("")
     path.write_text("\n".join(lines) + "\n")
     return path
+
+
+def weight_table(e) -> list[str]:
+    """Markdown lines: every trial of the incremental-weight test, then what the plan predicts."""
+    m, st = e.metrics, e.settings
+    lines = [f"One plan for a {m['planned_mass_kg']:g} kg bucket ({st['rate_hz']:g} Hz, start fixed), executed in the "
+             f"simulator with the bucket {st['step_kg']:g} kg heavier each trial until it fails; a lift counts when the "
+             f"bucket rose >= {100 * m['min_rise_ratio']:.0f} % of the planned {100 * m['planned_rise_m']:.1f} cm while "
+             "held, without a fall. The simulator's gripper is a weld: the handle cannot slip out of it (the paper's "
+             "failure at 5.1 kg), its largest force is given.", "",
+             "| bucket [kg] | lifted | failure | rise [cm] | gripper lag [cm] | foot slip [cm] | base tilt [deg] | "
+             "longest saturation [s] | weld force [N] |", "|---|---|---|---|---|---|---|---|---|"]
+    for r in e.extra["rows"]:
+        lines.append(f"| {r['mass_kg']:.1f} | {'yes' if r['lifted'] else 'no'} | {r['failure']} | "
+                     f"{100 * (r['lift_m'] or 0.0):.1f} | {100 * r['ee_lag_max_m']:.1f} | {100 * r['foot_slip_max_m']:.1f}"
+                     f" | {r['base_tilt_max_deg']:.1f} | {r['saturation_longest_s']:.2f} | {r['weld_force_max_n']:.0f} |")
+    lines += ["", f"What the plan predicts for the extra weight pulling along the rope (smallest over the pull): exact "
+              f"capacity along the rope {m['exact_along_rope_min_n']:.1f} N, the PD-held robot's "
+              f"{m['pd_along_rope_min_n']:.1f} N ({m['pd_along_rope_binding']}), paper's SUF {m['paper_suf_min_n']:.1f} N, "
+              f"exact SUF {m['exact_suf_min_n']:.1f} N; the gripper gives {m['gripper_compliance_mm_per_n']:.2f} mm/N "
+              "along the rope under the PD gains.", ""]
+    return lines
 
 
 def push_table(e) -> list[str]:

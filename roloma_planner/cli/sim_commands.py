@@ -34,7 +34,12 @@ def _cmd_sim_run(args: argparse.Namespace) -> int:
         print(f"[sim-run] {res['task']}: {'FELL' if res['fell'] else 'stayed upright'}, "
               f"EE tracking error max {res['ee_tracking_error_max_m'] * 100:.2f} cm "
               f"(rms {res['ee_tracking_error_rms_m'] * 100:.2f} cm)")
-        if res["prop"]:
+        o = res["outcome"]
+        if res["prop"] and o.get("lift_planned_m") is not None:
+            rise = o.get("lift_achieved_m")
+            print(f"[sim-run] {res['prop']} rose " + (f"{rise * 100:.1f} cm" if rise is not None else "-")
+                  + f" while held (planned {o['lift_planned_m'] * 100:.1f} cm); grasp: {res['grasp'].get('message', '')}")
+        elif res["prop"]:
             planned = res["prop_angle_planned_rad"]
             print(f"[sim-run] {res['prop']} turned {math.degrees(res['prop_angle_change_rad']):.1f} deg"
                   + (f" (planned {math.degrees(planned):.1f} deg)" if planned is not None else "")

@@ -95,6 +95,8 @@ class Problem:
                                              # decision variable (flat ground), within foothold_box
     foothold_box: float = 0.15               # [m] max |Δx|, |Δy| from the given foothold
     fixed_joints: dict = field(default_factory=dict)   # joint index (0..17) -> angle [rad] at every knot
+    ee_load: np.ndarray | None = None        # (N, 3) [N, world] a known force on the robot at ee_frame per
+                                             # interval (a rope's tension, a held object's weight); None: none
     execution: dict = field(default_factory=dict)      # the task's ExecutionSpec (roloma_planner.execution)
 
     @property
@@ -159,22 +161,42 @@ class Kernels:
             for name in ("dyn_jac", "dyn_hess", "knot_jac", "knot_hess"):
                 setattr(self, name, compile_function(getattr(self, name)))
 
-    def _interval_kernels(self) -> tuple[ca.Function, ca.Function, ca.Function]:
+    def _interval_kernels(self, load_frame: str | None = None) -> tuple[ca.Function, ca.Function, ca.Function]:
         """(g, jac, upper-triangular Hessian of μᵀg) of one interval: the scaled inverse-dynamics defect
-        and the integration defect, inputs z = [x_k, v_k, τ̃_k, λ̃_k, x_{k+1}, v_{k+1}] and h [s]."""
+        and the integration defect, inputs z = [x_k, v_k, τ̃_k, λ̃_k, x_{k+1}, v_{k+1}] and h [s]; with a
+        `load_frame`, the parameter is [h, f (3)]: a known world force f [N] on the robot at that frame's origin
+        enters the inverse dynamics like a contact force (τ_all − J_fᵀ f)."""
         L = self.layout
         z = ca.SX.sym("z", L.n_dyn_in)
-        h = ca.SX.sym("h")
+        par = ca.SX.sym("p", 1 + (SPACE_DIM if load_frame else 0))
+        h = par[0]
         o = np.cumsum([0, L.nx, L.nv, L.n_tau, L.n_lambda, L.nx, L.nv])
         xk, vk, tk, lk, xk1, vk1 = (z[o[i]:o[i + 1]] for i in range(6))
         tau = ca.DM(self.tau_scale) * tk
-        tau_all = self._dynamics.rnea_expr(xk, vk, (vk1 - vk) / h, self.lam_scale * lk)
+        if load_frame:
+            dyn = self._dynamics.with_contacts(self._dynamics.contact_frames + (load_frame,))
+            tau_all = dyn.rnea_expr(xk, vk, (vk1 - vk) / h, ca.vertcat(self.lam_scale * lk, par[1:]))
+        else:
+            tau_all = self._dynamics.rnea_expr(xk, vk, (vk1 - vk) / h, self.lam_scale * lk)
         id_res = (tau_all - ca.vertcat(ca.SX.zeros(L.n_base), tau)) / ca.DM(self.id_row_scale)
         g = ca.vertcat(id_res, mrp.integrate_xq(xk, vk1, h) - xk1)
         mu = ca.SX.sym("mu", L.n_dyn_rows)
         Hd = ca.triu(ca.hessian(ca.dot(mu, g), z)[0])
-        return (ca.Function("roloma_dyn", [z, h], [g]), ca.Function("roloma_dyn_jac", [z, h], [ca.jacobian(g, z)]),
-                ca.Function("roloma_dyn_hess", [z, h, mu], [Hd]))
+        name = "roloma_dyn" + ("_load_" + "".join(ch if ch.isalnum() else "_" for ch in load_frame) if load_frame
+                               else "")
+        return (ca.Function(name, [z, par], [g]), ca.Function(name + "_jac", [z, par], [ca.jacobian(g, z)]),
+                ca.Function(name + "_hess", [z, par, mu], [Hd]))
+
+    def loaded_dynamics(self, frame: str) -> tuple[ca.Function, ca.Function, ca.Function]:
+        """(g, jac, hess) of the interval rows with a known force at `frame` (`_interval_kernels`; cached,
+        compiled unless compilation is off): parameters [h [s], f (3) [N, world]]."""
+        key = (frame, "load")
+        if key not in self._robust:
+            fg, fj, fh = self._interval_kernels(frame)
+            if self._compile:
+                fg, fj, fh = compile_function(fg, with_jacobian=True), compile_function(fj), compile_function(fh)
+            self._robust[key] = (fg, fj, fh)
+        return self._robust[key]
 
     def _knot_kernels(self, ee_frame: str) -> tuple[ca.Function, ca.Function, ca.Function]:
         """(g, jac, upper-triangular Hessian of νᵀg) of one knot: foot positions, EE position and the EE
@@ -427,6 +449,11 @@ class Transcription:
         sched.validate()
         self.stance = sched.stance()
         self.interval_phase = sched.interval_phase()     # (N, n_feet) stance phase per interval, or -1
+        self.ee_load = None
+        if problem.ee_load is not None:
+            self.ee_load = np.asarray(problem.ee_load, dtype=float)
+            if self.ee_load.shape != (N, SPACE_DIM) or not np.all(np.isfinite(self.ee_load)):
+                raise PlanningError(f"ee_load must be {N} x 3 finite forces [N] (one per interval)")
         self.robust = problem.objective == "robust"
         self.suf_frame = problem.suf_frame or self.ee_frame
         self.robust_formulation, self.vertices = robust_formulation(problem.robust_formulation)
@@ -651,8 +678,12 @@ class Transcription:
     def blocks(self) -> list["KernelBlock"]:
         """The NLP's constraint rows as kernel blocks, in row order (linear friction rows come last)."""
         K, N, n_rows = self.kernels, self.N, self.layout.n_dyn_rows
-        out = [KernelBlock("dynamics", K.dyn, K.dyn_jac, K.dyn_hess, self.zdyn, np.full((N, 1), self.h),
-                           None, np.zeros(N * n_rows), np.zeros(N * n_rows)),
+        if self.pb.ee_load is None:
+            dyn, dyn_params = (K.dyn, K.dyn_jac, K.dyn_hess), np.full((N, 1), self.h)
+        else:
+            dyn = K.loaded_dynamics(self.ee_frame)
+            dyn_params = np.column_stack([np.full(N, self.h), self.ee_load])
+        out = [KernelBlock("dynamics", *dyn, self.zdyn, dyn_params, None, np.zeros(N * n_rows), np.zeros(N * n_rows)),
                KernelBlock("kinematics", K.knot, K.knot_jac, K.knot_hess, self.ix, self.knot_params,
                            self.knot_rows, self.knot_lo, self.knot_hi, self.knot_lin)]
         if self.robust:
@@ -918,6 +949,8 @@ class Transcription:
                             "angle_tol": t.angle_tol, "mode": t.mode} for t in pb.ee_targets],
             "solver": stats, "execution": dict(pb.execution),
         }
+        if self.ee_load is not None:
+            meta["ee_load_n"] = self.ee_load.tolist()
         t = np.arange(self.M) * self.h
         if self.robust:
             rho = z[self.irho] * self.kernels.rho_scale

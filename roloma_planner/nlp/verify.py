@@ -13,11 +13,15 @@ from roloma_planner.trajectory import Trajectory
 
 def eom_residuals(robot: RobotDescription, traj: Trajectory) -> np.ndarray:
     """(N, nv) residual of eq. 2 on every interval k with v̇_k = (v_{k+1} − v_k)/h:
-    rnea(q_k, v_k, v̇_k, f_ext(λ_k)) − [0₆; τ_k], feet forces applied at the foot frames (world)."""
+    rnea(q_k, v_k, v̇_k, f_ext(λ_k)) − [0₆; τ_k], feet forces applied at the foot frames (world), and the
+    plan's known load at the end-effector (meta['ee_load_n'], world) where it has one."""
     traj.check_robot(robot)
     m = robot.model
     d = m.createData()
     fids = [robot.frame_id(f) for f in robot.foot_frames]
+    load = traj.meta.get("ee_load_n")
+    if load is not None:
+        fids.append(robot.frame_id(traj.meta.get("ee_frame") or robot.ee_frame))
     out = np.zeros((traj.n_intervals, m.nv))
     vdot = traj.vdot
     for k in range(traj.n_intervals):
@@ -27,7 +31,7 @@ def eom_residuals(robot: RobotDescription, traj: Trajectory) -> np.ndarray:
         for _ in range(m.njoints):
             fext.append(pin.Force.Zero())
         for f, fid in enumerate(fids):
-            lam = traj.lam[k, f]
+            lam = traj.lam[k, f] if f < traj.n_feet else np.asarray(load[k], dtype=float)
             if not np.any(lam):
                 continue
             fr = m.frames[fid]

@@ -59,8 +59,43 @@ def crawl_schedule(robot: RobotDescription, q_start: np.ndarray, params: dict, n
     return sched, steps
 
 
+def rope_load(robot: RobotDescription, pb: Problem, target_position, target_rotation) -> tuple[np.ndarray, float]:
+    """The rope's pull on the gripper per interval (N, 3) [N, world] and the bucket's planned rise [m].
+
+    The rope runs from the handle (the gripper, at its planned path) to the pulley's inlet P = target +
+    R_yaw [pulley_distance, 0, pulley_height] and over it down to the bucket, which rises by as much as the
+    handle-pulley length L grows. From the grasp on (the first path knot) the tension is m (g + L̈), along the
+    rope towards P; before it the rope is slack (0)."""
+    p = pb.task_params
+    R = np.asarray(target_rotation, dtype=float).reshape(3, 3)
+    yaw = np.arctan2(R[1, 0], R[0, 0])
+    c, s = np.cos(yaw), np.sin(yaw)
+    P = np.asarray(target_position, dtype=float) + np.array(
+        [c * float(p["pulley_distance"]), s * float(p["pulley_distance"]), float(p["pulley_height"])])
+    targets = sorted(pb.ee_targets, key=lambda tg: tg.knot)
+    k0 = targets[0].knot
+    handle = np.array([tg.position for tg in targets], dtype=float)            # knots k0..N
+    L = np.linalg.norm(P - handle, axis=1)
+    h, g = pb.h, float(np.linalg.norm(robot.model.gravity.linear))
+    acc = np.zeros_like(L)
+    acc[1:-1] = (L[2:] - 2.0 * L[1:-1] + L[:-2]) / h ** 2
+    load = np.zeros((pb.n_intervals, 3))
+    for i, k in enumerate(range(k0, pb.n_intervals)):
+        load[k] = float(p["bucket_mass"]) * (g + acc[i]) * (P - handle[i]) / L[i]
+    return load, float(L[-1] - L[0])
+
+
 class PullRope(Task):
     name = "pull_rope"
+
+    def execution(self, params: dict):
+        """Grasp the handle at the end of the reach phase; the bucket rises by the planned rope length
+        (set in `problem`, from the path), measured while the grasp holds (rope slack and stretch, the gripper's
+        tracking: at least 90 %)."""
+        from roloma_planner.execution import ExecutionSpec
+
+        return ExecutionSpec(prop="bucket", grasp=True, grasp_at_s=float(params["reach_time"]),
+                             lift_body="bucket_bucket", min_lift_ratio=0.9)
 
     def validate_params(self, params: dict) -> None:
         super().validate_params(params)
@@ -78,6 +113,10 @@ class PullRope(Task):
                                 f"({params['duration']} s): lengthen duration or shorten the gait")
         if not 0.0 <= float(params["step_length"]) <= 0.3:
             raise PlanningError(f"step_length {params['step_length']} m outside 0..0.3 m")
+        if not 0.0 <= float(params["bucket_mass"]) <= 50.0:
+            raise PlanningError(f"bucket_mass {params['bucket_mass']} kg outside 0..50 kg")
+        if not (0.2 <= float(params["pulley_distance"]) <= 3.0 and 0.05 <= float(params["pulley_height"]) <= 2.0):
+            raise PlanningError("pulley_distance must be 0.2..3 m and pulley_height 0.05..2 m")
         if not 0.0 <= float(params["pull_distance"]) <= 1.0:
             raise PlanningError(f"pull_distance {params['pull_distance']} m outside 0..1 m")
         d = np.asarray(params["pull_direction_in_base"], dtype=float)
@@ -108,4 +147,6 @@ class PullRope(Task):
         pb.schedule = sched
         pb.swing_clearance = float(p["swing_clearance"])
         pb.task_params = dict(p, steps=steps)
+        pb.ee_load, lift = rope_load(robot, pb, p["target_position"], p["target_rotation"])
+        pb.execution = dict(pb.execution, expected_lift_m=lift)
         return pb

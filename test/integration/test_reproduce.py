@@ -19,3 +19,19 @@ def test_reproduce_contact_switching(tmp_path):
         "contact_switching_baseline.npz", "contact_switching_proposed.npz"]
     # the progress bar on stderr: a line per experiment (not a terminal)
     assert "[reproduce] contact_switching" in out.stderr
+
+
+def test_reproduce_the_incremental_weight_table(tmp_path):
+    """Sec. 4.6's weights: the table of trials beside the paper's 4.1 kg, and the plan's predictions."""
+    out = subprocess.run([sys.executable, "-m", "roloma_planner.cli.main", "reproduce", "--quick", "--only",
+                          "bucket_weights", "--out", str(tmp_path)], capture_output=True, text=True, timeout=600)
+    assert out.returncode == 0, out.stdout[-2000:] + out.stderr[-2000:]
+    md = (tmp_path / "results.md").read_text()
+    assert "| heaviest bucket lifted (same plan, executed) |" in md and "| 4.1 | kg |" in md
+    m = json.loads((tmp_path / "results.json").read_text())["experiments"]["bucket_weights"]["metrics"]
+    assert m["heaviest_lifted_kg"] >= m["planned_mass_kg"] and m["failed_kg"] > m["heaviest_lifted_kg"]
+    assert m["failure"] in ("fall", "foot slip", "torque saturation", "arm yields")
+    assert set(m["predicted_heaviest_kg"]) >= {"exact along the rope", "PD along the rope", "paper's SUF", "exact SUF"}
+    rows = [ln for ln in md.splitlines()
+            if ln.startswith("| ") and ln.split("|")[2].strip() in ("yes", "no") and "kg" not in ln]
+    assert len(rows) >= 2 and rows[-1].split("|")[2].strip() == "no"      # trials until the first failure

@@ -59,6 +59,10 @@ class Probe:
         wp, wo = self.wheel.pose.position, self.wheel.pose.orientation
         return q, Pose([wp.x, wp.y, wp.z], [wo.x, wo.y, wo.z, wo.w])
 
+    def streamer_subscribed(self) -> bool:
+        return any(i.node_name == "roloma_streamer"
+                   for i in self.node.get_subscriptions_info_by_topic("/roloma/execute"))
+
     def close(self):
         self.ex.shutdown()
         self.node.destroy_node()
@@ -107,7 +111,10 @@ def _run(processes, ctx, rtf: float, traj_holder: dict, bag) -> dict:
             res = plan("turn_wheel", q_start=q, target=wheel, params={"rate_hz": 25.0})
             assert res.success, res.reason
             traj_holder["traj"] = res.trajectory
-        assert probe.spin_until(lambda: probe.pub.get_subscription_count() >= 1, 20)      # the streamer
+        # the streamer's own subscription (the recorder subscribes to /roloma/execute too: a count alone
+        # may be the recorder's, and a trajectory published before the streamer has matched is lost)
+        assert probe.spin_until(probe.streamer_subscribed, 20), probe.node.get_subscriptions_info_by_topic(
+            "/roloma/execute")
         probe.pub.publish(trajectory_to_msg(traj_holder["traj"], f"wheel{rtf}", time.time()))
         assert probe.spin_until(lambda: probe.outcomes, 4.5 / rtf + 60), (sim.lines[-20:], streamer.lines[-20:])
         os.killpg(rec.popen.pid, signal.SIGINT)

@@ -87,3 +87,13 @@ def test_judge_says_what_the_robot_did():
     assert not judge(spec, dict(good, prop_motion_rad={"wheel_hinge": math.radians(355)}))["done"]   # wrong way
     assert not judge(spec, dict(good, tracking_error_max_rad=0.9))["done"]
     assert judge(ExecutionSpec(), {"outcome": "completed", "fell": False})["done"]     # no prop task
+
+
+def test_judge_a_lift_by_the_rise_while_held():
+    spec = ExecutionSpec(prop="bucket", grasp=True, lift_body="bucket_bucket", expected_lift_m=0.3, min_lift_ratio=0.9)
+    base = {"outcome": "completed", "grasped": "bucket", "fell": False, "tracking_error_max_rad": 0.1}
+    assert judge(spec, {**base, "lift_m": {"bucket_bucket": 0.28}})["done"]
+    low = judge(spec, {**base, "lift_m": {"bucket_bucket": 0.2}})
+    assert not low["done"] and "rose 20.0 cm of the planned 30.0 cm" in low["why_not"][0]
+    assert not judge(spec, {**base, "lift_m": {}})["done"]                      # never held: nothing measured
+    assert ExecutionSpec.from_meta({"execution": spec.to_meta()}) == spec

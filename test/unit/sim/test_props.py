@@ -150,3 +150,25 @@ def test_scene_with_props_exports_and_reloads(robot, tmp_path):
         assert getattr(m2, k) == getattr(m, k), k
     assert np.allclose(m2.body_mass, m.body_mass) and np.allclose(m2.jnt_range, m.jnt_range, atol=1e-9)
     assert np.allclose(m2.tendon_range, m.tendon_range) and np.allclose(m2.geom_size, m.geom_size, atol=1e-9)
+
+
+def test_the_bucket_follows_the_rope_pull_task(robot):
+    """pull_rope's prop: the handle at the task's target (its height from the target), the pulley where the task's
+    rope load pulls towards, the bucket's mass as asked; the rope taut with its slack only."""
+    pl = P.task_placement(robot, "pull_rope", params={"bucket_mass": 3.1, "pulley_distance": 1.2})
+    sc, m, d, infos = _build(robot, [pl])
+    mujoco.mj_forward(m, d)
+    tgt = np.asarray(pl.position, dtype=float)
+    assert d.site_xpos[_id(m, OBJ.mjOBJ_SITE, "bucket_grasp")] == pytest.approx(tgt, abs=1e-9)
+    assert d.site_xpos[_id(m, OBJ.mjOBJ_SITE, "bucket_target")] == pytest.approx(tgt, abs=1e-9)
+    yaw = pl.rotation[:2, 0]
+    inlet = d.site_xpos[_id(m, OBJ.mjOBJ_SITE, "bucket_pulley_in")]
+    assert inlet[:2] == pytest.approx(tgt[:2] + 1.2 * yaw) and inlet[2] == pytest.approx(tgt[2] + 0.5)
+    assert m.body_mass[_id(m, OBJ.mjOBJ_BODY, "bucket_bucket")] == pytest.approx(3.1)
+    rope = _id(m, OBJ.mjOBJ_TENDON, "bucket_rope")
+    assert m.tendon_range[rope][1] - d.ten_length[rope] == pytest.approx(P.prop_parameters("bucket")["rope_slack"],
+                                                                         abs=2e-3)
+    # the wheel and the lever stand clear of the bucket's footprint when it is in front of the robot
+    layout = P.default_layout(robot, "pull_rope")
+    bucket = next(p for p in layout if p.kind == "bucket")
+    assert all(P._footprint_gap(bucket, p) > P.MIN_PROP_GAP for p in layout if p.kind in ("wheel", "lever"))
