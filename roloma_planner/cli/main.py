@@ -34,6 +34,7 @@ def _cmd_prepare(args: argparse.Namespace) -> int:
     kernels = kernels_for(robot, robot.ee_frame)
     kernels.robust(robot.ee_frame, robust_formulation()[1])      # NLP 3 of the configured formulation
     kernels.cut(robot.ee_frame)                                  # and its exact cuts (`planner._exact_floor`)
+    kernels.loaded_dynamics(robot.ee_frame)                      # NLP 1 with a known gripper load (pull_rope)
     print(f"[prepare] NLP kernels ready in {cache_dir() / 'codegen'} ({time.perf_counter() - t0:.1f} s)")
     from roloma_planner.system.host_latency import witness_binary
 
