@@ -41,8 +41,13 @@ def _cmd_soak(args: argparse.Namespace) -> int:
     if args.json:
         print(json.dumps(summary))
     else:
-        print(f"[soak] {summary['done']} of {summary['runs']} runs done, {summary['falls']} falls, "
-              f"{summary['wall_s'] / 60:.1f} min; recording {summary['bag']}")
+        print(f"[soak] {summary['succeeded']} of {summary['runs']} runs done, {summary['falls']} falls, "
+              f"{summary['grasp_failures']} grasp failures, solve time mean {summary['solve_time_mean_s'] or 0:.1f} s "
+              f"(p95 {summary['solve_time_p95_s'] or 0:.1f} s), {summary['wall_s'] / 60:.1f} min; recording "
+              f"{summary['bag']}")
+        for when in ("processes_start", "processes_end"):
+            print(f"[soak] {when[len('processes_'):]}: " + ", ".join(
+                f"{p['name']} {p['rss_mb']:.0f} MiB {p['fds']} fds" for p in summary.get(when, {}).values()))
     return 0 if summary["ok"] else 1
 
 
@@ -68,6 +73,7 @@ def soak(out: Path, runs: int | None = 5, minutes: float | None = None, objectiv
     with running_system(bag, domain, who="soak", echo=echo) as launcher:
         if launcher is not None:
             summary["started"] = True
+            summary["processes_start"] = process_usage(launcher.popen.pid)
             home = walk_to(0.0, 0.0, 0.0, timeout=0.0, domain=domain)["pose"]     # where it stands (no walking)
             i = 0
             while (runs is None or i < runs) and (minutes is None or time.monotonic() - t0 < 60 * minutes):
@@ -90,6 +96,7 @@ def soak(out: Path, runs: int | None = 5, minutes: float | None = None, objectiv
                 if run["fell"]:
                     break
                 time.sleep(2.0)            # the arm parks after the release; the planner also waits for rest
+            summary["processes_end"] = process_usage(launcher.popen.pid)
     bar.close()
     summary["wall_s"] = time.monotonic() - t0
     recorded = recorded_outcomes(bag) if (bag / "metadata.yaml").is_file() else {}
@@ -99,10 +106,65 @@ def soak(out: Path, runs: int | None = 5, minutes: float | None = None, objectiv
         run["recorded"] = {"done": bool(o.get("done")), "fell": bool(o.get("fell")), "wheel_turned_deg": turned}
     summary["recorded_done"] = sum(r["recorded"]["done"] and r["recorded"]["wheel_turned_deg"] >= 330.0
                                    for r in summary["results"])
+    _figures(summary)
     summary["ok"] = bool(summary["started"] and summary["runs"] and summary["done"] == summary["runs"]
                          and summary["recorded_done"] == summary["runs"] and summary["falls"] == 0)
     (out / "summary.json").write_text(json.dumps(summary, indent=1, default=str))
     return summary
+
+
+def _figures(summary: dict) -> None:
+    """The soak's figures of merit (issue 16's keys) from its runs: succeeded (done as measured and as recorded),
+    grasp failures, solve time mean and p95 [s], the wheel's recorded turn per run [deg], the largest tracking error
+    [rad], the simulated time of the executions [s]."""
+    import numpy as np
+
+    res = summary["results"]
+    solve = np.array([r["solve_time_s"] for r in res if r.get("solve_time_s") is not None], dtype=float)
+    summary["succeeded"] = summary["recorded_done"]
+    summary["grasp_failures"] = sum(1 for r in res if r["success"] and r["outcome"].get("grasped") != "wheel")
+    summary["solve_time_mean_s"] = float(solve.mean()) if solve.size else None
+    summary["solve_time_p95_s"] = float(np.percentile(solve, 95)) if solve.size else None
+    summary["wheel_turned_deg"] = [round(r["recorded"]["wheel_turned_deg"], 1) for r in res]
+    errs = [r["outcome"].get("tracking_error_max_rad") for r in res if r["outcome"].get("tracking_error_max_rad")]
+    summary["tracking_error_max_rad"] = max(errs) if errs else None
+    summary["executed_sim_s"] = sum(float(r["outcome"].get("sim_time_end_s", 0.0))
+                                    - float(r["outcome"].get("sim_time_start_s", 0.0)) for r in res)
+
+
+def process_usage(root_pid: int) -> dict:
+    """{pid: {"name", "rss_mb", "fds"}} of `root_pid` and its descendants (Linux /proc): resident memory [MiB] and
+    open file descriptors, to catch leaks over a long run. The name is the module a `python -m` process runs."""
+    procs = {}
+    for d in Path("/proc").iterdir():
+        if not d.name.isdigit():
+            continue
+        try:
+            stat = (d / "stat").read_text()
+            ppid = int(stat.rsplit(")", 1)[1].split()[1])
+            procs[int(d.name)] = ppid
+        except (OSError, ValueError, IndexError):
+            continue
+    family, grew = {root_pid}, True
+    while grew:
+        new = {p for p, pp in procs.items() if pp in family and p not in family}
+        family |= new
+        grew = bool(new)
+    out = {}
+    for pid in sorted(family):
+        d = Path("/proc") / str(pid)
+        try:
+            argv = (d / "cmdline").read_bytes().split(b"\0")
+            status = (d / "status").read_text()
+            rss = next((int(ln.split()[1]) for ln in status.splitlines() if ln.startswith("VmRSS:")), 0)
+            fds = len(list((d / "fd").iterdir()))
+        except OSError:
+            continue
+        args = [a.decode(errors="replace") for a in argv if a]
+        name = args[args.index("-m") + 1] if "-m" in args and args.index("-m") + 1 < len(args) else \
+            (Path(args[0]).name if args else "?")
+        out[str(pid)] = {"name": name, "rss_mb": round(rss / 1024.0, 1), "fds": fds}
+    return out
 
 
 def _turn_wheel(n: int, goal, walk: dict, objective: str, rate_hz: float, domain: int) -> dict:
