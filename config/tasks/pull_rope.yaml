@@ -6,14 +6,15 @@
 description: Pull a rope handle backwards while stepping back with a static crawl gait
 duration: 5.0            # [s] whole motion
 rate_hz: 50.0            # [Hz] transcription rate
-reach_time: 0.8          # [s] free motion of the gripper to the handle
+reach_time: 1.2          # [s] free motion of the gripper to the handle (from the arm's carried pose in the running
+                         # system the arm's 0.84 rad/s limit needs ~1.2 s: at 0.8 s the base crouched 10 cm to reach it)
 hold_time: 0.4           # [s] at rest at the end of the pull
 pull_distance: 0.30      # [m] handle travel along the pull direction (smooth, reach_time .. end - hold)
 pull_direction_in_base: [-1.0, 0.0, 0.0]   # the line, in the start base frame (normalised)
 gait: [RH, RF, LH, LF]   # static crawl backwards: one foot at a time (hind leads, then same-side front)
 cycles: 1                # gait cycles: every foot steps `cycles` times
 step_length: 0.10        # [m] each step moves the foot backwards (along -x of the start base frame)
-first_step: 1.0          # [s] lift-off of the first step
+first_step: 1.4          # [s] lift-off of the first step (after the grasp)
 swing_duration: 0.5      # [s] per step
 support_duration: 0.4    # [s] four feet on the ground between steps (CoM shift)
 swing_clearance: 0.05    # [m] minimum foot height in the middle 40 % of a swing
