@@ -22,6 +22,7 @@ import math
 import os
 import sys
 import time
+import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -125,7 +126,8 @@ def inradius(support, tol: float = 1e-7, max_lps: int = 400,
     distance r, and the directions whose maximisers are the final hull's vertices (the `hint` for a
     neighbouring polytope: its first LPs, warm and already spread where it matters; without a hint the 14
     start directions). r = 0 if the origin is not strictly inside. Exact up to `tol` (relative, at least
-    absolute 1e-9 N)."""
+    absolute 1e-9 N); after `max_lps` support LPs without convergence, the certified lower bound (the inradius of
+    the support points' hull) with a RuntimeWarning giving the bracket."""
     from scipy.spatial import QhullError
 
     points, dirs = [], []
@@ -167,7 +169,15 @@ def inradius(support, tol: float = 1e-7, max_lps: int = 400,
                 hull.add_points(p[None, :])
             except QhullError:
                 joggle, hull = True, None
-    raise RuntimeError(f"exact SUF: no convergence after {max_lps} LPs")
+    # out of LPs: the support points' hull lies inside the polytope, so its inradius d is a certified lower bound,
+    # and every support value h(u) an upper one; the lower end is returned, never a value above the truth
+    hull = _hull(np.array(points), True)
+    i = int(np.argmin(-hull.equations[:, 3]))
+    n, d = hull.equations[i, :3].copy(), max(0.0, float(-hull.equations[i, 3]))
+    upper = min(float(np.dot(u, p)) for u, p in zip(dirs, points))
+    warnings.warn(f"exact SUF: not converged after {max_lps} LPs; certified bracket [{d:.4g}, {upper:.4g}] N, "
+                  "the lower end is returned", RuntimeWarning, stacklevel=2)
+    return d, n, np.array(dirs)[hull.vertices]
 
 
 def _support_points(support, tol: float, points: list, dirs: list):

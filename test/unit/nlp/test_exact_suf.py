@@ -40,6 +40,18 @@ def test_minkowski_sum_of_boxes_through_lifted_variables():
     assert np.allclose(n, [0.0, 0.0, 1.0], atol=1e-9)
 
 
+def test_out_of_lps_gives_the_certified_lower_end():
+    """A ball (support h(u) = 1, maximiser u) has no facets: the iteration cannot converge. Out of LPs, inradius
+    returns the support points' hull's inradius (below the true 1, not far) and warns with the bracket."""
+    def ball(u):
+        u = np.asarray(u, dtype=float)
+        return 1.0, u / np.linalg.norm(u)
+
+    with pytest.warns(RuntimeWarning, match=r"certified bracket \[0\.9\d*, 1\] N"):
+        r, n, _ = E.inradius(ball, max_lps=60)
+    assert 0.9 < r < 1.0 and np.linalg.norm(n) == pytest.approx(1.0)
+
+
 def test_origin_outside_gives_zero():
     r, _, _ = E.inradius(_octahedron(1.0, centre=(3.0, 0.0, 0.0)))
     assert r == 0.0
