@@ -108,19 +108,20 @@ class Planner:
 
     RETIRED = {"stream_rate_hz": "the reference stream runs at the controller's rate: config/controller.yaml rate_hz"}
     RUNTIME = ("stream_lookahead_s", "stream_start_delay_s", "default_objective", "default_rate_hz",
-               "max_start_speed", "rest_timeout", "state_timeout", "execution_timeout", "solve_time_limit_s",
-               "solve_memory_limit_mb", "progress_every", "library")
+               "max_start_speed", "rest_timeout", "state_timeout", "state_first_timeout", "execution_timeout",
+               "solve_time_limit_s", "solve_memory_limit_mb", "progress_every", "library")
     RANGES = {"stream_lookahead_s": (0.02, 1.9), "stream_start_delay_s": (0.0, 5.0), "default_rate_hz": (0.0, 1000.0),
               "max_start_speed": (0.0, 10.0), "rest_timeout": (0.0, 600.0), "state_timeout": (0.1, 60.0),
-              "execution_timeout": (1.0, 3600.0), "solve_time_limit_s": (0.1, 3600.0),
-              "solve_memory_limit_mb": (256.0, 1e6), "progress_every": (1, 10000)}
+              "state_first_timeout": (0.1, 120.0), "execution_timeout": (1.0, 3600.0),
+              "solve_time_limit_s": (0.1, 3600.0), "solve_memory_limit_mb": (256.0, 1e6), "progress_every": (1, 10000)}
     stream_lookahead_s: float      # [s, sim] samples are sent this far ahead of the sim clock
     stream_start_delay_s: float    # [s, sim] the first sample applies this long after the clock seen
     default_objective: str         # baseline | robust | none
     default_rate_hz: float         # [Hz] <= 0: the task's own default
     max_start_speed: float         # [m/s, rad/s] the robot must be at rest to plan from its state
     rest_timeout: float            # [s, sim]
-    state_timeout: float           # [s, wall]
+    state_timeout: float           # [s, wall] the latest state older than this: no state
+    state_first_timeout: float     # [s, wall] a request waits this long for the first state / mocap messages
     mocap_props: dict[str, str]    # task -> the prop whose motion-capture pose is its target ("" none)
     execution_timeout: float       # [s, sim] after the trajectory's end
     solve_time_limit_s: float      # [s, wall]

@@ -183,8 +183,8 @@ class PlannerNode(GuardedNode):
             "last_task_done": o.get("done", ""), "sim_time_s": self.sim_time, "sim_real_time_factor": self.sim_rtf})
 
     @contextlib.contextmanager
-    def watching_state(self):
-        """Subscribe to the robot state (joint states, odometry: 400 Hz) and the mocap poses for the
+    def watching_state(self, prop: str = ""):
+        """Subscribe to the robot state (joint states, odometry: 400 Hz) and the mocap pose of `prop` for the
         duration of the block only; `_pump(s)` delivers their messages. Idle, the planner then costs no
         CPU (subscribed all the time, rclpy's executor spent ~0.8 of a core on these callbacks, time the
         400 Hz streamer and the simulator need). The subscriptions live on a second node that only the
@@ -195,7 +195,7 @@ class PlannerNode(GuardedNode):
         self.mocap = {}
         subs = [node.create_subscription(JointState, T.joint_states, self._on_js, 1, raw=True),  # read lazily
                 node.create_subscription(Odometry, T.odom, self._on_odom, 1, raw=True)]
-        for prop in {p for p in self.pcfg.mocap_props.values() if p}:
+        if prop:
             subs.append(node.create_subscription(PoseStamped, T.mocap.format(prop=prop),
                                                  lambda m, p=prop: self.mocap.__setitem__(p, m), 1))
         self.state_executor = SingleThreadedExecutor(context=self.context)
@@ -221,10 +221,11 @@ class PlannerNode(GuardedNode):
 
     def current_state(self) -> tuple[np.ndarray, float, float]:
         """(q (25, Pinocchio), max |v|, sim time [s] of the joint states) from the latest joint states and
-        odometry (inside `watching_state`; waits up to `state_timeout` for the first messages); PlanningError
-        if missing or stale."""
+        odometry (inside `watching_state`; waits up to `state_first_timeout` for the first messages: a new
+        subscription's discovery takes seconds on a busy host); PlanningError if missing or stale (older than
+        `state_timeout`)."""
         timeout = float(self.pcfg.state_timeout)
-        self._pump(timeout, until=lambda: self.js is not None and self.odom is not None)
+        self._pump(float(self.pcfg.state_first_timeout), until=lambda: self.js is not None and self.odom is not None)
         now = time.monotonic()
         if self.js is None or self.odom is None or now - self.js_time > timeout or now - self.odom_time > timeout:
             raise PlanningError("no current robot state (joint states / odometry missing or stale)")
@@ -344,7 +345,7 @@ class PlannerNode(GuardedNode):
         return self.judged.get(tid)
 
     def _plan(self, request) -> tuple[TaskResult, Trajectory | None]:
-        with self.watching_state():
+        with self.watching_state(self.pcfg.mocap_props.get(request.task, "")):
             prepared = self._prepare(request)
         if isinstance(prepared, TaskResult):
             return prepared, None
@@ -371,7 +372,7 @@ class PlannerNode(GuardedNode):
             if target is None:
                 prop = self.pcfg.mocap_props.get(request.task, "")
                 if prop:
-                    self._pump(float(self.pcfg.state_timeout), until=lambda: prop in self.mocap)
+                    self._pump(float(self.pcfg.state_first_timeout), until=lambda: prop in self.mocap)
                     m = self.mocap.get(prop)
                     if m is None:
                         raise PlanningError(f"no target pose in the request and no motion-capture pose of "
