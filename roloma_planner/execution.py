@@ -56,8 +56,9 @@ class ExecutionSpec:
 def judge(spec: ExecutionSpec, measured: dict) -> dict:
     """The task's outcome from what the robot did. `measured` (from `roloma_sim.outcome.TaskMonitor`):
     outcome (completed | failed | aborted), reason, prop_motion_rad {joint: change}, lift_m {body: rise [m]
-    while the grasp held}, grasped (prop or ""), fell, tracking_error_max_rad, late_samples. Returns `measured` plus done (bool), why_not (list of
-    reasons), prop_motion_planned_rad / _achieved_rad / _ratio."""
+    while the grasp held}, grasped (prop or ""), fell, tracking_error_max_rad, late_samples. Returns `measured`
+    plus done (bool), why_not (list of reasons), prop_motion_planned_rad / _achieved_rad / _ratio, and for a lift
+    lift_planned_m / _achieved_m / _ratio."""
     out = dict(measured)
     out.update(prop=spec.prop, prop_joint=spec.prop_joint)
     why = []

@@ -521,8 +521,6 @@ def bucket_weights(rate_hz: float = 20.0, start_kg: float | None = None, step_kg
     slips or lifts or a joint saturates), the paper's and the exact SUF (any direction), and the arm's compliance:
     the gripper's quasi-static give along the rope per newton at the final pose under the PD gains, which shortens
     the rise by as much (the heaviest lift it predicts starts from the first trial's measured rise)."""
-    import pinocchio as pin
-
     from roloma_planner.nlp.oracles import direction_sweep_max_force, mesh_point_inputs
     from roloma_planner.nlp.pd_response import pd_capacity, pd_response
     from roloma_sim.control.controller import ControllerConfig
@@ -554,12 +552,7 @@ def bucket_weights(rate_hz: float = 20.0, start_kg: float | None = None, step_kg
     kf = traj.n_intervals                                      # the final pose, rope along the last interval's load
     u = load[-1] / np.linalg.norm(load[-1])
     q, tau, lam, stance, normals, mu = mesh_point_inputs(robot, traj, kf)
-    r = pd_response(robot, q, lam, stance, robot.ee_frame, u, ctrl.kp)
-    d = robot.model.createData()
-    pin.computeJointJacobians(robot.model, d, q)
-    pin.framesForwardKinematics(robot.model, d, q)
-    Je = pin.getFrameJacobian(robot.model, d, robot.frame_id(robot.ee_frame), pin.LOCAL_WORLD_ALIGNED)[:3]
-    compliance = float(u @ (Je @ r.dq))                      # [m/N] the gripper's give along the rope
+    compliance = float(u @ pd_response(robot, q, lam, stance, robot.ee_frame, u, ctrl.kp).dframe)   # [m/N] along it
     spec_ratio = float(traj.meta["execution"]["min_lift_ratio"])
     planned = float(traj.meta["execution"]["expected_lift_m"])
     first = rows[0]
@@ -568,6 +561,7 @@ def bucket_weights(rate_hz: float = 20.0, start_kg: float | None = None, step_kg
     i_min = int(np.argmin(along))
     j_min = int(np.argmin(pd_along))
     window = slice(pull[0], pull[-1] + 2)
+    paper_min, exact_min = float(run.suf_values[window].min()), float(run.exact_values[window].min())
     metrics = {
         "planned_mass_kg": m0, "planned_rise_m": planned, "min_rise_ratio": spec_ratio,
         "heaviest_lifted_kg": max(lifted) if lifted else None,
@@ -575,13 +569,13 @@ def bucket_weights(rate_hz: float = 20.0, start_kg: float | None = None, step_kg
         "exact_along_rope_min_n": float(along[i_min]), "exact_along_rope_min_t_s": float(traj.t[pull[i_min]]),
         "pd_along_rope_min_n": float(pd_along[j_min]), "pd_along_rope_binding": binds[j_min],
         "pd_along_rope_min_t_s": float(traj.t[pull[j_min]]),
-        "paper_suf_min_n": float(run.suf_values[window].min()), "exact_suf_min_n": float(run.exact_values[window].min()),
+        "paper_suf_min_n": paper_min, "exact_suf_min_n": exact_min,
         "gripper_compliance_mm_per_n": 1e3 * compliance,
         "predicted_heaviest_kg": {
             "exact along the rope": m0 + float(along[i_min]) / g,
             "PD along the rope": m0 + float(pd_along[j_min]) / g,
-            "paper's SUF": m0 + float(run.suf_values[window].min()) / g,
-            "exact SUF": m0 + float(run.exact_values[window].min()) / g,
+            "paper's SUF": m0 + paper_min / g,
+            "exact SUF": m0 + exact_min / g,
             "arm compliance": (first["mass_kg"] + ((first["lift_m"] or 0.0) - spec_ratio * planned) / (compliance * g)
                                if compliance > 0 else None)},
     }

@@ -34,6 +34,7 @@ class PdResponse:
     dq: np.ndarray             # (nv,) tangent-space deflection [m or rad per N]
     dlam: np.ndarray           # (n_feet, 3) world contact force change [N per N] (zero on swing feet)
     dtau: np.ndarray           # (nj,) joint torque change [N m per N]
+    dframe: np.ndarray         # (3,) the frame origin's displacement [m per N, world]
 
 
 def _static_residual(robot: RobotDescription, data, q: np.ndarray, lam: np.ndarray) -> np.ndarray:
@@ -82,7 +83,7 @@ def pd_response(robot: RobotDescription, q, lam, stance, frame: str, direction, 
     sol = np.linalg.solve(A, np.concatenate([Je.T @ u, np.zeros(nc)]))
     dlam = np.zeros_like(lam)
     dlam[feet] = sol[nv:].reshape(-1, 3)
-    return PdResponse(u, sol[:nv], dlam, -np.asarray(kp, dtype=float) * sol[nb:nv])
+    return PdResponse(u, sol[:nv], dlam, -np.asarray(kp, dtype=float) * sol[nb:nv], Je @ sol[:nv])
 
 
 def _first_crossing(c0: float, c1: float, c2: float) -> float:

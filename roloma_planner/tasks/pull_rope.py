@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from roloma_planner.model.contacts import ContactSchedule
-from roloma_planner.model.geometry import heading_rotation
+from roloma_planner.model.geometry import heading_rotation, rot_z, yaw_of
 from roloma_planner.model.robot import RobotDescription
 from roloma_planner.nlp.transcription import PlanningError, Problem
 from roloma_planner.requests import Pose
@@ -67,11 +67,9 @@ def rope_load(robot: RobotDescription, pb: Problem, target_position, target_rota
     handle-pulley length L grows. From the grasp on (the first path knot) the tension is m (g + L̈), along the
     rope towards P; before it the rope is slack (0)."""
     p = pb.task_params
-    R = np.asarray(target_rotation, dtype=float).reshape(3, 3)
-    yaw = np.arctan2(R[1, 0], R[0, 0])
-    c, s = np.cos(yaw), np.sin(yaw)
-    P = np.asarray(target_position, dtype=float) + np.array(
-        [c * float(p["pulley_distance"]), s * float(p["pulley_distance"]), float(p["pulley_height"])])
+    R_yaw = rot_z(yaw_of(np.asarray(target_rotation, dtype=float).reshape(3, 3)))   # as the prop's frame
+    P = np.asarray(target_position, dtype=float) + R_yaw @ np.array(
+        [float(p["pulley_distance"]), 0.0, float(p["pulley_height"])])
     targets = sorted(pb.ee_targets, key=lambda tg: tg.knot)
     k0 = targets[0].knot
     handle = np.array([tg.position for tg in targets], dtype=float)            # knots k0..N
