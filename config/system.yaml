@@ -87,7 +87,8 @@ planner:
   state_timeout: 2.0                     # [s, wall] no joint states / odometry for this long: no state
   state_first_timeout: 10.0              # [s, wall] a request subscribes to the state and waits this long for its
                                          # first messages (discovery: 2 s were too short once on a loaded host)
-  mocap_props: {turn_wheel: wheel, pull_lever: lever, reach_point: "", raise_foot: "", pull_rope: bucket}
+  mocap_props: {turn_wheel: wheel, pull_lever: lever, reach_point: "", raise_foot: "", pull_rope: bucket,
+                pick_up: object}
   execution_timeout: 120.0               # [s, sim] after the trajectory's end: no outcome by then = failed
   solve_time_limit_s: 300.0              # [s, wall] IPOPT's max_wall_time for every request (a request may ask less)
   solve_memory_limit_mb: 12000           # [MiB] resident memory of the planner: a solve above it is stopped

@@ -219,10 +219,37 @@ def _fit_bucket(spec, p: dict, drawn: dict, c, R, offset: float) -> dict:
     return {"bucket_mass": float(bucket.mass), "rope_length": length}
 
 
+HANDLE_RISE = 0.045     # [m] the object's handle centre above its box's top (models/props/object.xml)
+
+
 def _fit_object(spec, p: dict, drawn: dict, c, R, offset: float) -> dict:
-    """The box on the floor."""
+    """The box as tall as puts its handle's centre at p['handle_height'] [m] above the planner's ground (its bottom
+    1 mm above the MuJoCo floor), its posts and handle on its top, its mass p['object_mass'] [kg] with a solid box's
+    inertia m (b² + c²) / 12."""
+    hh, m = float(p["handle_height"]), float(p["object_mass"])
+    half = 0.5 * (hh + offset - 0.001 - HANDLE_RISE)           # the box's half height
+    if not (0.02 <= half <= 0.5 and 0.0 < m <= 20.0):
+        raise ValueError(f"object: handle_height {hh} m leaves a box {2 * half:.3f} m tall (0.04..1 m), "
+                         f"object_mass {m} kg (0..20)")
     _floor_frames(spec, offset)
-    return {}
+    body = spec.body("object")
+    body.pos = [0.0, 0.0, 0.001 + half]
+    box = spec.geom("object_box")
+    a, b = float(box.size[0]), float(box.size[1])
+    box.size = [a, b, half]
+    top = half + HANDLE_RISE
+    for g in ("object_post0", "object_post1"):
+        ft = list(spec.geom(g).fromto)
+        spec.geom(g).fromto = [ft[0], ft[1], half, ft[3], ft[4], top]
+    ft = list(spec.geom("object_handle").fromto)
+    spec.geom("object_handle").fromto = [ft[0], ft[1], top, ft[3], ft[4], top]
+    for s in ("object_grasp", "object_target"):
+        spec.site(s).pos = [0.0, 0.0, top]
+    h = 2.0 * half
+    body.mass = m
+    body.inertia = [m * ((2 * b) ** 2 + h ** 2) / 12.0, m * ((2 * a) ** 2 + h ** 2) / 12.0,
+                    m * ((2 * a) ** 2 + (2 * b) ** 2) / 12.0]
+    return {"object_mass": m}
 
 
 _FIT: dict[str, Callable[..., dict]] = {"wheel": _fit_wheel, "lever": _fit_lever, "gate": _fit_gate,
@@ -291,7 +318,7 @@ def build_props(scene, placements: Sequence[PropPlacement]) -> list[PropInfo]:
 
 
 # ---- layouts ----------------------------------------------------------------------------------------------
-TASK_PROPS = {"turn_wheel": "wheel", "pull_lever": "lever", "pull_rope": "bucket"}
+TASK_PROPS = {"turn_wheel": "wheel", "pull_lever": "lever", "pull_rope": "bucket", "pick_up": "object"}
 
 
 def task_placement(robot, task: str, q_start: np.ndarray | None = None, params: dict | None = None,
@@ -317,7 +344,7 @@ def task_placement(robot, task: str, q_start: np.ndarray | None = None, params: 
         pos = np.asarray(target_position, dtype=float)
         R = np.asarray(target_rotation, dtype=float).reshape(3, 3)
     given = {k: float(p[k]) for k in prop_parameters(kind) if k in p}
-    if kind == "bucket":         # the target is the handle's rest pose: its height is the handle's
+    if kind in ("bucket", "object"):   # the target is the handle's rest pose: its height is the handle's
         given["handle_height"] = float(pos[2])
     return PropPlacement(kind, kind, pos, R, given)
 
@@ -364,8 +391,8 @@ def default_layout(robot, task: str | None = "turn_wheel", primary: PropPlacemen
             pl = task_placement(robot, task_name)
             # at its own default target if that is clear of the props already placed (the default wheel and
             # lever targets stand side by side in front of the robot); else at a station further left
-            clear = all(_footprint_gap(pl, o) > MIN_PROP_GAP for o in placements if o.kind in ("wheel", "lever",
-                                                                                                 "bucket"))
+            clear = all(_footprint_gap(pl, o) > MIN_PROP_GAP for o in placements
+                        if o.kind in ("wheel", "lever", "bucket", "object"))
             if not clear:
                 pl.position = np.asarray(pl.position) + side
                 side = side + np.array([0.0, 2.5, 0.0])
@@ -460,16 +487,14 @@ class GraspManager:
             m.eq_data[g["eq"], 0:3] = a1
             m.eq_data[g["eq"], 3:6] = a2
         else:
-            # weld: keep the current relative orientation, make the two points coincide
+            # weld: keep the current relative orientation, make the two points coincide. MuJoCo's weld holds
+            # x1 + R1 relpose_pos = x2 + R2 anchor: the anchor is the grasp point on body2, relpose_pos the EE point
+            # on body1 (not body2's origin in body1, which it is only for an anchor at body2's origin)
             R1 = data.xmat[self.ee_body].reshape(3, 3)
             R2 = data.xmat[g["body"]].reshape(3, 3)
-            p1 = data.xpos[self.ee_body] + R1 @ a1            # EE point in world
-            p2_origin_target = p1 - R2 @ a2                    # body2 origin so that its grasp point is at p1
-            rel_p = R1.T @ (p2_origin_target - data.xpos[self.ee_body])
-            rel_q = quat_wxyz_from_matrix(R1.T @ R2)
-            m.eq_data[g["eq"], 0:3] = a2          # anchor in body2
-            m.eq_data[g["eq"], 3:6] = rel_p       # body2 pose in body1
-            m.eq_data[g["eq"], 6:10] = rel_q
+            m.eq_data[g["eq"], 0:3] = a2          # anchor: the grasp point in body2
+            m.eq_data[g["eq"], 3:6] = a1          # the EE point in body1
+            m.eq_data[g["eq"], 6:10] = quat_wxyz_from_matrix(R1.T @ R2)
             m.eq_data[g["eq"], 10] = 1.0
         data.eq_active[g["eq"]] = 1
         self.active = best

@@ -50,6 +50,9 @@ PAPER = {
                  "source": "Sec. 5, Fig. 9-11",
                  "claim": "the proposed version has the larger support polygon and its CoM lies further "
                           "from the polygon's centre"},
+    "pick_up": {"source": "Sec. 3.4.3, Fig. 5",
+                "claim": "the SUF decreases whichever leg is faulted (its torques at their limits, its force at the "
+                         "friction cone's boundary), and the four faulted profiles differ slightly"},
     "rope_pull": {"source": "Sec. 4.6, Fig. 7-8", "lifted_kg": 4.1, "failed_kg": 5.1,
                   "claim": "the SUF dips while a foot is in the air (one dip per step)"},
 }
@@ -507,6 +510,47 @@ def rope_pull(rate_hz: float = 20.0, start: str = "free", floor: bool = False, w
     settings = {"task": "pull_rope", "rate_hz": rate_hz, "start": start, "floor": floor, "warm": warm,
                 "params": pr}
     return Experiment("rope_pull", runs, metrics, PAPER["rope_pull"], settings, extra)
+
+
+# ---- Fig. 5: picking an object up from the floor, and the leg faults ------------------------------------------------
+def pick_up(rate_hz: float = 20.0, robot: RobotDescription | None = None, progress=None,
+            execute: bool = True) -> Experiment:
+    """pick_up planned (NLP 1, start fixed at the standing robot, as the running system plans it; the object's weight
+    a load at the gripper), its SUF with every leg and with each leg faulted (`leg_fault_profiles`: that leg's torques
+    at their limits and its force on the friction cone's boundary), and the plan executed in the simulator (the
+    object's measured rise while held)."""
+    from roloma_planner.nlp.robustness import leg_fault_profiles
+
+    robot = robot or load_robot()
+    pb = _task("pick_up").problem(robot, robot.q_standing, None, {"rate_hz": rate_hz}, "baseline", start="fixed")
+    _log(progress, f"pick_up: NLP 1, {pb.n_intervals} intervals")
+    run = _run(robot, "baseline", solve(pb, progress=None), None)
+    if not run.success:
+        raise RuntimeError(f"the pick-up did not solve: {run.status}")
+    _log(progress, "pick_up: leg faults (NLP 2 with each leg faulted)")
+    faults = leg_fault_profiles(robot, run.trajectory)
+    full = faults.full.suf
+    metrics = {"full_mean": float(full.mean()), "full_min": float(full.min()), "weakest_leg": faults.weakest_leg,
+               "legs": {leg: {"mean": float(r.suf.mean()), "min": float(r.suf.min()),
+                              "decrease_pct": float(100.0 * (1.0 - r.suf.mean() / full.mean())),
+                              # within the conic solver's relative accuracy (~1e-7 measured)
+                              "never_above_full": bool(np.all(r.suf <= full * (1.0 + 1e-6)))}
+                        for leg, r in faults.legs.items()}}
+    if execute:
+        from roloma_sim.execute import execute_trajectory
+
+        _log(progress, "pick_up: executed in the simulator")
+        m = execute_trajectory(run.trajectory, robot=robot)
+        o = m["outcome"]
+        metrics["executed"] = {"done": bool(o["done"]), "why_not": o["why_not"], "grasped": o.get("grasped"),
+                               "fell": bool(m["fell"]), "lift_achieved_m": o.get("lift_achieved_m"),
+                               "lift_planned_m": o.get("lift_planned_m"),
+                               "ee_tracking_error_max_m": m["ee_tracking_error_max_m"]}
+    extra = {"leg_suf": {leg: r.suf.tolist() for leg, r in faults.legs.items()}, "t": faults.full.t.tolist(),
+             "grasp_knot": min(tg.knot for tg in pb.ee_targets)}
+    settings = {"task": "pick_up", "rate_hz": rate_hz, "start": "fixed",
+                "object_mass_kg": float(pb.task_params["object_mass"])}
+    return Experiment("pick_up", {"baseline": run}, metrics, PAPER["pick_up"], settings, extra)
 
 
 def bucket_weights(rate_hz: float = 20.0, start_kg: float | None = None, step_kg: float = 1.0, max_trials: int = 8,

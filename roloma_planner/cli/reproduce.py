@@ -6,6 +6,7 @@
 
 Writes into --out (default out/reproduce):
   fig4c_wheel_lever_suf.png   SUF over time, baseline vs proposed, hand wheel and lever (Fig. 4c)
+  fig5_pick_up_leg_faults.png SUF over time of the pick-up, every leg and each leg faulted (Fig. 5b)
   fig6_contact_switching.png  SUF over time while the right-hind foot is lifted (Fig. 6)
   fig8_rope_pull_suf.png      SUF over time of the rope pull with the steps shaded (Fig. 8)
   fig10_footsteps.png         feet, support polygons and projected CoM, nominal/baseline/proposed (Fig. 10)
@@ -26,7 +27,7 @@ import time
 import traceback
 from pathlib import Path
 
-EXPERIMENTS = ("wheel_lever", "contact_switching", "footstep", "rope_pull", "bucket_weights", "pushes")
+EXPERIMENTS = ("wheel_lever", "contact_switching", "footstep", "pick_up", "rope_pull", "bucket_weights", "pushes")
 QUICK_RATE = 20.0
 FULL_RATE = 50.0
 COLORS = {"baseline": "tab:blue", "proposed": "tab:orange", "nominal": "tab:blue", "exact-robust": "tab:green"}
@@ -84,6 +85,7 @@ def run_experiments(rate: float, which=EXPERIMENTS, progress=None, bar=None) -> 
         "contact_switching": lambda: ex.contact_switching(rate_hz=rate, robot=robot, progress=progress),
         "footstep": lambda: ex.footstep_optimisation(rate_hz=rate, robot=robot, progress=progress,
                                                      formulations=("paper", "vertices")),
+        "pick_up": lambda: ex.pick_up(rate_hz=rate, robot=robot, progress=progress),
         "rope_pull": lambda: ex.rope_pull(rate_hz=rate, robot=robot, progress=progress),
         "bucket_weights": lambda: ex.bucket_weights(rate_hz=rate, robot=robot, progress=progress),
         # pushes in the simulator on the wheel, lever and footstep plans (planned here unless their experiments ran)
@@ -238,6 +240,25 @@ def table_rows(res: dict) -> list[dict]:
             add(e.name, f"{who} largest foothold shift", m.get("foothold_shift_max"), None, "m")
             add(e.name, f"{who} support polygon area", m.get("support_area"), None, "m^2")
             add(e.name, f"{who} CoM distance from polygon centre", m.get("com_from_centre"), None, "m")
+    e = res.get("pick_up")
+    if e is not None and not isinstance(e, str):
+        m = e.metrics
+        add(e.name, "SUF mean, every leg", m.get("full_mean"))
+        add(e.name, "SUF min, every leg", m.get("full_min"))
+        for leg, lm in m.get("legs", {}).items():
+            add(e.name, f"SUF mean, {leg} faulted", lm["mean"])
+            add(e.name, f"decrease with {leg} faulted", lm["decrease_pct"], "> 0 (Fig. 5b)", "%")
+            add(e.name, f"{leg} faulted never above every leg", lm["never_above_full"], True, "")
+        add(e.name, "weakest leg (largest decrease)", m.get("weakest_leg"), None, "")
+        x = m.get("executed")
+        if x:
+            add(e.name, "executed: done", x["done"], None, "")
+            add(e.name, "executed: object's rise while held", x["lift_achieved_m"], None, "m")
+            add(e.name, "planned rise", x["lift_planned_m"], None, "m")
+        r = e.runs["baseline"]
+        add(e.name, "iterations", r.iterations, None, "")
+        add(e.name, "solve time", r.solve_s, None, "s")
+        add(e.name, "EoM residual / mg (with the object's load)", r.checks.get("eom_rel"), None, "")
     e = res.get("rope_pull")
     if e is not None and not isinstance(e, str):
         for who in ("baseline", "proposed"):
@@ -276,7 +297,8 @@ def write_outputs(out: Path, res: dict, rate: float, wall_s: float) -> list[Path
                 files.append(_write_suf_csv(out / f"suf_{e.name}.csv", e))
     if isinstance(res.get("wheel_lever"), list):
         files.append(plot_wheel_lever(res["wheel_lever"], out / "fig4c_wheel_lever_suf.png"))
-    for key, fn, path in (("contact_switching", plot_contact_switching, "fig6_contact_switching.png"),
+    for key, fn, path in (("pick_up", plot_pick_up, "fig5_pick_up_leg_faults.png"),
+                          ("contact_switching", plot_contact_switching, "fig6_contact_switching.png"),
                           ("rope_pull", plot_rope_pull, "fig8_rope_pull_suf.png"),
                           ("footstep", plot_footsteps, "fig10_footsteps.png"),
                           ("pushes", plot_pushes, "fig11_pushes.png")):
@@ -343,6 +365,7 @@ def _write_markdown(path: Path, res: dict, rows: list[dict], rate: float, wall_s
               "pull_lever": "Sec. 4.3.2 / Fig. 4c: pulling the lever",
               "contact_switching": "Sec. 4.5 / Fig. 6: making and breaking contacts (right-hind foot lifted)",
               "footstep": "Sec. 5 / Fig. 9-10: contact location optimisation",
+              "pick_up": "Sec. 3.4.3 / Fig. 5: picking an object up from the floor, and leg faults",
               "rope_pull": "Sec. 4.6 / Fig. 8: rope pull while stepping backwards (static crawl)",
               "pushes": "Fig. 11 analogue: simulated pushes against the PD controller's response, the exact and the paper's SUF"}
     by_exp: dict[str, list] = {}
@@ -500,6 +523,36 @@ def plot_wheel_lever(exps: list, path: Path) -> Path:
             ax.legend(loc="lower right", fontsize=7)
         fig.suptitle("Fig. 4c: SUF over time, the paper's (solid) and the exact (dashed); shaded bands: the "
                      "paper's ranges", fontsize=10)
+        fig.tight_layout()
+        fig.savefig(path, dpi=120)
+    finally:
+        plt.close(fig)
+    return path
+
+
+LEG_COLORS = {"LF": "tab:orange", "LH": "tab:green", "RF": "tab:red", "RH": "tab:purple"}
+
+
+def plot_pick_up(e, path: Path) -> Path:
+    """Fig. 5b: the pick-up's SUF over time with every leg (solid) and with each leg faulted (dashed)."""
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(7.5, 3.8))
+    try:
+        t, m = e.extra["t"], e.metrics
+        grasp = t[e.extra["grasp_knot"]]
+        ax.axvline(grasp, color="0.5", lw=1.0, ls=":", label=f"grasp ({grasp:.1f} s)")
+        ax.plot(t, e.runs["baseline"].suf_values, color=COLORS["baseline"], lw=2.0,
+                label=f"every leg: mean {m['full_mean']:.0f} N")
+        for leg, suf in e.extra["leg_suf"].items():
+            ax.plot(t, suf, color=LEG_COLORS.get(leg), lw=1.5, ls="--",
+                    label=f"{leg} faulted: {m['legs'][leg]['mean']:.0f} N (−{m['legs'][leg]['decrease_pct']:.0f} %)")
+        ax.set_xlabel("time [s]")
+        ax.set_ylabel("SUF at the gripper [N]")
+        ax.set_ylim(bottom=0.0)
+        ax.grid(True, alpha=0.3)
+        ax.legend(loc="lower right", fontsize=8)
+        ax.set_title("Fig. 5b: picking an object up; the SUF if a leg's torques and force were at their limits",
+                     fontsize=10)
         fig.tight_layout()
         fig.savefig(path, dpi=120)
     finally:

@@ -15,6 +15,22 @@ from roloma_planner.requests import Pose
 from roloma_planner.trajectory import smooth_step
 
 
+def knot_acceleration(x: np.ndarray, h: float) -> np.ndarray:
+    """Second differences of knot values `x` (along axis 0, spacing h [s]): x's acceleration at every knot, zero at
+    the first and the last (a path's ends are at rest)."""
+    x = np.asarray(x, dtype=float)
+    acc = np.zeros_like(x)
+    acc[1:-1] = (x[2:] - 2.0 * x[1:-1] + x[:-2]) / h ** 2
+    return acc
+
+
+def grasp_knot_targets(pb: Problem) -> tuple[int, np.ndarray]:
+    """The first end-effector target knot (the grasp) and the targets' positions from it on, (N - k0 + 1, 3) [m,
+    world]."""
+    targets = sorted(pb.ee_targets, key=lambda tg: tg.knot)
+    return targets[0].knot, np.array([tg.position for tg in targets], dtype=float)
+
+
 class UnreachableTarget(PlanningError):
     """A task target the arm cannot reach from the robot's stance."""
 

@@ -15,7 +15,7 @@ from roloma_planner.model.geometry import heading_rotation, rot_z, yaw_of
 from roloma_planner.model.robot import RobotDescription
 from roloma_planner.nlp.transcription import PlanningError, Problem
 from roloma_planner.requests import Pose
-from roloma_planner.tasks.base import Task, TaskContext
+from roloma_planner.tasks.base import Task, TaskContext, grasp_knot_targets, knot_acceleration
 
 LEGS = ("LF", "LH", "RF", "RH")
 
@@ -70,13 +70,10 @@ def rope_load(robot: RobotDescription, pb: Problem, target_position, target_rota
     R_yaw = rot_z(yaw_of(np.asarray(target_rotation, dtype=float).reshape(3, 3)))   # as the prop's frame
     P = np.asarray(target_position, dtype=float) + R_yaw @ np.array(
         [float(p["pulley_distance"]), 0.0, float(p["pulley_height"])])
-    targets = sorted(pb.ee_targets, key=lambda tg: tg.knot)
-    k0 = targets[0].knot
-    handle = np.array([tg.position for tg in targets], dtype=float)            # knots k0..N
+    k0, handle = grasp_knot_targets(pb)                                        # knots k0..N
     L = np.linalg.norm(P - handle, axis=1)
-    h, g = pb.h, float(np.linalg.norm(robot.model.gravity.linear))
-    acc = np.zeros_like(L)
-    acc[1:-1] = (L[2:] - 2.0 * L[1:-1] + L[:-2]) / h ** 2
+    g = float(np.linalg.norm(robot.model.gravity.linear))
+    acc = knot_acceleration(L, pb.h)
     load = np.zeros((pb.n_intervals, 3))
     for i, k in enumerate(range(k0, pb.n_intervals)):
         load[k] = float(p["bucket_mass"]) * (g + acc[i]) * (P - handle[i]) / L[i]

@@ -35,3 +35,16 @@ def test_reproduce_the_incremental_weight_table(tmp_path):
     rows = [ln for ln in md.splitlines()
             if ln.startswith("| ") and ln.split("|")[2].strip() in ("yes", "no") and "kg" not in ln]
     assert len(rows) >= 2 and rows[-1].split("|")[2].strip() == "no"      # trials until the first failure
+
+
+def test_reproduce_the_pick_up_and_its_leg_faults(tmp_path):
+    """Fig. 5: the pick-up's SUF with every leg and each leg faulted, its figure, and the plan executed."""
+    out = subprocess.run([sys.executable, "-m", "roloma_planner.cli.main", "reproduce", "--quick", "--only",
+                          "pick_up", "--out", str(tmp_path)], capture_output=True, text=True, timeout=600)
+    assert out.returncode == 0, out.stdout[-2000:] + out.stderr[-2000:]
+    md = (tmp_path / "results.md").read_text()
+    assert "picking an object up from the floor" in md and "| SUF mean, LF faulted |" in md
+    m = json.loads((tmp_path / "results.json").read_text())["experiments"]["pick_up"]["metrics"]
+    assert all(lm["mean"] < m["full_mean"] for lm in m["legs"].values())
+    assert m["executed"]["done"] and m["executed"]["lift_achieved_m"] >= 0.3
+    assert (tmp_path / "fig5_pick_up_leg_faults.png").stat().st_size > 10_000

@@ -158,12 +158,22 @@ def test_props_grasp_release_and_mocap(robot):
     assert bucket[2] < 0.05
     d = sim.grasps.distances(sim.data)
     assert set(d) == {"wheel_grasp", "lever_grasp", "gate_grasp", "bucket_grasp", "object_grasp"}
-    # weld grasp: put the object 1 cm from the gripper; the constraint attaches it (no orientation jump)
+
+
+def test_a_weld_grasp_holds_the_object_where_it_is(robot):
+    """The weld attaches the object with its handle where it was grasped: its grasp site is 12 cm off the body's
+    origin (a weld's anchor and relative pose refer to different bodies). pick_up's scene: the object in front, the
+    wheel and the lever moved clear of it."""
     import mujoco
 
+    sim = Simulator(robot, task="pick_up", mode="autonomous")
     m, data = sim.model, sim.data
+    # put the handle 1 cm from the gripper; the constraint attaches it where it is (no jump of position or
+    # orientation)
     a = m.jnt_qposadr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, "object_free")]
-    data.qpos[a:a + 3] = sim.ee_position() + [0.01, 0.0, 0.0]
+    handle = m.site_pos[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, "object_grasp")]
+    assert np.linalg.norm(handle) > 0.1
+    data.qpos[a:a + 3] = sim.ee_position() + [0.01, 0.0, 0.0] - handle    # the object upright (identity quat)
     data.qvel[m.jnt_dofadr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, "object_free")]:][:6] = 0.0
     mujoco.mj_forward(m, data)
     ok, msg = sim.grasp(prop="object")

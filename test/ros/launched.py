@@ -23,6 +23,20 @@ def launched_system(bag, *args: str, ready_s: float = 180.0):
         group.stop(timeout=10.0)
 
 
+def system_config_for(task: str, directory) -> str:
+    """A copy of config/system.yaml whose simulator puts `task`'s prop in front of the robot (`--config` of
+    `roloma launch`); its path."""
+    from pathlib import Path
+
+    from roloma_planner.config import config_dir
+
+    text = (config_dir() / "system.yaml").read_text()
+    assert "\n  task: turn_wheel " in text
+    cfg = Path(directory) / f"{task}_system.yaml"
+    cfg.write_text(text.replace("\n  task: turn_wheel ", f"\n  task: {task} ", 1))
+    return str(cfg)
+
+
 def stop(launcher) -> int:
     """Ctrl-C to the launcher (the recording is finalised); its exit code."""
     os.killpg(launcher.popen.pid, signal.SIGINT)

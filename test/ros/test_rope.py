@@ -10,18 +10,13 @@ pytestmark = [pytest.mark.ros, pytest.mark.timeout(900)]
 
 
 def test_pull_rope_over_ros_lifts_the_bucket(tmp_path):
-    from roloma_planner.config import config_dir
     from roloma_planner.ros.bag import read_messages
     from roloma_planner.ros.client import call_task
     from test.conftest import DOMAIN_ID
-    from test.ros.launched import launched_system, stop
+    from test.ros.launched import launched_system, stop, system_config_for
 
-    text = (config_dir() / "system.yaml").read_text()
-    assert "\n  task: turn_wheel " in text
-    cfg = tmp_path / "rope_system.yaml"
-    cfg.write_text(text.replace("\n  task: turn_wheel ", "\n  task: pull_rope  ", 1))
     bag = tmp_path / "bag"
-    with launched_system(bag, "--config", str(cfg)) as launcher:
+    with launched_system(bag, "--config", system_config_for("pull_rope", tmp_path)) as launcher:
         res = call_task("pull_rope", rate_hz=20.0, wait=True, timeout=600, domain=DOMAIN_ID)
         assert stop(launcher) == 0, launcher.lines[-20:]
     assert res["success"], res

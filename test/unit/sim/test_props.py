@@ -172,3 +172,28 @@ def test_the_bucket_follows_the_rope_pull_task(robot):
     layout = P.default_layout(robot, "pull_rope")
     bucket = next(p for p in layout if p.kind == "bucket")
     assert all(P._footprint_gap(bucket, p) > P.MIN_PROP_GAP for p in layout if p.kind in ("wheel", "lever"))
+
+
+def test_the_object_follows_the_pick_up_task(robot):
+    """pick_up's prop: the handle (grasp and target sites) at the task's target, the box under it standing 1 mm above
+    the MuJoCo floor, the mass the task plans with and a solid box's inertia; the wheel and the lever clear of it."""
+    pl = P.task_placement(robot, "pick_up", params={"object_mass": 2.5, "target_in_base": {
+        "position": [0.7, 0.1, 0.3], "rpy_deg": [0.0, 0.0, 0.0]}})
+    sc, m, d, infos = _build(robot, [pl])
+    mujoco.mj_forward(m, d)
+    tgt = np.asarray(pl.position, dtype=float)
+    assert tgt[2] == pytest.approx(0.3)
+    for site in ("object_grasp", "object_target"):
+        assert d.site_xpos[_id(m, OBJ.mjOBJ_SITE, site)] == pytest.approx(tgt, abs=1e-9)
+    box = _id(m, OBJ.mjOBJ_GEOM, "object_box")
+    assert d.geom_xpos[box][2] - m.geom_size[box][2] == pytest.approx(-robot.foot_radius + 0.001)
+    body = _id(m, OBJ.mjOBJ_BODY, "object")
+    assert m.body_mass[body] == pytest.approx(2.5)
+    a, b, c = 2 * m.geom_size[box]
+    assert m.body_inertia[body] == pytest.approx(2.5 / 12 * np.array([b * b + c * c, a * a + c * c, a * a + b * b]))
+    assert infos[0].free_bodies == ["object"] and infos[0].grasps[0].kind == "weld"
+    layout = P.default_layout(robot, "pick_up")
+    obj = next(p for p in layout if p.kind == "object")
+    assert all(P._footprint_gap(obj, p) > P.MIN_PROP_GAP for p in layout if p.kind in ("wheel", "lever"))
+    with pytest.raises(ValueError, match="handle_height"):
+        _build(robot, [P.PropPlacement("object", "object", [1, 0, 0], params={"handle_height": 0.05})])

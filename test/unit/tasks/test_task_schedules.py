@@ -28,3 +28,24 @@ def test_raise_foot_and_pull_rope_schedules(robot):
     d = pts[-1] - pts[0]
     np.testing.assert_allclose(d, [-pb.task_params["pull_distance"], 0.0, 0.0], atol=1e-9)   # pulled backwards
     assert np.all(np.diff(pts[:, 0]) <= 1e-12)
+
+
+def test_pick_up_lifts_straight_up_with_the_objects_weight(robot):
+    import pytest
+
+    from roloma_planner.nlp.transcription import PlanningError
+    from roloma_planner.tasks.pick_up import PickUp
+
+    pb = PickUp().problem(robot, robot.q_standing, params={"rate_hz": 20.0, "object_mass": 2.0})
+    p = pb.task_params
+    pts = np.array([t.position for t in sorted(pb.ee_targets, key=lambda t: t.knot)])
+    np.testing.assert_allclose(pts[0], p["target_position"], atol=1e-12)             # the handle on the floor
+    np.testing.assert_allclose(pts[-1] - pts[0], [0.0, 0.0, p["lift_height"]], atol=1e-12)
+    assert pb.schedule.stance().all()                                                # four feet down throughout
+    k0 = min(t.knot for t in pb.ee_targets)
+    assert np.all(pb.ee_load[:k0] == 0.0) and np.allclose(pb.ee_load[k0:, :2], 0.0)
+    assert pb.ee_load[k0, 2] == pytest.approx(-2.0 * 9.81, rel=1e-3)               # at rest at the grasp: m g
+    with pytest.raises(PlanningError, match="lift_height"):
+        PickUp().problem(robot, robot.q_standing, params={"lift_height": 1.5})
+    with pytest.raises(PlanningError, match="object_mass"):
+        PickUp().problem(robot, robot.q_standing, params={"object_mass": -1.0})
