@@ -19,6 +19,8 @@ topics:
   mocap: /roloma/mocap/{prop}/pose       # geometry_msgs/PoseStamped, world frame
   mocap_in_base: /roloma/mocap/{prop}/pose_in_base  # geometry_msgs/PoseStamped, base frame
   prop_joints: /roloma/prop_joints       # sensor_msgs/JointState: the props' hinge angles (simulator)
+  terrain: /roloma/terrain               # std_msgs/String (JSON), latched: the surfaces the feet stand on
+                                         # (simulator; roloma_planner.model.terrain), the planner plans on them
   joy: /joy                              # sensor_msgs/Joy
   cmd_vel: /cmd_vel                      # geometry_msgs/Twist: teleop velocity (base frame), the mobile-robot convention
   host_latency: /roloma/host/latency     # std_msgs/String (JSON), 2 Hz (host monitor)
@@ -54,6 +56,9 @@ host_monitor:                            # roloma_planner/system/host_latency.py
 simulator:                               # the simulator node (ROS parameters of the same names override these)
   task: turn_wheel                       # the task whose prop stands in front of the robot
   props: true                            # build the props (false: the robot alone)
+  start_x: 0.0                           # [m] where the robot starts, standing on the terrain there (a ramp:
+  start_y: 0.0                           # [m]   tilted with it, each foot on the surface under it)
+  start_yaw_deg: 0.0                     # [deg] its heading
   initial_mode: ""                       # teleop | autonomous ("" = config/controller.yaml modes.initial)
   controller_config: controller          # the controller's config (a name under config/ or a path)
   physics_rate_hz: 0.0                   # [Hz] 0 = config/sim.yaml's timestep
@@ -88,7 +93,7 @@ planner:
   state_first_timeout: 10.0              # [s, wall] a request subscribes to the state and waits this long for its
                                          # first messages (discovery: 2 s were too short once on a loaded host)
   mocap_props: {turn_wheel: wheel, pull_lever: lever, reach_point: "", raise_foot: "", pull_rope: bucket,
-                pick_up: object}
+                pick_up: object, push_gate: gate}
   execution_timeout: 120.0               # [s, sim] after the trajectory's end: no outcome by then = failed
   solve_time_limit_s: 300.0              # [s, wall] IPOPT's max_wall_time for every request (a request may ask less)
   solve_memory_limit_mb: 12000           # [MiB] resident memory of the planner: a solve above it is stopped

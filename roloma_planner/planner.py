@@ -9,6 +9,7 @@ from __future__ import annotations
 import numpy as np
 
 from roloma_planner.model.robot import RobotDescription, load_robot
+from roloma_planner.model.terrain import Terrain
 from roloma_planner.tasks import get_task
 from roloma_planner.nlp.exact_suf import vertex_radius_profile
 from roloma_planner.nlp.layout import Layout
@@ -20,7 +21,7 @@ def plan(task: str, q_start: np.ndarray | None = None, target: Pose | None = Non
          params: dict | None = None, objective: str = "baseline", robot: RobotDescription | None = None,
          solver: str | None = None, solver_options: dict | None = None, progress=print_progress,
          guess=None, start: str = "fixed", suf_floor: bool = True,
-         robust_formulation: str | None = None) -> SolveResult:
+         robust_formulation: str | None = None, terrain: Terrain | None = None) -> SolveResult:
     """Plan `task` from the configuration `q_start` (25, Pinocchio; default: standing).
 
     objective: "baseline" (NLP 1, min torque/force), "none" (NLP 1, feasibility) or "robust" (NLP 3).
@@ -29,13 +30,14 @@ def plan(task: str, q_start: np.ndarray | None = None, target: Pose | None = Non
     suf_floor (robust only): the baseline's value of NLP 3's robustness variable (the paper's SUF, or the vertex
     radius of the exact-robust formulation) is a per-mesh-point lower bound of NLP 3's.
     robust_formulation (robust only): "vertices" (exact-robust) or "paper"; default config/solver.yaml.
+    terrain: what the feet stand on (`roloma_planner.model.terrain`; default flat ground).
     Raises PlanningError (ValueError) for a request that cannot be posed (unknown task, bad parameter,
     unreachable target); a solver failure is returned as `success=False` with the last iterate.
     """
     robot = robot or load_robot()
     q_start = robot.q_standing if q_start is None else np.asarray(q_start, dtype=float)
     t = get_task(task)
-    problem = t.problem(robot, q_start, target, params, objective, start=start)
+    problem = t.problem(robot, q_start, target, params, objective, start=start, terrain=terrain)
     problem.robust_formulation = robust_formulation
     if objective != "robust":
         return solve(problem, guess=guess, solver=solver, options=solver_options, progress=progress)

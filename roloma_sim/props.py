@@ -175,9 +175,21 @@ def _fit_lever(spec, p: dict, drawn: dict, c, R, offset: float) -> dict:
 
 
 def _fit_gate(spec, p: dict, drawn: dict, c, R, offset: float) -> dict:
-    """Ramp, landing and post on the floor (`offset` [m] below the planner's ground)."""
+    """Ramp, landing and post on the floor (`offset` [m] below the planner's ground); the knob (and the grasp site)
+    p['knob_distance'] [m] from the hinge along the closed panel, p['knob_offset'] [m] in front of it and
+    p['knob_height'] [m] above the landing, the target site on the hinge's axis at the knob's height."""
+    d, off, h = float(p["knob_distance"]), float(p["knob_offset"]), float(p["knob_height"])
+    panel = spec.geom("gate_panel")
+    reach = float(-panel.pos[1] + panel.size[1])                    # the panel's far edge from the hinge
+    if not (0.1 <= d <= reach and 0.0 <= off <= 0.15 and 0.1 <= h <= 2.0 * float(panel.size[2])):
+        raise ValueError(f"gate: knob_distance {d} m (0.1..{reach:.2f}), knob_offset {off} m (0..0.15), "
+                         f"knob_height {h} m (0.1..{2.0 * float(panel.size[2]):.2f})")
     _floor_frames(spec, offset)
     _to_floor(spec.geom("gate_post"), -offset)
+    spec.geom("gate_knob").pos = [-off, -d, h]
+    spec.site("gate_grasp").pos = [-off, -d, h]
+    hinge = _pos(spec.body("gate"))
+    spec.site("gate_target").pos = [hinge[0], hinge[1], hinge[2] + h]
     incline = -float(spec.frame("gate_ramp_top").alt.euler[1])       # the file's pitch of the ramp [deg]
     return {"incline_deg": incline, "ramp_start": list(map(float, c)), "yaw": math.atan2(R[1, 0], R[0, 0])}
 
@@ -318,7 +330,8 @@ def build_props(scene, placements: Sequence[PropPlacement]) -> list[PropInfo]:
 
 
 # ---- layouts ----------------------------------------------------------------------------------------------
-TASK_PROPS = {"turn_wheel": "wheel", "pull_lever": "lever", "pull_rope": "bucket", "pick_up": "object"}
+TASK_PROPS = {"turn_wheel": "wheel", "pull_lever": "lever", "pull_rope": "bucket", "pick_up": "object",
+              "push_gate": "gate"}
 
 
 def task_placement(robot, task: str, q_start: np.ndarray | None = None, params: dict | None = None,

@@ -38,6 +38,28 @@ from roloma_sim.model import (ENV_CONAFFINITY, ENV_CONTYPE, RobotMap, apply_cont
                     robot_map)
 from roloma_sim.settings import load_sim_settings
 
+WALKABLE_SUFFIXES = ("_ramp", "_landing")    # box geoms named so are terrain: their top faces are walkable
+
+
+def terrain_of(model: mujoco.MjModel, data: mujoco.MjData, surface_offset: float):
+    """The planner's terrain (`roloma_planner.model.terrain.Terrain`) of a compiled scene (after `mj_forward`): the
+    ground, and a patch per box geom whose name ends in WALKABLE_SUFFIXES, its top face raised by `surface_offset`
+    (the foot radius) along its normal (the surface the foot centres stand on)."""
+    from roloma_planner.model.terrain import Patch, Terrain
+
+    patches = []
+    for g in range(model.ngeom):
+        name = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_GEOM, g) or ""
+        if model.geom_type[g] != mujoco.mjtGeom.mjGEOM_BOX or not name.endswith(WALKABLE_SUFFIXES):
+            continue
+        R = data.geom_xmat[g].reshape(3, 3).copy()
+        size = model.geom_size[g]
+        n = R[:, 2]
+        patches.append(Patch(name, data.geom_xpos[g] + (size[2] + surface_offset) * n, R,
+                             (float(size[0]), float(size[1]))))
+    return Terrain(tuple(patches))
+
+
 _ENUMS = {
     "integrator": {"euler": mujoco.mjtIntegrator.mjINT_EULER, "rk4": mujoco.mjtIntegrator.mjINT_RK4,
                    "implicit": mujoco.mjtIntegrator.mjINT_IMPLICIT,
@@ -230,7 +252,8 @@ class Scene:
                  rgba: Sequence[float] | None = None) -> mujoco.MjsGeom:
         """An inclined plate (box). The *planner* surface is the rectangle of `size` = (length, width) [m]
         centred at `pos` (world, m), rising by `incline` [rad] along its length, whose direction is
-        `yaw` [rad] about world z. The box is offset by foot_radius along the surface normal."""
+        `yaw` [rad] about world z. The box is offset by foot_radius along the surface normal. A name ending in
+        `_ramp` makes it terrain (`terrain_of`)."""
         R = rot_z(yaw) @ _rot_y(-incline)
         n = R[:, 2]
         t = float(thickness)

@@ -44,7 +44,7 @@ from roloma_sim.control.reference import JointReferenceSample
 from roloma_sim.control.settings import load_controller_settings
 from roloma_sim.model import body_name
 from roloma_sim.pin_mujoco import base_rotation, quat_xyzw_from_matrix
-from roloma_sim.scene import Scene
+from roloma_sim.scene import Scene, terrain_of
 
 
 @dataclass
@@ -83,7 +83,9 @@ class Simulator:
     robot: RobotDescription (default load_robot()); task: the task whose prop stands in front of the
     robot (default layout, `roloma_sim.props.default_layout`), or placements: explicit prop placements
     (None with task None: no props); q0: initial configuration (25; default standing with the arm parked
-    in teleop, standing with the arm up in autonomous); mode: initial mode (default config);
+    in teleop, standing with the arm up in autonomous); start_pose: (x [m], y [m], yaw [rad]) to stand at on the
+    scene's terrain instead (a ramp: the base tilted with it, each foot on the surface under it); mode: initial mode
+    (default config);
     physics_rate_hz: MuJoCo rate (default 1 / config/sim.yaml timestep); control_rate_hz: controller rate
     (default config/controller.yaml rate_hz); mocap_noise: (position σ [m], rotation σ [rad]); visual: add
     the robot's visual meshes (only for rendering); preload: [m] the robot starts this much lower than q0,
@@ -97,7 +99,7 @@ class Simulator:
                  control_rate_hz: float | None = None, controller_config: dict | str = "controller",
                  sim_config: dict | str = "sim", mocap_noise: tuple[float, float] = (0.0, 0.0),
                  seed: int = 0, visual: bool = False, grasp_tolerance: float = props_mod.GRASP_TOLERANCE,
-                 preload: float = 2e-4, sleep: bool = True):
+                 preload: float = 2e-4, sleep: bool = True, start_pose: Sequence[float] | None = None):
         if robot is None:
             from roloma_planner.model.robot import load_robot
 
@@ -114,6 +116,8 @@ class Simulator:
                 q0[7:] = robot.q_arm_parked
         self.q0 = np.asarray(q0, dtype=float).copy()
         self._build_hardware(task, placements, sim_config, physics_rate_hz, visual, preload, sleep, grasp_tolerance)
+        if start_pose is not None:
+            self._stand_at(start_pose, preload)
         self.loop = ControlLoop(robot, self.ctrl_config, self.q0, mode=mode, read_state=self.robot_state,
                                 log=self._log)
         self.loop.transition_hooks.append(self._release_grasp_for_teleop)
@@ -161,7 +165,19 @@ class Simulator:
         self._foot_geom_ids = [self._id(mujoco.mjtObj.mjOBJ_GEOM, f"{f}_contact") for f in robot.foot_frames]
         self._foot_of_geom = {g: k for k, g in enumerate(self._foot_geom_ids)}
         mujoco.mj_forward(self.model, self.data)
+        self.terrain = terrain_of(self.model, self.data, self.scene.surface_offset)   # what the planner stands on
         self.grasps = props_mod.GraspManager(self.model, self.prop_infos, self.ee_site, grasp_tolerance)
+
+    def _stand_at(self, pose: Sequence[float], preload: float) -> None:
+        """Start standing at pose (x [m], y [m], yaw [rad]) on the scene's terrain (`RobotDescription.standing_on`):
+        legs from there, the arm as q0 chose for the mode."""
+        q = self.robot.standing_on(self.terrain, float(pose[0]), float(pose[1]), float(pose[2]))
+        arm = np.asarray(self.robot.arm_joint_indices) + 7
+        q[arm] = self.q0[arm]
+        self.q0 = q
+        q_init = q.copy()
+        q_init[2] -= float(preload)
+        self.scene.set_state(self.data, q_init)
 
     def _id(self, kind, name: str) -> int:
         return mujoco.mj_name2id(self.model, kind, name)

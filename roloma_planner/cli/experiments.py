@@ -53,6 +53,8 @@ PAPER = {
     "pick_up": {"source": "Sec. 3.4.3, Fig. 5",
                 "claim": "the SUF decreases whichever leg is faulted (its torques at their limits, its force at the "
                          "friction cone's boundary), and the four faulted profiles differ slightly"},
+    "gate_on_ramp": {"source": "Sec. 4.1 (the facility's gate, pushed standing on a ramp)",
+                     "claim": "the gate is pushed open while the robot stands on the ramp"},
     "rope_pull": {"source": "Sec. 4.6, Fig. 7-8", "lifted_kg": 4.1, "failed_kg": 5.1,
                   "claim": "the SUF dips while a foot is in the air (one dip per step)"},
 }
@@ -551,6 +553,49 @@ def pick_up(rate_hz: float = 20.0, robot: RobotDescription | None = None, progre
     settings = {"task": "pick_up", "rate_hz": rate_hz, "start": "fixed",
                 "object_mass_kg": float(pb.task_params["object_mass"])}
     return Experiment("pick_up", {"baseline": run}, metrics, PAPER["pick_up"], settings, extra)
+
+
+# ---- Sec. 4.1: the gate pushed open while standing on the ramp ------------------------------------------------------
+RAMP_STANCE = (1.55, -3.0, 0.0)      # [m, m, rad] 0.95 m up the default layout's ramp (its low end at x = 0.6)
+
+
+def gate_on_ramp(rate_hz: float = 20.0, robot: RobotDescription | None = None, progress=None) -> Experiment:
+    """push_gate as the running system plans it: the robot standing on the ramp (the simulator's start pose, teleop,
+    settled), NLP 1 from its measured state on the simulator's terrain (friction pyramids on the ramp's normal) to
+    the gate's motion-capture pose; its SUF profiles (the paper's and the exact); executed (the hinge's measured
+    opening)."""
+    import math as _m
+
+    from roloma_planner.requests import Pose
+    from roloma_sim.execute import execute_trajectory
+    from roloma_sim.simulator import Simulator
+
+    robot = robot or load_robot()
+    sim = Simulator(robot, mode="teleop", start_pose=RAMP_STANCE)
+    sim.run(3.0)
+    q, _ = sim.robot_state()
+    mp = sim.mocap(noise=False)["gate"]
+    pb = _task("push_gate").problem(robot, q, Pose(np.asarray(mp.position), np.asarray(mp.quaternion)),
+                                    {"rate_hz": rate_hz}, "baseline", start="fixed", terrain=sim.terrain)
+    _log(progress, f"push_gate on the ramp: NLP 1, {pb.n_intervals} intervals")
+    run = _run(robot, "baseline", solve(pb, progress=None), None)
+    if not run.success:
+        raise RuntimeError(f"the gate push did not solve: {run.status}")
+    _log(progress, "push_gate: executed in the simulator")
+    m = execute_trajectory(run.trajectory, sim=sim)
+    o = m["outcome"]
+    normal = sim.terrain.surface(RAMP_STANCE[0], RAMP_STANCE[1])[1]
+    metrics = {"incline_deg": _m.degrees(_m.acos(normal[2])), "suf_mean": float(run.suf_values.mean()),
+               "suf_min": float(run.suf_values.min()), "suf_exact_mean": float(run.exact_values.mean()),
+               "suf_exact_min": float(run.exact_values.min()),
+               "executed": {"done": bool(o["done"]), "why_not": o["why_not"], "grasped": o.get("grasped"),
+                            "fell": bool(m["fell"]), "opened_deg": _m.degrees(o.get("prop_motion_achieved_rad") or 0.0),
+                            "planned_deg": float(pb.task_params["open_angle_deg"]),
+                            "foot_slip_max_m": m["foot_slip_max_m"],
+                            "ee_tracking_error_max_m": m["ee_tracking_error_max_m"]}}
+    extra = {"grasp_knot": min(tg.knot for tg in pb.ee_targets)}
+    settings = {"task": "push_gate", "rate_hz": rate_hz, "start": "fixed", "stance": list(RAMP_STANCE)}
+    return Experiment("gate_on_ramp", {"baseline": run}, metrics, PAPER["gate_on_ramp"], settings, extra)
 
 
 def bucket_weights(rate_hz: float = 20.0, start_kg: float | None = None, step_kg: float = 1.0, max_trials: int = 8,

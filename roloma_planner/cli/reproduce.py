@@ -7,6 +7,7 @@
 Writes into --out (default out/reproduce):
   fig4c_wheel_lever_suf.png   SUF over time, baseline vs proposed, hand wheel and lever (Fig. 4c)
   fig5_pick_up_leg_faults.png SUF over time of the pick-up, every leg and each leg faulted (Fig. 5b)
+  fig_gate_on_ramp_suf.png    SUF over time of the gate pushed open standing on the ramp (the paper's and exact)
   fig6_contact_switching.png  SUF over time while the right-hind foot is lifted (Fig. 6)
   fig8_rope_pull_suf.png      SUF over time of the rope pull with the steps shaded (Fig. 8)
   fig10_footsteps.png         feet, support polygons and projected CoM, nominal/baseline/proposed (Fig. 10)
@@ -27,7 +28,8 @@ import time
 import traceback
 from pathlib import Path
 
-EXPERIMENTS = ("wheel_lever", "contact_switching", "footstep", "pick_up", "rope_pull", "bucket_weights", "pushes")
+EXPERIMENTS = ("wheel_lever", "contact_switching", "footstep", "pick_up", "gate_on_ramp", "rope_pull", "bucket_weights",
+               "pushes")
 QUICK_RATE = 20.0
 FULL_RATE = 50.0
 COLORS = {"baseline": "tab:blue", "proposed": "tab:orange", "nominal": "tab:blue", "exact-robust": "tab:green"}
@@ -86,6 +88,7 @@ def run_experiments(rate: float, which=EXPERIMENTS, progress=None, bar=None) -> 
         "footstep": lambda: ex.footstep_optimisation(rate_hz=rate, robot=robot, progress=progress,
                                                      formulations=("paper", "vertices")),
         "pick_up": lambda: ex.pick_up(rate_hz=rate, robot=robot, progress=progress),
+        "gate_on_ramp": lambda: ex.gate_on_ramp(rate_hz=rate, robot=robot, progress=progress),
         "rope_pull": lambda: ex.rope_pull(rate_hz=rate, robot=robot, progress=progress),
         "bucket_weights": lambda: ex.bucket_weights(rate_hz=rate, robot=robot, progress=progress),
         # pushes in the simulator on the wheel, lever and footstep plans (planned here unless their experiments ran)
@@ -259,6 +262,21 @@ def table_rows(res: dict) -> list[dict]:
         add(e.name, "iterations", r.iterations, None, "")
         add(e.name, "solve time", r.solve_s, None, "s")
         add(e.name, "EoM residual / mg (with the object's load)", r.checks.get("eom_rel"), None, "")
+    e = res.get("gate_on_ramp")
+    if e is not None and not isinstance(e, str):
+        m, x = e.metrics, e.metrics["executed"]
+        add(e.name, "incline under the feet", m["incline_deg"], None, "deg")
+        add(e.name, "SUF mean (paper's)", m["suf_mean"])
+        add(e.name, "SUF min (paper's)", m["suf_min"])
+        add(e.name, "exact SUF mean", m["suf_exact_mean"])
+        add(e.name, "exact SUF min", m["suf_exact_min"])
+        add(e.name, "executed: done", x["done"], None, "")
+        add(e.name, "executed: gate opened (hinge)", x["opened_deg"], ">= 60", "deg")
+        add(e.name, "planned opening", x["planned_deg"], None, "deg")
+        add(e.name, "executed: largest foot slip", x["foot_slip_max_m"], None, "m")
+        r = e.runs["baseline"]
+        add(e.name, "iterations", r.iterations, None, "")
+        add(e.name, "solve time", r.solve_s, None, "s")
     e = res.get("rope_pull")
     if e is not None and not isinstance(e, str):
         for who in ("baseline", "proposed"):
@@ -298,6 +316,7 @@ def write_outputs(out: Path, res: dict, rate: float, wall_s: float) -> list[Path
     if isinstance(res.get("wheel_lever"), list):
         files.append(plot_wheel_lever(res["wheel_lever"], out / "fig4c_wheel_lever_suf.png"))
     for key, fn, path in (("pick_up", plot_pick_up, "fig5_pick_up_leg_faults.png"),
+                          ("gate_on_ramp", plot_gate, "fig_gate_on_ramp_suf.png"),
                           ("contact_switching", plot_contact_switching, "fig6_contact_switching.png"),
                           ("rope_pull", plot_rope_pull, "fig8_rope_pull_suf.png"),
                           ("footstep", plot_footsteps, "fig10_footsteps.png"),
@@ -366,6 +385,7 @@ def _write_markdown(path: Path, res: dict, rows: list[dict], rate: float, wall_s
               "contact_switching": "Sec. 4.5 / Fig. 6: making and breaking contacts (right-hind foot lifted)",
               "footstep": "Sec. 5 / Fig. 9-10: contact location optimisation",
               "pick_up": "Sec. 3.4.3 / Fig. 5: picking an object up from the floor, and leg faults",
+              "gate_on_ramp": "Sec. 4.1: pushing the gate open while standing on the ramp",
               "rope_pull": "Sec. 4.6 / Fig. 8: rope pull while stepping backwards (static crawl)",
               "pushes": "Fig. 11 analogue: simulated pushes against the PD controller's response, the exact and the paper's SUF"}
     by_exp: dict[str, list] = {}
@@ -553,6 +573,31 @@ def plot_pick_up(e, path: Path) -> Path:
         ax.legend(loc="lower right", fontsize=8)
         ax.set_title("Fig. 5b: picking an object up; the SUF if a leg's torques and force were at their limits",
                      fontsize=10)
+        fig.tight_layout()
+        fig.savefig(path, dpi=120)
+    finally:
+        plt.close(fig)
+    return path
+
+
+def plot_gate(e, path: Path) -> Path:
+    """The gate push's SUF over time on the ramp: the paper's and the exact, the grasp marked."""
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(7.5, 3.8))
+    try:
+        r, m = e.runs["baseline"], e.metrics
+        grasp = r.t[e.extra["grasp_knot"]]
+        ax.axvline(grasp, color="0.5", lw=1.0, ls=":", label=f"grasp ({grasp:.1f} s)")
+        ax.plot(r.t, r.suf_values, color=COLORS["baseline"], lw=2.0, label=f"paper's SUF: mean {m['suf_mean']:.0f} N")
+        ax.plot(r.t, r.exact_values, color=COLORS["exact-robust"], lw=1.5, ls="--",
+                label=f"exact SUF: mean {m['suf_exact_mean']:.0f} N")
+        ax.set_xlabel("time [s]")
+        ax.set_ylabel("SUF at the gripper [N]")
+        ax.set_ylim(bottom=0.0)
+        ax.grid(True, alpha=0.3)
+        ax.legend(loc="lower right", fontsize=8)
+        ax.set_title(f"The gate pushed open {m['executed']['opened_deg']:.0f}° standing on the "
+                     f"{m['incline_deg']:.0f}° ramp (executed)", fontsize=10)
         fig.tight_layout()
         fig.savefig(path, dpi=120)
     finally:

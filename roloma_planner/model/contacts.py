@@ -49,10 +49,11 @@ class ContactSchedule:
         return cls(n_intervals, nf, [StancePhase(f, 0, n_intervals, footholds[f], normals[f], mu)
                                      for f in range(nf)])
 
-    def with_swing(self, foot: int, start: int, end: int,
-                   new_foothold: np.ndarray | None = None) -> "ContactSchedule":
-        """A copy where `foot` swings on intervals start..end-1 and then lands at `new_foothold`
-        (default: where it took off). Raises ValueError if the foot is not in stance there."""
+    def with_swing(self, foot: int, start: int, end: int, new_foothold: np.ndarray | None = None,
+                   new_normal: np.ndarray | None = None) -> "ContactSchedule":
+        """A copy where `foot` swings on intervals start..end-1 and then lands at `new_foothold` on a surface of
+        normal `new_normal` (defaults: where it took off, the same surface). Raises ValueError if the foot is not in
+        stance there."""
         if not 0 < start < end < self.n_intervals:
             raise ValueError(f"swing [{start}, {end}) must lie strictly inside 0..{self.n_intervals}")
         phases = []
@@ -61,7 +62,8 @@ class ContactSchedule:
             if p.foot == foot and p.start < start and end < p.end and not done:
                 phases.append(StancePhase(foot, p.start, start, p.foothold, p.normal, p.mu))
                 land = p.foothold if new_foothold is None else new_foothold
-                phases.append(StancePhase(foot, end, p.end, land, p.normal, p.mu))
+                phases.append(StancePhase(foot, end, p.end, land, p.normal if new_normal is None else new_normal,
+                                          p.mu))
                 done = True
             else:
                 phases.append(p)

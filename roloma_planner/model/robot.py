@@ -12,6 +12,7 @@ Conventions (used everywhere in roloma):
 from __future__ import annotations
 
 import dataclasses
+import math
 from dataclasses import dataclass, field
 from functools import lru_cache
 from pathlib import Path
@@ -136,6 +137,43 @@ class RobotDescription:
         q[1] += y
         quat = pin.Quaternion(pin.utils.rpyToMatrix(0.0, 0.0, yaw))
         q[3:7] = quat.coeffs()
+        return q
+
+    def standing_on(self, terrain, x: float = 0.0, y: float = 0.0, yaw: float = 0.0) -> np.ndarray:
+        """The standing configuration with the base at (x, y) [m] and heading yaw [rad] on `terrain`
+        (`roloma_planner.model.terrain.Terrain`): the base tilted with the surface under it, at the standing height
+        above it along its normal; each foot straight below its standing position put on the surface under it (leg inverse
+        kinematics). ValueError if a foot cannot reach the surface within 1 mm."""
+        q = self.q_standing.copy()
+        feet_b = self.foot_positions(q) - q[:3]                    # standing feet, base frame (base level)
+        height = -float(feet_b[:, 2].mean())
+        z, n = terrain.surface(float(x), float(y))
+        sx, sy = x - height * n[0], y - height * n[1]               # the surface point below the base along n
+        z, n = terrain.surface(float(sx), float(sy))
+        heading = np.array([math.cos(yaw), math.sin(yaw), 0.0])
+        xb = heading - (heading @ n) * n
+        xb /= np.linalg.norm(xb)
+        R = np.column_stack([xb, np.cross(n, xb), n])
+        q[:3] = np.array([sx, sy, z]) + height * n
+        q[3:7] = pin.Quaternion(R).coeffs()
+        targets = q[:3] + feet_b @ R.T
+        targets[:, 2] = terrain.under_feet(targets)[0]
+        m, d = self.model, self.model.createData()
+        fids = [self.frame_id(f) for f in self.foot_frames]
+        for _ in range(50):
+            pin.computeJointJacobians(m, d, q)
+            pin.updateFramePlacements(m, d)
+            err = [targets[i] - d.oMf[f].translation for i, f in enumerate(fids)]
+            if max(np.linalg.norm(e) for e in err) < 1e-9:
+                break
+            for i, (leg, f) in enumerate(zip(self.legs, fids)):
+                idx = 6 + np.array(self.leg_joint_indices(leg))
+                J = pin.getFrameJacobian(m, d, f, pin.LOCAL_WORLD_ALIGNED)[:3, idx]
+                q[1 + idx] += np.linalg.solve(J.T @ J + 1e-9 * np.eye(3), J.T @ err[i])
+        miss = np.max(np.linalg.norm(self.foot_positions(q) - targets, axis=1))
+        if miss > 1e-3:
+            raise ValueError(f"standing at ({x:.2f}, {y:.2f}) on the terrain: a foot misses its surface by "
+                             f"{100 * miss:.1f} cm")
         return q
 
     def random_configuration(self, rng: np.random.Generator, joint_spread: float = 0.5) -> np.ndarray:

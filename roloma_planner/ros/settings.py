@@ -31,6 +31,7 @@ class Topics:
     mocap: str
     mocap_in_base: str
     prop_joints: str
+    terrain: str
     joy: str
     cmd_vel: str
     host_latency: str
@@ -80,6 +81,9 @@ class SimulatorNode:
               "mocap_noise_rotation": (0.0, 1.0), "rtf_window_s": (0.5, 600.0), "pace_period_s": (0.001, 1.0)}
     task: str
     props: bool
+    start_x: float                 # [m] where the robot starts, standing on the terrain
+    start_y: float                 # [m]
+    start_yaw_deg: float           # [deg]
     initial_mode: str
     controller_config: str
     physics_rate_hz: float

@@ -10,12 +10,13 @@ from roloma_planner.tasks.base import Task, UnreachableTarget
 from roloma_planner.tasks.pick_up import PickUp
 from roloma_planner.tasks.pull_lever import PullLever
 from roloma_planner.tasks.pull_rope import PullRope
+from roloma_planner.tasks.push_gate import PushGate
 from roloma_planner.tasks.raise_foot import RaiseFoot
 from roloma_planner.tasks.reach_point import ReachPoint
 from roloma_planner.tasks.turn_wheel import TurnWheel
 
 TASKS: dict[str, type[Task]] = {"turn_wheel": TurnWheel, "pull_lever": PullLever, "reach_point": ReachPoint,
-                                "raise_foot": RaiseFoot, "pull_rope": PullRope, "pick_up": PickUp}
+                                "raise_foot": RaiseFoot, "pull_rope": PullRope, "pick_up": PickUp, "push_gate": PushGate}
 
 
 def get_task(name: str) -> Task:
@@ -27,4 +28,4 @@ def get_task(name: str) -> Task:
 
 
 __all__ = ["Task", "TASKS", "get_task", "UnreachableTarget", "TurnWheel", "PullLever", "ReachPoint", "RaiseFoot",
-           "PullRope", "PickUp"]
+           "PullRope", "PickUp", "PushGate"]

@@ -2,7 +2,7 @@
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 import pinocchio as pin
@@ -10,6 +10,7 @@ import pinocchio as pin
 from roloma_planner.config import load_config
 from roloma_planner.model.contacts import ContactSchedule
 from roloma_planner.model.robot import RobotDescription
+from roloma_planner.model.terrain import Terrain, stance_error
 from roloma_planner.nlp.transcription import EndEffectorTarget, PlanningError, Problem
 from roloma_planner.requests import Pose
 from roloma_planner.trajectory import smooth_step
@@ -31,18 +32,22 @@ def grasp_knot_targets(pb: Problem) -> tuple[int, np.ndarray]:
     return targets[0].knot, np.array([tg.position for tg in targets], dtype=float)
 
 
+STANCE_TOLERANCE = 0.02    # [m] a start foot this far from the terrain's surface under it is not standing on it
+
+
 class UnreachableTarget(PlanningError):
     """A task target the arm cannot reach from the robot's stance."""
 
 
 @dataclass
 class TaskContext:
-    """Resolved inputs of a task: robot, start configuration (25), target pose (world), params."""
+    """Resolved inputs of a task: robot, start configuration (25), target pose (world), params, the terrain."""
 
     robot: RobotDescription
     q_start: np.ndarray
     target: pin.SE3
     params: dict
+    terrain: Terrain = field(default_factory=Terrain.flat)
 
 
 class Task:
@@ -112,8 +117,12 @@ class Task:
 
     # -- building the problem --
     def problem(self, robot: RobotDescription, q_start: np.ndarray, target: Pose | None = None,
-                params: dict | None = None, objective: str = "baseline", start: str = "fixed") -> Problem:
-        """The NLP for this task. Raises PlanningError / UnreachableTarget with a clear reason."""
+                params: dict | None = None, objective: str = "baseline", start: str = "fixed",
+                terrain: Terrain | None = None) -> Problem:
+        """The NLP for this task. Raises PlanningError / UnreachableTarget with a clear reason.
+
+        terrain: what the feet stand on (default flat ground z = 0): each start foot must be on its surface (within
+        STANCE_TOLERANCE), and its friction pyramid is turned to the surface's normal there."""
         p = self.resolve_params(params)
         self.validate_params(p)
         q_start = np.asarray(q_start, dtype=float)
@@ -127,7 +136,8 @@ class Task:
                         target.position)
         else:
             T = self.default_target(robot, q_start, p)
-        ctx = TaskContext(robot, q_start, T, p)
+        terrain = Terrain.flat() if terrain is None else terrain
+        ctx = TaskContext(robot, q_start, T, p, terrain)
         dur, rate = float(p["duration"]), float(p["rate_hz"])
         N = int(round(dur * rate))
         h = dur / N
@@ -146,14 +156,22 @@ class Task:
             targets = [EndEffectorTarget(int(k), pts[i], float(p["pos_tol"]), axis, dirs[i], tol,
                                          self.approach_mode) for i, k in enumerate(knots)]
         feet = robot.foot_positions(q_start)
-        if np.max(np.abs(feet[:, 2] - feet[:, 2].mean())) > 0.02:
-            raise PlanningError("the start configuration does not have all four feet on flat ground")
-        schedule = ContactSchedule.all_stance(N, feet, robot.mu)
+        worst, dz = stance_error(terrain, feet)
+        if abs(dz) > STANCE_TOLERANCE:
+            raise PlanningError(f"the start configuration's {robot.legs[worst]} foot is {100 * dz:+.1f} cm from the "
+                                f"{'ground' if terrain.is_flat else 'terrain'}'s surface under it: plan from a stance "
+                                f"with all four feet on it")
+        schedule = ContactSchedule.all_stance(N, feet, robot.mu, terrain.under_feet(feet)[1])
         params_meta = {k: v for k, v in p.items() if k != "target_in_base"}
         params_meta["target_position"] = T.translation.tolist()
         params_meta["target_rotation"] = T.rotation.tolist()
-        return Problem(robot, q_start, dur, rate, schedule, targets, objective, task=self.name,
-                       task_params=params_meta, start=start, execution=self.execution(p).to_meta())
+        pb = Problem(robot, q_start, dur, rate, schedule, targets, objective, task=self.name,
+                     task_params=params_meta, start=start, execution=self.execution(p).to_meta())
+        return self.refine(pb, ctx)
+
+    def refine(self, pb: Problem, ctx: TaskContext) -> Problem:
+        """Task-specific additions to the common problem (a contact schedule, a load at the gripper): default none."""
+        return pb
 
     def check_reachable(self, ctx: TaskContext, points: np.ndarray, base_motion: float = 0.15) -> None:
         """UnreachableTarget if a target point is farther from the arm's shoulder than the arm's

@@ -6,7 +6,6 @@ import numpy as np
 
 from roloma_planner.model.robot import RobotDescription
 from roloma_planner.nlp.transcription import PlanningError, Problem
-from roloma_planner.requests import Pose
 from roloma_planner.tasks.base import Task, TaskContext, grasp_knot_targets, knot_acceleration
 from roloma_planner.model.geometry import heading_rotation
 
@@ -53,8 +52,6 @@ class PickUp(Task):
         d = heading_rotation(ctx.q_start) @ np.asarray(ctx.params["approach_in_base"], dtype=float)
         return np.tile(d / np.linalg.norm(d), (len(s), 1))
 
-    def problem(self, robot: RobotDescription, q_start: np.ndarray, target: Pose | None = None,
-                params: dict | None = None, objective: str = "baseline", start: str = "fixed") -> Problem:
-        pb = super().problem(robot, q_start, target, params, objective, start=start)
-        pb.ee_load = carried_load(robot, pb, float(pb.task_params["object_mass"]))
+    def refine(self, pb: Problem, ctx: TaskContext) -> Problem:
+        pb.ee_load = carried_load(ctx.robot, pb, float(pb.task_params["object_mass"]))
         return pb

@@ -2,7 +2,7 @@
 robot steps backwards with a prescribed static crawl gait (paper Sec. 4.6, Fig. 7-8).
 
 The task builds its own contact schedule: one foot swings at a time (order `gait`), each step lands
-`step_length` behind its previous foothold (along −x of the start base frame, flat ground), with
+`step_length` behind its previous foothold (along −x of the start base frame, on the terrain's surface), with
 four-foot support phases between steps for the CoM to move over the next support triangle.
 """
 from __future__ import annotations
@@ -13,8 +13,8 @@ import numpy as np
 from roloma_planner.model.contacts import ContactSchedule
 from roloma_planner.model.geometry import heading_rotation, rot_z, yaw_of
 from roloma_planner.model.robot import RobotDescription
+from roloma_planner.model.terrain import Terrain
 from roloma_planner.nlp.transcription import PlanningError, Problem
-from roloma_planner.requests import Pose
 from roloma_planner.tasks.base import Task, TaskContext, grasp_knot_targets, knot_acceleration
 
 LEGS = ("LF", "LH", "RF", "RH")
@@ -33,12 +33,14 @@ def step_times(params: dict) -> list[tuple[str, float, float]]:
 
 
 def crawl_schedule(robot: RobotDescription, q_start: np.ndarray, params: dict, n_intervals: int,
-                   duration: float) -> tuple[ContactSchedule, list[dict]]:
-    """The static crawl schedule (all feet in stance at q_start's footholds, then one swing per step)
-    and a list of the steps {leg, foot, start, end (intervals), foothold}."""
+                   duration: float, terrain: Terrain | None = None) -> tuple[ContactSchedule, list[dict]]:
+    """The static crawl schedule (all feet in stance at q_start's footholds, then one swing per step, each landing on
+    the terrain's surface (default flat ground) with its normal) and a list of the steps {leg, foot, start, end
+    (intervals), foothold}."""
+    terrain = Terrain.flat() if terrain is None else terrain
     feet = robot.foot_positions(q_start)
     back = heading_rotation(q_start) @ np.array([-1.0, 0.0, 0.0]) * float(params["step_length"])
-    sched = ContactSchedule.all_stance(n_intervals, feet, robot.mu)
+    sched = ContactSchedule.all_stance(n_intervals, feet, robot.mu, terrain.under_feet(feet)[1])
     current = feet.copy()
     steps = []
     for leg, t0, t1 in step_times(params):
@@ -48,9 +50,9 @@ def crawl_schedule(robot: RobotDescription, q_start: np.ndarray, params: dict, n
             raise PlanningError(f"step of {leg} at {t0:.2f}-{t1:.2f} s spans fewer than two intervals "
                                 f"at this rate; raise rate_hz or swing_duration")
         new = current[f] + back
-        new[2] = current[f][2]
+        new[2], normal = terrain.surface(float(new[0]), float(new[1]))
         try:
-            sched = sched.with_swing(f, k0, k1, new)
+            sched = sched.with_swing(f, k0, k1, new, normal)
         except ValueError as e:
             raise PlanningError(f"gait step {leg} [{t0:.2f}, {t1:.2f}] s: {e}") from None
         current[f] = new
@@ -134,14 +136,12 @@ class PullRope(Task):
         d = heading_rotation(ctx.q_start) @ np.asarray(a, dtype=float)
         return np.tile(d / np.linalg.norm(d), (len(s), 1))
 
-    def problem(self, robot: RobotDescription, q_start: np.ndarray, target: Pose | None = None,
-                params: dict | None = None, objective: str = "baseline", start: str = "fixed") -> Problem:
-        pb = super().problem(robot, q_start, target, params, objective, start=start)
+    def refine(self, pb: Problem, ctx: TaskContext) -> Problem:
         p = pb.task_params
-        sched, steps = crawl_schedule(robot, np.asarray(q_start, dtype=float), p, pb.n_intervals, pb.duration)
+        sched, steps = crawl_schedule(ctx.robot, ctx.q_start, p, pb.n_intervals, pb.duration, ctx.terrain)
         pb.schedule = sched
         pb.swing_clearance = float(p["swing_clearance"])
         pb.task_params = dict(p, steps=steps)
-        pb.ee_load, lift = rope_load(robot, pb, p["target_position"], p["target_rotation"])
+        pb.ee_load, lift = rope_load(ctx.robot, pb, p["target_position"], p["target_rotation"])
         pb.execution = dict(pb.execution, expected_lift_m=lift)
         return pb

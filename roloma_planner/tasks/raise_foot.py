@@ -9,7 +9,6 @@ import pinocchio as pin
 
 from roloma_planner.model.robot import RobotDescription
 from roloma_planner.nlp.transcription import PlanningError, Problem
-from roloma_planner.requests import Pose
 from roloma_planner.tasks.base import Task, TaskContext
 
 
@@ -42,9 +41,7 @@ class RaiseFoot(Task):
     def approach(self, ctx: TaskContext, s: np.ndarray):
         return None
 
-    def problem(self, robot: RobotDescription, q_start: np.ndarray, target: Pose | None = None,
-                params: dict | None = None, objective: str = "baseline", start: str = "fixed") -> Problem:
-        pb = super().problem(robot, q_start, target, params, objective, start=start)
+    def refine(self, pb: Problem, ctx: TaskContext) -> Problem:
         p = pb.task_params
         N = pb.n_intervals
         k0 = _seconds_to_interval(p["swing_start"], pb.duration, N)
@@ -52,7 +49,7 @@ class RaiseFoot(Task):
         if not 0 < k0 < k1 < N:
             raise PlanningError(f"swing [{p['swing_start']}, {p['swing_end']}] s is shorter than one interval "
                                 f"at {pb.rate_hz} Hz or touches the ends of the motion")
-        foot = robot.legs.index(p["swing_foot"])
+        foot = ctx.robot.legs.index(p["swing_foot"])
         pb.schedule = pb.schedule.with_swing(foot, k0, k1)
         pb.swing_clearance = float(p["swing_clearance"])
         pb.task_params = dict(p, swing_intervals=[k0, k1], swing_foot_index=foot)

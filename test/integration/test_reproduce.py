@@ -3,6 +3,8 @@ import json
 import subprocess
 import sys
 
+import pytest
+
 
 def test_reproduce_contact_switching(tmp_path):
     out = subprocess.run([sys.executable, "-m", "roloma_planner.cli.main", "reproduce", "--quick", "--only",
@@ -37,10 +39,12 @@ def test_reproduce_the_incremental_weight_table(tmp_path):
     assert len(rows) >= 2 and rows[-1].split("|")[2].strip() == "no"      # trials until the first failure
 
 
-def test_reproduce_the_pick_up_and_its_leg_faults(tmp_path):
-    """Fig. 5: the pick-up's SUF with every leg and each leg faulted, its figure, and the plan executed."""
+def test_reproduce_the_pick_up_its_leg_faults_and_the_gate(tmp_path):
+    """Fig. 5: the pick-up's SUF with every leg and each leg faulted, its figure, and the plan executed; the gate
+    pushed open on the ramp, its SUF profiles and the hinge's measured opening."""
     out = subprocess.run([sys.executable, "-m", "roloma_planner.cli.main", "reproduce", "--quick", "--only",
-                          "pick_up", "--out", str(tmp_path)], capture_output=True, text=True, timeout=600)
+                          "pick_up", "gate_on_ramp", "--out", str(tmp_path)], capture_output=True, text=True,
+                         timeout=600)
     assert out.returncode == 0, out.stdout[-2000:] + out.stderr[-2000:]
     md = (tmp_path / "results.md").read_text()
     assert "picking an object up from the floor" in md and "| SUF mean, LF faulted |" in md
@@ -48,3 +52,7 @@ def test_reproduce_the_pick_up_and_its_leg_faults(tmp_path):
     assert all(lm["mean"] < m["full_mean"] for lm in m["legs"].values())
     assert m["executed"]["done"] and m["executed"]["lift_achieved_m"] >= 0.3
     assert (tmp_path / "fig5_pick_up_leg_faults.png").stat().st_size > 10_000
+    g = json.loads((tmp_path / "results.json").read_text())["experiments"]["gate_on_ramp"]["metrics"]
+    assert g["incline_deg"] == pytest.approx(8.0) and g["executed"]["done"] and g["executed"]["opened_deg"] >= 60.0
+    assert 0 < g["suf_min"] <= g["suf_exact_min"] + 1e-6          # the paper's value bounds the exact one
+    assert (tmp_path / "fig_gate_on_ramp_suf.png").stat().st_size > 10_000

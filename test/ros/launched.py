@@ -23,17 +23,22 @@ def launched_system(bag, *args: str, ready_s: float = 180.0):
         group.stop(timeout=10.0)
 
 
-def system_config_for(task: str, directory) -> str:
-    """A copy of config/system.yaml whose simulator puts `task`'s prop in front of the robot (`--config` of
-    `roloma launch`); its path."""
+def system_config_for(task: str | None, directory, **simulator) -> str:
+    """A copy of config/system.yaml (`--config` of `roloma launch`) whose simulator puts `task`'s prop in front of the
+    robot (None: the default layout), with simulator settings `simulator` (e.g. start_x=1.5); its path."""
     from pathlib import Path
 
     from roloma_planner.config import config_dir
 
     text = (config_dir() / "system.yaml").read_text()
-    assert "\n  task: turn_wheel " in text
-    cfg = Path(directory) / f"{task}_system.yaml"
-    cfg.write_text(text.replace("\n  task: turn_wheel ", f"\n  task: {task} ", 1))
+    edits = ({"task": task} if task else {}) | simulator
+    section = text.index("\nsimulator:")
+    for key, value in edits.items():
+        j = text.index(f"\n  {key}: ", section) + len(key) + 5          # the value's first character
+        end = min(text.index(" ", j), text.index("\n", j))
+        text = text[:j] + str(value) + text[end:]
+    cfg = Path(directory) / f"{task or 'layout'}_system.yaml"
+    cfg.write_text(text)
     return str(cfg)
 
 

@@ -51,6 +51,7 @@ from roloma_planner.ros.parameters import node_settings
 from roloma_planner.ros.settings import Planner
 from roloma_planner.planner import plan
 from roloma_planner.model.robot import load_robot
+from roloma_planner.model.terrain import Terrain
 from roloma_planner.tasks import TASKS
 from roloma_planner.trajectory import Trajectory
 from roloma_planner.nlp.transcription import PlanningError
@@ -107,6 +108,8 @@ class PlannerNode(GuardedNode):
         self.state_node = rclpy.create_node("roloma_planner_state", context=self.context)   # see watching_state
         self.state_executor = None
         self.create_subscription(String, T.mode, self._on_mode, LATCHED, callback_group=state)
+        self.terrain = Terrain.flat()               # the simulator's (latched): what the feet stand on
+        self.create_subscription(String, T.terrain, self._on_terrain, LATCHED, callback_group=state)
         self.pub_execute = self.create_publisher(WholeBodyTrajectory, T.execute, 10)
         self.create_subscription(String, T.streamer_status, self._on_stream_status, LATCHED, callback_group=state)
         self.sim_time: float | None = None          # [s] the robot's clock, from the simulator's status (10 Hz)
@@ -150,6 +153,13 @@ class PlannerNode(GuardedNode):
 
     def _on_mode(self, m: String) -> None:
         self.mode = m.data
+
+    def _on_terrain(self, m: String) -> None:
+        """The simulator's terrain; a malformed message is refused (logged), the last good terrain kept."""
+        try:
+            self.terrain = Terrain.from_json(m.data)
+        except ValueError as e:
+            self.get_logger().warning(f"ignored a malformed terrain message: {e}")
 
     def _on_sim_status(self, m: String) -> None:
         try:
@@ -436,11 +446,13 @@ class PlannerNode(GuardedNode):
                 m.header.stamp = self.get_clock().now().to_msg()
                 self.pub_progress.publish(m)
 
-        if self.pcfg.library and request.objective in ("baseline", "robust"):
+        # the library's entries stand on flat ground: a robot elsewhere (a ramp) is planned, not served
+        on_flat = bool(np.all(self.terrain.under_feet(self.robot.foot_positions(q0))[1][:, 2] > 1.0 - 1e-9))
+        if self.pcfg.library and request.objective in ("baseline", "robust") and on_flat:
             res = self._from_library(request, q0, target, params, progress, solver_options)
         else:
             res = plan(request.task, q_start=q0, target=target, params=params, objective=request.objective,
-                       robot=self.robot, progress=progress, solver_options=solver_options)
+                       robot=self.robot, progress=progress, solver_options=solver_options, terrain=self.terrain)
             res.stats["source"] = "solve"
         if guard["rss_mb"] > limit_mb:
             res.success = False

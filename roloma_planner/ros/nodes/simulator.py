@@ -100,7 +100,7 @@ class SimNode(GuardedNode):
                              control_rate_hz=float(g("control_rate_hz")) or None,
                              controller_config=str(g("controller_config")),
                              mocap_noise=(float(g("mocap_noise_position")), float(g("mocap_noise_rotation"))),
-                             seed=int(g("seed")))
+                             seed=int(g("seed")), start_pose=self._start_pose(g))
         self._init_pacing(g)
         self._init_publishers()
         self._init_inputs(str(g("reference_topic")) or self.T.reference, str(g("joy_topic")) or self.T.joy,
@@ -112,6 +112,12 @@ class SimNode(GuardedNode):
             f"{1.0 / sim.dt:.0f} Hz, control {sim.ctrl_config.rate_hz:.0f} Hz, joint states every "
             f"{self.js_every} tick(s), mode {sim.mode}, references on {self.reference_topic}, "
             f"{'real time x' + format(self.rtf, 'g') if self.realtime else 'as fast as possible'}")
+
+    @staticmethod
+    def _start_pose(g) -> tuple[float, float, float] | None:
+        """(x [m], y [m], yaw [rad]) from start_x / start_y / start_yaw_deg; None at the origin (standing there)."""
+        pose = (float(g("start_x")), float(g("start_y")), math.radians(float(g("start_yaw_deg"))))
+        return None if pose == (0.0, 0.0, 0.0) else pose
 
     def _on_params(self, s) -> None:
         """Runtime changes: the pace (real_time_factor) and the motion-capture noise."""
@@ -164,6 +170,8 @@ class SimNode(GuardedNode):
         self.pub_description = self.create_publisher(String, T.robot_description, LATCHED)
         self.pub_description.publish(String(data=sim.robot.urdf_path.read_text()))
         self.pub_tf_static.publish(transforms_to_msg(self.tf_tree.static(), time_to_msg(sim.t)))
+        self.pub_terrain = self.create_publisher(String, T.terrain, LATCHED)      # static: published once
+        self.pub_terrain.publish(String(data=sim.terrain.to_json()))
         self.pub_mocap = {}                      # prop -> ((publisher, its preallocated message) world, base)
 
         def posed(frame: str) -> PoseStamped:
