@@ -119,7 +119,7 @@ class Simulator:
         if start_pose is not None:
             self._stand_at(start_pose, preload)
         self.loop = ControlLoop(robot, self.ctrl_config, self.q0, mode=mode, read_state=self.robot_state,
-                                log=self._log)
+                                log=self._log, terrain=self.terrain)
         self.loop.transition_hooks.append(self._release_grasp_for_teleop)
         self.rng = np.random.default_rng(seed)
         self.mocap_noise = (float(mocap_noise[0]), float(mocap_noise[1]))

@@ -1,4 +1,4 @@
-"""`roloma` subcommands of the simulator: sim-run, push-test, sim-node (registered by roloma_planner.cli.main).
+"""`roloma` subcommands of the simulator: sim-run, push-test, drive, sim-node (registered by roloma_planner.cli.main).
 
 Heavy imports (MuJoCo, Pinocchio, rclpy) happen inside the handlers so `roloma --help` stays fast.
 """
@@ -54,6 +54,41 @@ def _cmd_sim_run(args: argparse.Namespace) -> int:
         o = res["outcome"]
         print(f"[sim-run] {res['task']}: " + ("done" if o["done"] else "NOT done: " + "; ".join(o["why_not"])))
     return 0 if res["done"] else 1
+
+
+def _cmd_drive(args: argparse.Namespace) -> int:
+    """A scripted operator drive in teleop (`roloma_sim.drive`): laps up and down the default layout's ramp, each with
+    a square walked on the flat; prints what the robot did; exit 1 if a waypoint was not reached or it fell."""
+    import time
+
+    from roloma_sim.drive import STOP_S, drive, ramp_route
+    from roloma_sim.simulator import Simulator
+
+    route = ramp_route(args.laps, flat_loop=args.flat_loop)
+    sim = Simulator(task="turn_wheel", mode="teleop", start_pose=(0.6 - 1.5, -3.0, 0.0))
+    sim.run(2.0)
+    t0 = time.perf_counter()
+
+    def progress(i, n, dist):
+        if not args.json:
+            print(f"[drive] waypoint {i}/{n}, {dist:.1f} m walked, sim {sim.t:.0f} s", file=sys.stderr, flush=True)
+
+    rep = drive(sim, route, progress=progress)
+    rep["wall_s"] = time.perf_counter() - t0
+    if args.json:
+        print(json.dumps(rep))
+    else:
+        print(f"[drive] {'ok' if rep['ok'] else 'NOT ok'}: {rep['distance_m']:.1f} m in {rep['sim_s']:.0f} s (sim), up the "
+              f"ramp {rep['ramp_ascents']} times, {'FELL' if rep['fell'] else 'no fall'}; velocity error rms "
+              f"{rep['velocity_error_rms']:.3f} m/s (max {rep['velocity_error_max']:.2f}), yaw rate error rms "
+              f"{rep['yaw_rate_error_rms']:.3f} rad/s; foot slip max {100 * rep['foot_slip_max_m']:.1f} cm per 0.1 s, "
+              f"{100 * rep['foot_slip_per_m']:.1f} cm per metre walked; base tilt max {rep['base_tilt_max_deg']:.1f} deg")
+        stands = [lg for lg in rep["legs"] if lg["stand_creep_m"] is not None]
+        if stands:
+            print(f"[drive] stopping: the base travelled at most {100 * max(lg['stop_travel_m'] for lg in stands):.1f} cm "
+                  f"in the {STOP_S:g} s after the zero command; standing (ramp and flat): crept at most "
+                  f"{1e3 * max(lg['stand_creep_m'] for lg in stands):.1f} mm")
+    return 0 if rep["ok"] else 1
 
 
 def _cmd_push_test(args: argparse.Namespace) -> int:
@@ -120,6 +155,13 @@ def register(subparsers) -> None:
     s.add_argument("--pose", default="standing", choices=["standing", "parked"], help="held pose: arm up or parked")
     s.add_argument("--json", action="store_true", help="print one JSON object")
     s.set_defaults(func=_cmd_push_test)
+
+    s = subparsers.add_parser("drive", help="a scripted teleop drive up and down the ramp (simulator, no ROS)")
+    s.add_argument("--laps", type=positive_int, default=10, help="laps up and down the ramp (default 10)")
+    s.add_argument("--flat-loop", type=float, default=2.0, help="[m] side of the square walked on the flat after "
+                                                                "each lap (default 2; 0: none)")
+    s.add_argument("--json", action="store_true", help="print one JSON object")
+    s.set_defaults(func=_cmd_drive)
 
     s = subparsers.add_parser("sim-node", help="run the ROS 2 simulator node (python -m roloma_planner.ros.nodes.simulator)")
     s.add_argument("ros_args", nargs=argparse.REMAINDER, help="e.g. --ros-args -p task:=pull_lever")

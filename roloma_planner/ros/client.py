@@ -7,6 +7,7 @@ import math
 import sys
 import time
 
+from roloma_planner.operator import DEFAULT_GAINS, DEFAULT_LIMITS, pose_error, stick_command
 from roloma_planner.ros.settings import load_system_settings
 from roloma_sim.control.settings import load_controller_settings
 from roloma_planner.system.processes import isolated_ros_env
@@ -286,11 +287,12 @@ def joy(script: str | None, rate_hz: float = 20.0, domain: int | None = None) ->
 
 
 def walk_to(x: float, y: float, yaw: float, *, tolerance=(0.03, math.radians(3.0)), timeout: float = 40.0,
-            gains=(1.5, 1.5), limits=(0.2, 0.12, 0.4), domain: int | None = None) -> dict:
-    """Walk the robot in teleop, as an operator with a velocity stick would, to the world pose (x [m], y [m],
-    yaw [rad]) on /cmd_vel, closing the loop on /odom; then stop and let it settle. Returns the pose reached, the
-    remaining error, whether it came within `tolerance` (position [m], yaw [rad]) before `timeout` [s, wall]."""
-    import numpy as np
+            gains=DEFAULT_GAINS, limits=DEFAULT_LIMITS, face_beyond: float | None = None,
+            domain: int | None = None) -> dict:
+    """Walk the robot in teleop, as an operator with a velocity stick would (`roloma_planner.operator`), to the world
+    pose (x [m], y [m], yaw [rad]) on /cmd_vel, closing the loop on /odom; then stop and let it settle. Returns the
+    pose reached, the remaining error, whether it came within `tolerance` (position [m], yaw [rad]) before `timeout`
+    [s, wall]."""
     from geometry_msgs.msg import Twist
     from nav_msgs.msg import Odometry
 
@@ -315,17 +317,13 @@ def walk_to(x: float, y: float, yaw: float, *, tolerance=(0.03, math.radians(3.0
         cmd = Twist()
         while time.monotonic() < deadline:
             ex.spin_once(timeout_sec=0.05)
-            px, py, pyaw = pose["now"]
-            c, s = math.cos(pyaw), math.sin(pyaw)
-            ex_b, ey_b = c * (x - px) + s * (y - py), -s * (x - px) + c * (y - py)
-            e_yaw = math.remainder(yaw - pyaw, 2 * math.pi)
-            inside = math.hypot(ex_b, ey_b) < tolerance[0] and abs(e_yaw) < tolerance[1]
+            d, e_yaw = pose_error(pose["now"], (x, y, yaw))
+            inside = d < tolerance[0] and e_yaw < tolerance[1]
             inside_since = (inside_since or time.monotonic()) if inside else None
             if inside_since is not None and time.monotonic() - inside_since > 0.5:
                 break
-            cmd.linear.x = float(np.clip(gains[0] * ex_b, -limits[0], limits[0]))
-            cmd.linear.y = float(np.clip(gains[0] * ey_b, -limits[1], limits[1]))
-            cmd.angular.z = float(np.clip(gains[1] * e_yaw, -limits[2], limits[2]))
+            cmd.linear.x, cmd.linear.y, cmd.angular.z = stick_command(pose["now"], (x, y, yaw), gains, limits,
+                                                                      face_beyond)
             pub.publish(cmd)
         stop_until = time.monotonic() + 1.5                  # stop, and let the trot come to a stand
         while time.monotonic() < stop_until:

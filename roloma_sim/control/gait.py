@@ -12,8 +12,12 @@ How it works (per control tick, from the measured state q, v):
   backwards at the commanded velocity (feet fixed on the ground, base moving forwards) at height
   -base_height. Swing feet follow a smooth arc with `step_height` from lift-off to a Raibert touchdown
   point: nominal + v_cmd T_stance / 2 + k_velocity (v - v_cmd), with v the measured base velocity.
-- These positions are used directly as base-frame targets (= a level base is desired), so the legs'
-  joint stiffness also restores roll and pitch.
+- Terrain (`roloma_planner.model.terrain.Terrain`, default flat ground): each foot's height is the surface's under
+  it (stance: under its foothold; swing: under its current point, plus the arc). The desired base pose follows the
+  terrain under the nominal footprint: a plane fitted through its four heights gives the base's height
+  (base_height above it) and its pitch and roll (the base parallel to the plane). The targets are the feet relative
+  to that desired base, in its (tilted) frame; on flat ground a level base at base_height, so the legs' joint
+  stiffness also restores roll and pitch.
 - Leg inverse kinematics: Newton steps with Pinocchio's foot Jacobians (base at identity), warm-started.
 - Feed-forward torques: gravity of the whole robot at the measured configuration, balanced by the
   stance feet (least-squares forces) — `static_torques_forces`-style.
@@ -31,7 +35,8 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
-from roloma_planner.model.geometry import rot_z, yaw_of
+from roloma_planner.model.geometry import quaternion_yaw, rot_z, yaw_of
+from roloma_planner.model.terrain import Terrain
 from roloma_planner.trajectory import smooth_step
 from roloma_sim.control.controller import Reference
 from roloma_sim.control.settings import Gait, Joystick
@@ -76,11 +81,12 @@ def joy_to_command(axes, joystick: Joystick) -> Command:
 class TeleopGait:
     """Trot generator producing `Reference`s for the joint controller (18 joints, robot order)."""
 
-    def __init__(self, robot, config: Gait, transition_speed: float):
+    def __init__(self, robot, config: Gait, transition_speed: float, terrain: Terrain | None = None):
         """config: config/controller.yaml `gait` (checked settings); transition_speed [rad/s]: of the
-        blends into and out of the walking stance."""
+        blends into and out of the walking stance; terrain: what the feet walk on (default flat ground)."""
         cfg = config
         self.robot = robot
+        self.terrain = Terrain.flat() if terrain is None else terrain
         self.period = cfg.period
         self.duty = cfg.duty
         self.step_height = cfg.step_height
@@ -124,6 +130,7 @@ class TeleopGait:
         self.p_h = self.p_nom.copy()           # feet in the horizontal frame
         self.p_lo = self.p_nom.copy()          # lift-off positions
         self.swing = np.zeros(4, dtype=bool)
+        self.arc = np.zeros(4)                 # [m] swing feet's height above the surface under them
         self.q_ik = self.robot.q_standing[7:].copy()
         self._ik_key = None                   # (feet, arm) targets of q_ik when it is a converged solution
         self.ik_converged = False
@@ -215,29 +222,30 @@ class TeleopGait:
         dt = 0.0 if self.t_prev is None else max(0.0, t - self.t_prev)
         self.t_prev = t
         want = np.zeros(3) if (command is None or self.busy) else command.as_array()
-        step = self.max_accel * dt
-        self.cmd = self.cmd + np.clip(want - self.cmd, -step, step)
         Rb = pin.Quaternion(np.asarray(q[3:7])).toRotationMatrix()
         yaw = yaw_of(Rb)
         Rh = rot_z(yaw).T @ Rb                  # base -> horizontal frame
         v_h = Rh @ np.asarray(v[:3])          # measured base velocity, horizontal frame
+        step = self.max_accel * dt
+        self.cmd = self.cmd + np.clip(want - self.cmd, -step, step)
 
         arm_q = self.q_parked[self.arm_idx].copy()
         if self.blend is not None:
             b = self.blend
             sf, _ = smooth_step((t - b["t0"]) / b["Tf"])
             sa, _ = smooth_step((t - b["t0"]) / b["Ta"])
-            self.p_h = b["p0"] + sf * (self.p_nom - b["p0"])
+            self.p_h = self.p_nom.copy()
+            self.swing[:] = False
+            self.arc[:] = 0.0
+            p_b = b["p0"] + sf * (self.terrain_targets(q) - b["p0"])     # from the last reference's feet
             arm_q = b["arm0"] + sa * (self.q_parked[self.arm_idx] - b["arm0"])
             if t - b["t0"] >= max(b["Tf"], b["Ta"]):
                 self.blend = None
-                self.p_h = self.p_nom.copy()
-            self.swing[:] = False
         else:
             self._advance(dt, v_h, want)
-        # desired: a level base, so the feet go where they would be in the base frame with zero roll and
-        # pitch; the joint PD then also restores the attitude (the legs' stiffness acts on roll/pitch)
-        p_b = self.p_h
+            # the feet relative to the base pose the terrain asks for, in that base's frame; the joint PD then
+            # also restores the attitude (the legs' stiffness acts on roll and pitch)
+            p_b = self.terrain_targets(q)
         key = (p_b.tobytes(), arm_q.tobytes())
         if key == self._ik_key:                 # standing still: the same feet and arm, the same solution
             q_ref = self.q_ik.copy()
@@ -256,6 +264,34 @@ class TeleopGait:
         self.stance_mask = ~self.swing
         ff = self.feedforward(np.asarray(q, dtype=float), self.stance_mask)
         return Reference(q_ref, self.v_filt.copy(), ff, stamp=t, trajectory_id="teleop")
+
+    def terrain_targets(self, q: np.ndarray) -> np.ndarray:
+        """(4, 3) foot targets [m] in the desired base frame: the feet's horizontal-frame xy (p_h) at the surface's
+        height under each (plus its swing arc), relative to the desired base pose, a plane through the terrain's
+        heights under the nominal footprint: base_height above it, parallel to it. q: measured (25), for the base's
+        world position and heading."""
+        Rz = rot_z(quaternion_yaw(*(float(c) for c in q[3:7])))
+        base = np.asarray(q[:3], dtype=float)
+        terrain = self.terrain
+        if terrain.is_flat:
+            z_feet = np.full(4, terrain.ground_height)
+            a, slope = terrain.ground_height, np.zeros(2)
+        else:
+            world = base[:2] + self.p_h[:, :2] @ Rz[:2, :2].T
+            z_feet = terrain.under_feet(np.column_stack([world, np.zeros(4)]))[0]
+            nominal = base[:2] + self.p_nom[:, :2] @ Rz[:2, :2].T
+            zn = terrain.under_feet(np.column_stack([nominal, np.zeros(4)]))[0]
+            A = np.column_stack([np.ones(4), self.p_nom[:, :2]])            # z = a + b x + c y (horizontal frame)
+            a, *slope = np.linalg.lstsq(A, zn, rcond=None)[0]
+            slope = np.asarray(slope)
+        n = np.array([-slope[0], -slope[1], 1.0])
+        n /= np.linalg.norm(n)
+        x_b = np.array([1.0, 0.0, slope[0]]) / math.hypot(1.0, slope[0])
+        y_b = np.cross(n, x_b)
+        R_tilt = np.column_stack([x_b, y_b, n])                 # desired base frame in the horizontal frame
+        z_base = a + self.base_height / n[2]
+        feet = np.column_stack([self.p_h[:, :2], z_feet + self.arc - z_base])
+        return feet @ R_tilt                                    # = (R_tiltᵀ f)ᵀ per foot
 
     def _advance(self, dt: float, v_h: np.ndarray, want: np.ndarray) -> None:
         cmd = self.cmd
@@ -285,6 +321,7 @@ class TeleopGait:
                 self.p_h[i, 0] = p[0] - (vxy[0] - w * p[1]) * dt      # v + w z x p
                 self.p_h[i, 1] = p[1] - (vxy[1] + w * p[0]) * dt
                 self.p_h[i, 2] = -self.base_height
+                self.arc[i] = 0.0
             else:
                 s = (ph - self.duty) / (1.0 - self.duty)
                 target = rot_z(0.5 * w * T_st) @ self.p_nom[i] + vxy * 0.5 * T_st
@@ -292,6 +329,6 @@ class TeleopGait:
                 target[2] = -self.base_height
                 ss, _ = smooth_step(min(1.0, s * 1.15))
                 xy = self.p_lo[i, :2] + ss * (target[:2] - self.p_lo[i, :2])
-                z = -self.base_height + self.step_height * 64.0 * (s * (1 - s)) ** 3
-                self.p_h[i] = np.array([xy[0], xy[1], z])
+                self.arc[i] = self.step_height * 64.0 * (s * (1 - s)) ** 3
+                self.p_h[i] = np.array([xy[0], xy[1], -self.base_height + self.arc[i]])
             self.swing[i] = sw

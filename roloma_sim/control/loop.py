@@ -42,12 +42,13 @@ class ControlLoop:
     config: the controller configuration (`ControllerConfig`, from config/controller.yaml); mode: the
     initial mode (default: the config's); q0: the configuration the robot starts in (25);
     read_state: () -> (q, v) of the hardware now (used when a mode changes between ticks);
-    log: (message, level) -> None, the hardware's event log.
+    log: (message, level) -> None, the hardware's event log; terrain: what the gait walks on
+    (`roloma_planner.model.terrain.Terrain`, default flat ground; the simulator passes its scene's).
     """
 
     def __init__(self, robot, config: ControllerConfig, q0: np.ndarray, *, mode: str | None = None,
                  read_state: Callable[[], tuple[np.ndarray, np.ndarray]] | None = None,
-                 log: Callable[[str, str], None] | None = None):
+                 log: Callable[[str, str], None] | None = None, terrain=None):
         self.robot = robot
         self.config = config
         modes_cfg = config.settings.modes
@@ -61,7 +62,7 @@ class ControlLoop:
         self.controller = JointController(config, robot.q_standing[7:].copy(), robot.arm_joint_indices,
                                           StandFeedforward(robot), parked_q=robot.q_arm_parked)
         self.controller.reset(np.asarray(q0, dtype=float)[7:])
-        self.gait = TeleopGait(robot, config.settings.gait, config.transition_speed)
+        self.gait = TeleopGait(robot, config.settings.gait, config.transition_speed, terrain)
         self._read_state = read_state
         self._log = log or (lambda msg, level="info": None)
         self.transition_hooks: list[Callable[[Transition], None]] = []   # before the loop reacts

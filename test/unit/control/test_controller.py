@@ -296,3 +296,45 @@ def test_gait_ik_and_continuity(robot):
     assert gait.busy                   # commands wait for the blend into the walking stance
     with pytest.raises(ValueError):
         load_typed(Gait, {**dataclasses.asdict(gait_cfg), "duty": 0.5}, "gait")
+
+
+def test_gait_foot_targets_follow_the_terrain(robot):
+    """On flat ground the targets are the level stance at base_height; on an 8° ramp each foot is at the surface's
+    height under it relative to the desired base (base_height above the fitted plane, tilted with it): expressed in
+    the world, the feet land on the ramp."""
+    import math
+
+    import pinocchio as pin
+
+    from roloma_planner.model.terrain import Patch, Terrain
+
+    gait = TeleopGait(robot, load_controller_settings().gait, 0.5)
+    q = robot.standing(0.4, 0.0, 0.3)
+    flat = gait.terrain_targets(q)
+    assert np.allclose(flat[:, 2], -gait.base_height) and np.allclose(flat[:, :2], gait.p_h[:, :2])
+    a = math.radians(8.0)
+    R = np.array([[math.cos(a), 0.0, -math.sin(a)], [0.0, 1.0, 0.0], [math.sin(a), 0.0, math.cos(a)]])
+    ramp = Terrain((Patch("r", np.zeros(3), R, (3.0, 3.0)),))
+    gait.terrain = ramp
+    qr = robot.standing_on(ramp, 0.4, 0.0, 0.3)
+    t = gait.terrain_targets(qr)
+    Rb = pin.Quaternion(qr[3:7]).toRotationMatrix()
+    world = qr[:3] + t @ Rb.T                 # the base at the desired pose (standing_on puts it there)
+    z, _ = ramp.under_feet(world)
+    assert np.allclose(world[:, 2], z, atol=2e-3)
+    assert math.degrees(math.acos(Rb[2, 2])) == pytest.approx(8.0, abs=1e-6)
+
+
+def test_the_operators_stick():
+    """Proportional towards the goal, clipped; facing: turn towards a far goal before walking, only forward."""
+    import math
+
+    from roloma_planner.operator import pose_error, stick_command
+
+    assert stick_command((0, 0, 0), (0.05, 0.02, 0.1)) == pytest.approx((0.075, 0.03, 0.15))
+    assert stick_command((0, 0, 0), (5.0, -5.0, 0.0)) == pytest.approx((0.2, -0.12, 0.0))
+    vx, vy, w = stick_command((0, 0, 0), (0.0, 3.0, 0.0), face_beyond=0.3)        # goal to the left, far
+    assert vy == 0.0 and vx == pytest.approx(0.0, abs=1e-12) and w == pytest.approx(0.4)   # turns first
+    vx, vy, w = stick_command((0, 0, math.pi / 2), (0.0, 3.0, 0.0), face_beyond=0.3)  # now facing it
+    assert vx == pytest.approx(0.2) and vy == 0.0 and w == pytest.approx(0.0, abs=1e-9)
+    assert pose_error((1, 1, 0.1), (1, 2, -0.1)) == pytest.approx((1.0, 0.2))

@@ -1,0 +1,24 @@
+"""An operator drives the robot by the velocity stick (issue 15, item 1; `roloma_sim.drive`): up the 8° ramp, stands on
+it without creeping, back down it, a square on the flat with turns in place; physical (joint torques only), the
+feet on the terrain under them (`TeleopGait.terrain_targets`). `roloma drive` runs the long version (10 laps)."""
+import pytest
+
+
+def test_up_the_ramp_stand_and_back_down(robot):
+    from roloma_sim.drive import drive, ramp_route
+    from roloma_sim.simulator import Simulator
+
+    sim = Simulator(robot, task="turn_wheel", mode="teleop", start_pose=(-0.9, -3.0, 0.0))
+    sim.run(2.0)
+    route = ramp_route(1, flat_loop=1.0)
+    rep = drive(sim, route)
+    legs = rep["legs"]
+    print(f"[drive] {rep['distance_m']:.1f} m, velocity error rms {rep['velocity_error_rms']:.3f} m/s, tilt max "
+          f"{rep['base_tilt_max_deg']:.1f} deg, creep on the ramp {1e3 * legs[0]['stand_creep_m']:.1f} mm")
+    print("[drive] per stand: " + ", ".join(f"{100 * lg['stop_travel_m']:.1f} cm stop, {1e3 * lg['stand_creep_m']:.1f} mm creep" for lg in legs if lg["stand_creep_m"] is not None))
+    assert rep["ok"] and not rep["fell"], [lg for lg in legs if not lg["reached"]]
+    assert rep["ramp_ascents"] == 1
+    assert legs[0]["surface_height_m"] > 0.06                 # stood up the ramp (0.6 m along it: 8.4 cm high)
+    assert all(lg["stand_creep_m"] < 0.005 for lg in legs if lg["stand_creep_m"] is not None)   # stands still
+    assert legs[1]["surface_height_m"] == pytest.approx(0.0)  # back down on the flat
+    assert rep["velocity_error_rms"] < 0.2
