@@ -56,6 +56,8 @@ host_monitor:                            # roloma_planner/system/host_latency.py
 simulator:                               # the simulator node (ROS parameters of the same names override these)
   task: turn_wheel                       # the task whose prop stands in front of the robot
   props: true                            # build the props (false: the robot alone)
+  layout: task                           # task: the task's prop in front of the robot, the others at stations;
+                                         # facility: every prop at its station (config/facility.yaml, the mission's)
   start_x: 0.0                           # [m] where the robot starts, standing on the terrain there (a ramp:
   start_y: 0.0                           # [m]   tilted with it, each foot on the surface under it)
   start_yaw_deg: 0.0                     # [deg] its heading

@@ -4,8 +4,7 @@ running system's `walk_to` (on /cmd_vel, closed on /odom) and the in-process dri
 
 Poses are (x [m], y [m], yaw [rad]) in the world. Far from the goal (beyond `face_beyond` [m]) the operator turns to
 face it and walks forward (no sideways steps on a ramp); near it, it steps to the position and turns to the goal's
-heading; with `face_beyond` set, a large heading error is turned away in place before it walks (a trot turning while
-it steps across a slope slides down it). Each component is proportional to its error (`gains`: position [1/s], heading [1/s]) and clipped (`limits`).
+heading. Each component is proportional to its error (`gains`: position [1/s], heading [1/s]) and clipped (`limits`).
 """
 from __future__ import annotations
 
@@ -27,10 +26,9 @@ def stick_command(pose, goal, gains=DEFAULT_GAINS, limits=DEFAULT_LIMITS,
     ex, ey = c * (gx - px) + s * (gy - py), -s * (gx - px) + c * (gy - py)       # position error, heading frame
     far = face_beyond is not None and math.hypot(ex, ey) > face_beyond
     e_yaw = math.remainder((math.atan2(gy - py, gx - px) if far else gyaw) - pyaw, 2.0 * math.pi)
-    turn_first = max(0.0, math.cos(e_yaw)) ** 4 if face_beyond is not None else 1.0
     if far:
         ey = 0.0
-    ex, ey = ex * turn_first, ey * turn_first                # facing: turn (in place) first, then walk
+        ex = ex * max(0.0, math.cos(e_yaw)) ** 4            # turn towards it (in place) first, then walk
     return (float(np.clip(gains[0] * ex, -limits[0], limits[0])), float(np.clip(gains[0] * ey, -limits[1], limits[1])),
             float(np.clip(gains[1] * e_yaw, -limits[2], limits[2])))
 

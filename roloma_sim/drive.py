@@ -116,14 +116,15 @@ def drive(sim, route: list[Waypoint], *, limits=(0.25, 0.12, 0.4), gains=(1.5, 1
 def ramp_route(laps: int = 1, *, ramp_start=(0.6, -3.0), up_to: float = 0.6, below: float = 1.5,
                flat_loop: float = 0.0, stand_s: float = 4.0) -> list[Waypoint]:
     """Laps up and down a ramp whose low end is at `ramp_start` (x, y [m]; uphill along +x): from `below` [m] before
-    it, walk up to `up_to` [m] along it, stand, walk back down it backwards (facing uphill: turning in place on the
-    ramp is not reliable yet, see the README), stand. With flat_loop > 0 each lap ends with a square of that side [m]
-    walked on the flat behind the ramp (more metres, and turns on flat ground)."""
+    it, walk up to `up_to` [m] along it, stand, turn round on the ramp, walk down, turn round, stand. With
+    flat_loop > 0 each lap ends with a square of that side [m] walked on the flat behind the ramp (more metres, and
+    turns on flat ground)."""
     x0, y0 = ramp_start
     start, top = (x0 - below, y0), (x0 + up_to, y0)
     route = []
     for _ in range(int(laps)):
-        route += [Waypoint(top[0], top[1], 0.0, stand_s), Waypoint(start[0], start[1], 0.0, stand_s, face=False)]
+        route += [Waypoint(top[0], top[1], 0.0, stand_s), Waypoint(top[0], top[1], math.pi, stand_s),
+                  Waypoint(start[0], start[1], math.pi, stand_s), Waypoint(start[0], start[1], 0.0, stand_s)]
         if flat_loop > 0:
             a = float(flat_loop)
             route += [Waypoint(start[0], start[1], math.pi), Waypoint(start[0] - a, start[1], math.pi),

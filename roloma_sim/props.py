@@ -422,6 +422,26 @@ def default_layout(robot, task: str | None = "turn_wheel", primary: PropPlacemen
     return placements
 
 
+STATION_PROPS = {"turn_wheel": "wheel", "pull_lever": "lever", "pick_up": "object"}   # placed from their stations
+
+
+def facility_layout(robot, config: str | dict = "facility") -> list[PropPlacement]:
+    """Every prop where config/facility.yaml puts it: wheel, lever and object at their tasks' default targets for
+    the robot standing at the tasks' stations, the gate (its ramp's low end) and the bucket at their poses."""
+    from roloma_sim.settings import FacilitySettings
+
+    f = FacilitySettings.load(config)
+    out = []
+    for task, kind in STATION_PROPS.items():
+        if task not in f.stations:
+            raise ValueError(f"config/facility.yaml: no station for {task}")
+        x, y, yaw = f.stations[task]
+        out.append(task_placement(robot, task, q_start=robot.standing(x, y, math.radians(yaw))))
+    for kind, (x, y, yaw) in (("gate", f.gate), ("bucket", f.bucket)):
+        out.append(PropPlacement(kind, kind, [x, y, 0.0], rot_z(math.radians(yaw)), {}))
+    return out
+
+
 def joint_qpos_addresses(model: mujoco.MjModel, infos: Sequence[PropInfo]) -> dict[str, int]:
     """qpos address of every prop joint (hinges: their angle [rad]) in a compiled model."""
     return {j: int(model.jnt_qposadr[mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, j)])

@@ -91,3 +91,20 @@ class SimSettings(ConfigFile):
 
 
 load_sim_settings = SimSettings.load
+
+
+@dataclass(frozen=True)
+class FacilitySettings(ConfigFile):
+    """config/facility.yaml: the stations of the tasks and the props placed for them (poses [x m, y m, heading deg])."""
+
+    FILE = "facility"
+
+    stations: dict[str, list[float]]   # task -> where the robot stands to do it
+    gate: list[float]                  # the ramp's low end and uphill heading
+    bucket: list[float]                # the rope handle's stand
+
+    def check(self) -> str:
+        for name, pose in [*self.stations.items(), ("gate", self.gate), ("bucket", self.bucket)]:
+            if len(pose) != 3:
+                return f"{name}: a pose is [x, y, heading_deg], not {pose}"
+        return ""

@@ -84,8 +84,9 @@ class Simulator:
     robot (default layout, `roloma_sim.props.default_layout`), or placements: explicit prop placements
     (None with task None: no props); q0: initial configuration (25; default standing with the arm parked
     in teleop, standing with the arm up in autonomous); start_pose: (x [m], y [m], yaw [rad]) to stand at on the
-    scene's terrain instead (a ramp: the base tilted with it, each foot on the surface under it); mode: initial mode
-    (default config);
+    scene's terrain instead (a ramp: the base tilted with it, each foot on the surface under it); layout: "task"
+    (the default layout around the task's prop) or "facility" (config/facility.yaml: every prop at its station;
+    explicit placements win); mode: initial mode (default config);
     physics_rate_hz: MuJoCo rate (default 1 / config/sim.yaml timestep); control_rate_hz: controller rate
     (default config/controller.yaml rate_hz); mocap_noise: (position σ [m], rotation σ [rad]); visual: add
     the robot's visual meshes (only for rendering); preload: [m] the robot starts this much lower than q0,
@@ -99,7 +100,8 @@ class Simulator:
                  control_rate_hz: float | None = None, controller_config: dict | str = "controller",
                  sim_config: dict | str = "sim", mocap_noise: tuple[float, float] = (0.0, 0.0),
                  seed: int = 0, visual: bool = False, grasp_tolerance: float = props_mod.GRASP_TOLERANCE,
-                 preload: float = 2e-4, sleep: bool = True, start_pose: Sequence[float] | None = None):
+                 preload: float = 2e-4, sleep: bool = True, start_pose: Sequence[float] | None = None,
+                 layout: str = "task"):
         if robot is None:
             from roloma_planner.model.robot import load_robot
 
@@ -115,6 +117,10 @@ class Simulator:
             if initial_mode == TELEOP:
                 q0[7:] = robot.q_arm_parked
         self.q0 = np.asarray(q0, dtype=float).copy()
+        if layout not in ("task", "facility"):
+            raise ValueError(f"layout must be 'task' or 'facility', not {layout!r}")
+        if placements is None and layout == "facility":
+            placements = props_mod.facility_layout(robot)
         self._build_hardware(task, placements, sim_config, physics_rate_hz, visual, preload, sleep, grasp_tolerance)
         if start_pose is not None:
             self._stand_at(start_pose, preload)

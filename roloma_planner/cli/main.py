@@ -15,7 +15,8 @@ from roloma_planner.nlp.solver_settings import ROBUST_FORMULATIONS
 # Modules that add their own subcommands: each has `register(subparsers)` and imports its heavy
 # dependencies inside the handlers (so `roloma --help` stays fast).
 COMMAND_MODULES = ("roloma_planner.cli.analysis", "roloma_planner.cli.sim_commands", "roloma_planner.cli.ros_commands",
-                   "roloma_planner.cli.reproduce", "roloma_planner.cli.library", "roloma_planner.cli.soak")
+                   "roloma_planner.cli.reproduce", "roloma_planner.cli.library", "roloma_planner.cli.soak",
+                   "roloma_planner.cli.mission")
 
 
 def _cmd_prepare(args: argparse.Namespace) -> int:
@@ -198,7 +199,7 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--out", default="out/trajectory.npz")
     s.set_defaults(func=_cmd_plan)
 
-    s = sub.add_parser("demo", help="the main job: plan, check and render the tasks into out/")
+    s = sub.add_parser("demo", help="the main job: the default mission (walk between the stations, do the tasks) into out/")
     s.add_argument("--out", default="out")
     s.add_argument("--sim-rtf", type=float, default=None, metavar="F",
                    help="pace the simulator at F x real time (a slow host on purpose); every task must still be done")

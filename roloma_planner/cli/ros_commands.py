@@ -15,7 +15,14 @@ def _launch(args) -> int:
         load_system_settings(args.config)
     except (FileNotFoundError, ValueError) as e:
         raise UsageError(f"--config: {e}") from None
-    return launch(headless=args.headless, record=args.record, config=args.config, sim_rtf=args.sim_rtf)
+    sim_args = []
+    for kv in args.sim_param or []:
+        name, sep, value = kv.partition(":=")
+        if not sep or not name.isidentifier() or not value:
+            raise UsageError(f"--sim-param {kv!r}: expected NAME:=VALUE, e.g. layout:=facility")
+        sim_args += ["-p", f"{name}:={value}"]
+    return launch(headless=args.headless, record=args.record, config=args.config, sim_rtf=args.sim_rtf,
+                  sim_args=sim_args)
 
 
 def _call(args) -> int:
@@ -78,6 +85,8 @@ def register(sub) -> None:
     s.add_argument("--sim-rtf", type=float, default=None, metavar="F",
                    help="pace the simulator at F x real time (default: the config's simulator.real_time_factor); "
                         "F < 1 emulates a slow host: tasks run in simulated time and must still succeed")
+    s.add_argument("--sim-param", action="append", metavar="NAME:=VALUE",
+                   help="a simulator node parameter (config/system.yaml simulator), e.g. layout:=facility; repeatable")
     s.set_defaults(func=_launch)
 
     s = sub.add_parser("call", help="ask the running planner for a task (plans, then executes)")

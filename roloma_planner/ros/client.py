@@ -292,20 +292,28 @@ def walk_to(x: float, y: float, yaw: float, *, tolerance=(0.03, math.radians(3.0
     """Walk the robot in teleop, as an operator with a velocity stick would (`roloma_planner.operator`), to the world
     pose (x [m], y [m], yaw [rad]) on /cmd_vel, closing the loop on /odom; then stop and let it settle. Returns the
     pose reached, the remaining error, whether it came within `tolerance` (position [m], yaw [rad]) before `timeout`
-    [s, wall]."""
+    [s, wall], and whether the robot fell (the simulator's status; the walk stops there)."""
     from geometry_msgs.msg import Twist
     from nav_msgs.msg import Odometry
+    from std_msgs.msg import String
 
     from roloma_planner.model.geometry import quaternion_yaw
 
     with _client_node(domain) as (node, ex, cfg):
-        pose = {}
+        pose = {"fell": False}
 
         def on_odom(m: Odometry) -> None:
             p, q = m.pose.pose.position, m.pose.pose.orientation
             pose["now"] = (p.x, p.y, quaternion_yaw(q.x, q.y, q.z, q.w))
 
+        def on_status(m: String) -> None:
+            try:
+                pose["fell"] = pose["fell"] or bool(json.loads(m.data).get("fell"))
+            except (ValueError, AttributeError):
+                pass
+
         node.create_subscription(Odometry, cfg.topics.odom, on_odom, 10)
+        node.create_subscription(String, cfg.topics.sim_status, on_status, 10)
         pub = node.create_publisher(Twist, cfg.topics.cmd_vel, 10)
         odom_deadline = time.monotonic() + 10.0
         while "now" not in pose and time.monotonic() < odom_deadline:
@@ -315,7 +323,7 @@ def walk_to(x: float, y: float, yaw: float, *, tolerance=(0.03, math.radians(3.0
         deadline = time.monotonic() + timeout
         inside_since = None
         cmd = Twist()
-        while time.monotonic() < deadline:
+        while time.monotonic() < deadline and not pose["fell"]:
             ex.spin_once(timeout_sec=0.05)
             d, e_yaw = pose_error(pose["now"], (x, y, yaw))
             inside = d < tolerance[0] and e_yaw < tolerance[1]
@@ -331,5 +339,6 @@ def walk_to(x: float, y: float, yaw: float, *, tolerance=(0.03, math.radians(3.0
             ex.spin_once(timeout_sec=0.05)
         px, py, pyaw = pose["now"]
         err = (math.hypot(x - px, y - py), abs(math.remainder(yaw - pyaw, 2 * math.pi)))
-        return {"reached": err[0] < 2 * tolerance[0] and err[1] < 2 * tolerance[1], "pose": [px, py, pyaw],
-                "error": [err[0], err[1]], "why": ""}
+        reached = err[0] < 2 * tolerance[0] and err[1] < 2 * tolerance[1] and not pose["fell"]
+        return {"reached": reached, "pose": [px, py, pyaw], "error": [err[0], err[1]], "fell": pose["fell"],
+                "why": "the robot fell" if pose["fell"] else "" if reached else "not reached in time"}

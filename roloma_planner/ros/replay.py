@@ -130,13 +130,41 @@ def _robot_states(log: Path, fps: float, windows: list[tuple[int, int]] | None =
         o = od[min(np.searchsorted(ot, t), len(od) - 1)][1]
         qs.append(np.concatenate([o, j]))
         pa.append(props[min(np.searchsorted(pt, t), len(props) - 1)][1] if props else {})
-    return (ts - ts[0]) * 1e-9, np.array(qs), pa
+    return (ts - ts[0]) * 1e-9, np.array(qs), pa, ts
+
+
+def _free_body_tracks(log: Path, model, infos) -> list[tuple[int, np.ndarray, np.ndarray, np.ndarray]]:
+    """For each prop whose target site rides on a free body (a picked-up object): (its free joint's qpos address, log
+    times [ns], body positions (n, 3), quaternions wxyz (n, 4)) from its recorded motion-capture pose."""
+    import mujoco
+
+    from roloma_sim.pin_mujoco import quat_wxyz_from_matrix, rotation_from_quat_xyzw
+
+    tracks = []
+    for info in infos:
+        sid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, info.target_site)
+        body = int(model.site_bodyid[sid])
+        if mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_BODY, body) not in info.free_bodies:
+            continue
+        ts, pos, quat = [], [], []
+        for _, t, m in read_messages(log, [T.mocap.format(prop=info.name)]):
+            p, o = m.pose.position, m.pose.orientation
+            R = rotation_from_quat_xyzw(np.array([o.x, o.y, o.z, o.w]))
+            ts.append(t)
+            pos.append(np.array([p.x, p.y, p.z]) - R @ model.site_pos[sid])    # the site is on the body
+            quat.append(quat_wxyz_from_matrix(R))
+        if ts:
+            tracks.append((int(model.jnt_qposadr[model.body_jntadr[body]]), np.array(ts), np.array(pos),
+                           np.array(quat)))
+    return tracks
 
 
 def render(log: Path, out: Path, fps: float = 30.0, task: str | None = "turn_wheel",
-           motions_only: bool = True) -> Path:
-    """MP4 of the recorded motion with the props at their recorded angles; by default only the executed
-    (autonomous) motions ±1 s, the whole log if it has none (or with motions_only=False)."""
+           motions_only: bool = True, placements=None) -> Path:
+    """MP4 of the recorded motion with the props at their recorded angles (and a picked-up object at its recorded
+    motion-capture pose); by default only the executed (autonomous) motions ±1 s, the whole log if it has none (or
+    with motions_only=False). The props: `placements` (e.g. `roloma_sim.props.facility_layout`), else the default
+    layout of `task`."""
     import mujoco
 
     from roloma_planner.model.robot import load_robot
@@ -145,12 +173,15 @@ def render(log: Path, out: Path, fps: float = 30.0, task: str | None = "turn_whe
     from roloma_sim.scene import Scene
 
     windows = motion_windows(log) if motions_only else None
-    ts, qs, pa = _robot_states(log, fps, windows or None)
+    ts, qs, pa, t_log = _robot_states(log, fps, windows or None)
     robot = load_robot()
     scene = Scene(robot, visual=True)          # the robot and the task's props: no simulator needed
-    infos = props.build_props(scene, props.default_layout(robot, task) if task is not None else [])
+    if placements is None:
+        placements = props.default_layout(robot, task) if task is not None else []
+    infos = props.build_props(scene, placements)
     scene.compile()
     adr = props.joint_qpos_addresses(scene.model, infos)
+    tracks = _free_body_tracks(log, scene.model, infos)
     from roloma_planner.system.progress import Progress
 
     frames, bar = [], Progress("replay")
@@ -162,6 +193,9 @@ def render(log: Path, out: Path, fps: float = 30.0, task: str | None = "turn_whe
             for name, val in angles.items():
                 if name in adr:
                     r.data.qpos[adr[name]] = val
+            for a, tt, pos, quat in tracks:
+                k = min(int(np.searchsorted(tt, t_log[i])), len(tt) - 1)
+                r.data.qpos[a:a + 3], r.data.qpos[a + 3:a + 7] = pos[k], quat[k]
             mujoco.mj_kinematics(scene.model, r.data)
             frames.append(r.render_data(r.data))
     bar.close()

@@ -81,6 +81,7 @@ class SimulatorNode:
               "mocap_noise_rotation": (0.0, 1.0), "rtf_window_s": (0.5, 600.0), "pace_period_s": (0.001, 1.0)}
     task: str
     props: bool
+    layout: str                    # task | facility
     start_x: float                 # [m] where the robot starts, standing on the terrain
     start_y: float                 # [m]
     start_yaw_deg: float           # [deg]
@@ -104,6 +105,9 @@ class SimulatorNode:
     joy_topic: str
     cmd_vel_topic: str
     real_time_factor: float    # simulated seconds per wall second
+
+    def check(self) -> str:
+        return "" if self.layout in ("task", "facility") else f"layout must be task or facility, not {self.layout!r}"
 
 
 @dataclass(frozen=True)

@@ -11,7 +11,9 @@ How it works (per control tick, from the measured state q, v):
   base origin; a trot's diagonal support lines cross at the footprint centre). Stance feet move
   backwards at the commanded velocity (feet fixed on the ground, base moving forwards) at height
   -base_height. Swing feet follow a smooth arc with `step_height` from lift-off to a Raibert touchdown
-  point: nominal + v_cmd T_stance / 2 + k_velocity (v - v_cmd), with v the measured base velocity.
+  point: nominal + v_cmd T_stance / 2 + k_velocity (v - v_cmd), with v the measured base velocity. Turning rotates
+  the feet about the footprint's centre (under the centre of mass), not the base origin 5 cm behind it: turning in
+  place about the base origin swung the centre of mass round and, on the ramp, walked the robot 1-3 m off it.
 - Terrain (`roloma_planner.model.terrain.Terrain`, default flat ground): each foot's height is the surface's under
   it (stance: under its foothold; swing: under its current point, plus the arc). The desired base pose follows the
   terrain under the nominal footprint: a plane fitted through its four heights gives the base's height
@@ -317,14 +319,15 @@ class TeleopGait:
                 self.p_lo[i] = self.p_h[i].copy()
             if not sw:
                 # stance: the foot moves backwards relative to the base
-                p = self.p_h[i]
-                self.p_h[i, 0] = p[0] - (vxy[0] - w * p[1]) * dt      # v + w z x p
-                self.p_h[i, 1] = p[1] - (vxy[1] + w * p[0]) * dt
+                p = self.p_h[i] - self.com_offset                       # turning about the footprint's centre
+                self.p_h[i, 0] -= (vxy[0] - w * p[1]) * dt              # v + w z x p
+                self.p_h[i, 1] -= (vxy[1] + w * p[0]) * dt
                 self.p_h[i, 2] = -self.base_height
                 self.arc[i] = 0.0
             else:
                 s = (ph - self.duty) / (1.0 - self.duty)
-                target = rot_z(0.5 * w * T_st) @ self.p_nom[i] + vxy * 0.5 * T_st
+                c = self.com_offset
+                target = c + rot_z(0.5 * w * T_st) @ (self.p_nom[i] - c) + vxy * 0.5 * T_st
                 target[:2] += self.k_velocity * (v_h[:2] - vxy[:2])
                 target[2] = -self.base_height
                 ss, _ = smooth_step(min(1.0, s * 1.15))

@@ -1,5 +1,5 @@
 """An operator drives the robot by the velocity stick (issue 15, item 1; `roloma_sim.drive`): up the 8° ramp, stands on
-it without creeping, back down it, a square on the flat with turns in place; physical (joint torques only), the
+it without creeping, turns round on it, walks back down, a square on the flat with turns in place; physical (joint torques only), the
 feet on the terrain under them (`TeleopGait.terrain_targets`). `roloma drive` runs the long version (10 laps)."""
 import pytest
 
@@ -19,6 +19,7 @@ def test_up_the_ramp_stand_and_back_down(robot):
     assert rep["ok"] and not rep["fell"], [lg for lg in legs if not lg["reached"]]
     assert rep["ramp_ascents"] == 1
     assert legs[0]["surface_height_m"] > 0.06                 # stood up the ramp (0.6 m along it: 8.4 cm high)
+    assert legs[1]["surface_height_m"] > 0.06 and legs[1]["reached"]     # turned round on it
     assert all(lg["stand_creep_m"] < 0.005 for lg in legs if lg["stand_creep_m"] is not None)   # stands still
-    assert legs[1]["surface_height_m"] == pytest.approx(0.0)  # back down on the flat
+    assert legs[2]["surface_height_m"] == pytest.approx(0.0)  # back down on the flat
     assert rep["velocity_error_rms"] < 0.2

@@ -100,7 +100,7 @@ class SimNode(GuardedNode):
                              control_rate_hz=float(g("control_rate_hz")) or None,
                              controller_config=str(g("controller_config")),
                              mocap_noise=(float(g("mocap_noise_position")), float(g("mocap_noise_rotation"))),
-                             seed=int(g("seed")), start_pose=self._start_pose(g))
+                             seed=int(g("seed")), start_pose=self._start_pose(g), layout=str(g("layout")))
         self._init_pacing(g)
         self._init_publishers()
         self._init_inputs(str(g("reference_topic")) or self.T.reference, str(g("joy_topic")) or self.T.joy,
