@@ -1,7 +1,7 @@
 # roloma: the README's commands.
 #   make install   set-up only (Debian packages, .venv, interfaces, package, meshes); idempotent
 #   make test      tests (installs first if needed)
-#   make demo      the main job (writes out/)
+#   make demo      the main job: the facility mission (writes out/)
 #   make bench     benchmarks (print figures)
 VENV := .venv
 BIN  := $(VENV)/bin

@@ -19,10 +19,11 @@ if "MUJOCO_GL" not in os.environ:  # before the first `import mujoco`, which fix
 
 import dataclasses
 import importlib
+import itertools
 import time
 import warnings
 from pathlib import Path
-from typing import Iterable, Sequence
+from typing import Iterable
 
 import mujoco
 import numpy as np
@@ -198,20 +199,26 @@ def render_frames(qs: Iterable[np.ndarray], scene: Scene | None = None, width: i
     return frames
 
 
-def write_mp4(frames: Sequence[np.ndarray], path: str | Path, fps: float | None = None) -> Path:
-    """Write RGB frames (uint8, equal sizes) to an H.264 MP4 with imageio-ffmpeg; returns the path."""
+def write_mp4(frames: Iterable[np.ndarray], path: str | Path, fps: float | None = None) -> int:
+    """Write RGB frames (uint8, equal sizes; a list or a generator: each is encoded as it comes, so a long video
+    needs no memory for its frames) to an H.264 MP4 with imageio-ffmpeg; returns the number of frames written.
+    ValueError (and no file) if there were none."""
     import imageio.v2 as iio2
 
-    if len(frames) == 0:
-        raise ValueError("write_mp4: no frames")
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fps = float(fps) if fps is not None else 30.0
+    frames = iter(frames)
+    first = next(frames, None)
+    if first is None:
+        raise ValueError("write_mp4: no frames")
+    n = 0
     with iio2.get_writer(path, fps=fps, codec="libx264", quality=7, macro_block_size=8,
                          ffmpeg_log_level="error") as w:
-        for f in frames:
+        for f in itertools.chain([first], frames):
             w.append_data(np.asarray(f, dtype=np.uint8))
-    return path
+            n += 1
+    return n
 
 
 if __name__ == "__main__":  # python -m roloma_sim.render [out.png]

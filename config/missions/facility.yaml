@@ -6,7 +6,8 @@
 # height, no fall).
 description: Turn the wheel, pull the lever, push the gate from the ramp, pick the object up, walk back
 start: [0.0, 0.0, 0.0]                  # [x m, y m, heading deg] the robot starts standing here
-walk_limits: [0.25, 0.12, 0.4]          # [m/s, m/s, rad/s] the operator's stick: forward, sideways, turning
+walk_limits: [0.2, 0.1, 0.3]            # [m/s, m/s, rad/s] the operator's stick: forward, sideways, turning
+                                        # (at 0.25 m/s, 0.4 rad/s the trot once tilted 12 deg on the flat and fell)
 walk_tolerance: [0.05, 5.0]             # [m, deg] a waypoint is reached within this
 legs:
   - {name: turn the wheel, task: turn_wheel}

@@ -8,7 +8,8 @@
 3. each leg is judged from the robot: a walk by the pose reached (odometry) and no fall, a task by what the simulator
    measured (prop angle against the plan, grasp, the object's rise, no fall) and again from the recording alone
    (/roloma/prop_joints hinge angles, the object's motion-capture height);
-4. the system is stopped (the recording finalised); a video of the whole mission and summary.json in OUT/.
+4. the system is stopped (the recording finalised); a video of the whole mission (a 4x time-lapse, mission.mp4) and
+   summary.json in OUT/.
 
 `--json` prints one JSON object {ok, legs: [{name, kind, ok, ...measured}], wall_s, ...}; the exit code is 1 if any
 leg failed, 2 for a bad mission file or argument. A fall ends the mission (the legs after it are not run).
@@ -25,6 +26,7 @@ from pathlib import Path
 from roloma_planner.cli.args import UsageError, positive_int
 
 WALK_TIMEOUT_S = (120.0, 40.0)     # [s, wall] a waypoint's time limit: base + per metre (a slow host runs slower)
+VIDEO_FPS, VIDEO_SPEEDUP = 10.0, 4.0   # the mission's video: a 4x time-lapse at 10 frames per second
 
 
 def register(sub) -> None:
@@ -176,13 +178,15 @@ def _from_recording(bag: Path, summary: dict) -> None:
 
 
 def _video(bag: Path, path: Path, summary: dict, echo) -> None:
-    """The whole mission rendered from the recording (the facility's props, the object at its recorded pose)."""
+    """The whole mission rendered from the recording as a time-lapse (the facility's props, the object at its
+    recorded pose)."""
     from roloma_planner.model.robot import load_robot
     from roloma_planner.ros.replay import render
     from roloma_sim.props import facility_layout
 
     try:
-        render(bag, path, fps=10.0, motions_only=False, placements=facility_layout(load_robot()))
+        render(bag, path, fps=VIDEO_FPS, motions_only=False, placements=facility_layout(load_robot()),
+               speedup=VIDEO_SPEEDUP)
         summary["video"] = str(path)
     except (ValueError, RuntimeError, OSError) as e:       # no video is not a failed mission: say so
         summary["video"] = None

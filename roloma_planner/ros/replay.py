@@ -160,11 +160,11 @@ def _free_body_tracks(log: Path, model, infos) -> list[tuple[int, np.ndarray, np
 
 
 def render(log: Path, out: Path, fps: float = 30.0, task: str | None = "turn_wheel",
-           motions_only: bool = True, placements=None) -> Path:
+           motions_only: bool = True, placements=None, speedup: float = 1.0) -> Path:
     """MP4 of the recorded motion with the props at their recorded angles (and a picked-up object at its recorded
     motion-capture pose); by default only the executed (autonomous) motions ±1 s, the whole log if it has none (or
     with motions_only=False). The props: `placements` (e.g. `roloma_sim.props.facility_layout`), else the default
-    layout of `task`."""
+    layout of `task`. speedup: played this many times faster than the log (a time-lapse of a long mission)."""
     import mujoco
 
     from roloma_planner.model.robot import load_robot
@@ -173,7 +173,7 @@ def render(log: Path, out: Path, fps: float = 30.0, task: str | None = "turn_whe
     from roloma_sim.scene import Scene
 
     windows = motion_windows(log) if motions_only else None
-    ts, qs, pa, t_log = _robot_states(log, fps, windows or None)
+    ts, qs, pa, t_log = _robot_states(log, fps / max(float(speedup), 1e-9), windows or None)
     robot = load_robot()
     scene = Scene(robot, visual=True)          # the robot and the task's props: no simulator needed
     if placements is None:
@@ -184,8 +184,9 @@ def render(log: Path, out: Path, fps: float = 30.0, task: str | None = "turn_whe
     tracks = _free_body_tracks(log, scene.model, infos)
     from roloma_planner.system.progress import Progress
 
-    frames, bar = [], Progress("replay")
-    with SceneRenderer(scene, 640, 480) as r:
+    bar = Progress("replay")
+
+    def frames(r):                              # rendered one at a time, encoded as they come (no frame list)
         for i, (q, angles) in enumerate(zip(qs, pa)):
             if i % 10 == 0:
                 bar.update("rendering", i / max(1, len(qs)), f"frame {i}/{len(qs)}")
@@ -197,10 +198,12 @@ def render(log: Path, out: Path, fps: float = 30.0, task: str | None = "turn_whe
                 k = min(int(np.searchsorted(tt, t_log[i])), len(tt) - 1)
                 r.data.qpos[a:a + 3], r.data.qpos[a + 3:a + 7] = pos[k], quat[k]
             mujoco.mj_kinematics(scene.model, r.data)
-            frames.append(r.render_data(r.data))
+            yield r.render_data(r.data)
+
+    with SceneRenderer(scene, 640, 480) as r:
+        n = write_mp4(frames(r), out, fps)
     bar.close()
-    write_mp4(frames, out, fps)
-    print(f"[replay] rendered {len(frames)} frames to {out}")
+    print(f"[replay] rendered {n} frames to {out}")
     return out
 
 

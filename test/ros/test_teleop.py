@@ -68,6 +68,16 @@ def test_joy_and_cmd_vel_drive_in_teleop_only(processes, rclpy_context, tmp_path
                                                            # once went unstable: issue 15's turn-in-place work)
     publish_for(1.0, twist(vx=float("nan")), vel)          # a rogue publisher: ignored
     publish_for(2.0, twist(), vel)
+    # switch once the trot has come to a stand (its odometry at rest for 20 messages), in the simulator's time:
+    # a wall-clock wait alone switched mid-stride on a loaded host, and the robot then stepped on in autonomous
+    from nav_msgs.msg import Odometry
+
+    speeds = []
+    node.create_subscription(Odometry, T.odom, lambda m: speeds.append(
+        math.hypot(m.twist.twist.linear.x, m.twist.twist.linear.y) + abs(m.twist.twist.angular.z)), 10)
+    end = time.monotonic() + 30
+    while time.monotonic() < end and not (len(speeds) >= 20 and max(speeds[-20:]) < 0.02):
+        publish_for(0.1, twist(), vel)
     fut = mode.call_async(SetBool.Request(data=True))
     end = time.monotonic() + 10
     while not fut.done() and time.monotonic() < end:

@@ -55,5 +55,8 @@ def test_render_frames_to_mp4(scene, tmp_path):
     assert len(frames) == 4 and frames[0].shape == (120, 160, 3)
     still = render_frames(qs, scene, width=160, height=120, follow=False)
     assert not np.array_equal(still[0], still[-1])
-    path = write_mp4(frames, tmp_path / "clip.mp4", fps=10)
-    assert path.is_file() and path.stat().st_size > 0
+    assert write_mp4(frames, tmp_path / "clip.mp4", fps=10) == 4
+    assert (tmp_path / "clip.mp4").stat().st_size > 0
+    assert write_mp4((f for f in frames), tmp_path / "gen.mp4", fps=10) == 4        # a generator: streamed
+    with pytest.raises(ValueError, match="no frames"):
+        write_mp4([], tmp_path / "none.mp4")
