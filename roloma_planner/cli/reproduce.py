@@ -20,6 +20,7 @@ Exit code 0 if every problem was solved, 1 otherwise (the rest is still written)
 from __future__ import annotations
 
 import argparse
+import contextlib
 import csv
 import json
 import math
@@ -553,12 +554,30 @@ def plot_wheel_lever(exps: list, path: Path) -> Path:
 LEG_COLORS = {"LF": "tab:orange", "LH": "tab:green", "RF": "tab:red", "RH": "tab:purple"}
 
 
+@contextlib.contextmanager
+def _time_plot(path: Path, title: str, ylabel: str = "SUF at the gripper [N]", size=(7.5, 3.8)):
+    """A plot over time [s]: yields its axes; then labels, a grid, the legend and the title, saved to `path`."""
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=size)
+    try:
+        yield ax
+        ax.set_xlabel("time [s]")
+        ax.set_ylabel(ylabel)
+        ax.set_ylim(bottom=0.0)
+        ax.grid(True, alpha=0.3)
+        ax.legend(loc="lower right", fontsize=8)
+        ax.set_title(title, fontsize=10)
+        fig.tight_layout()
+        fig.savefig(path, dpi=120)
+    finally:
+        plt.close(fig)
+
+
 def plot_pick_up(e, path: Path) -> Path:
     """Fig. 5b: the pick-up's SUF over time with every leg (solid) and with each leg faulted (dashed)."""
-    plt = _plt()
-    fig, ax = plt.subplots(figsize=(7.5, 3.8))
-    try:
-        t, m = e.extra["t"], e.metrics
+    t, m = e.extra["t"], e.metrics
+    with _time_plot(path, "Fig. 5b: picking an object up; the SUF if a leg's torques and force were at their "
+                          "limits") as ax:
         grasp = t[e.extra["grasp_knot"]]
         ax.axvline(grasp, color="0.5", lw=1.0, ls=":", label=f"grasp ({grasp:.1f} s)")
         ax.plot(t, e.runs["baseline"].suf_values, color=COLORS["baseline"], lw=2.0,
@@ -566,49 +585,25 @@ def plot_pick_up(e, path: Path) -> Path:
         for leg, suf in e.extra["leg_suf"].items():
             ax.plot(t, suf, color=LEG_COLORS.get(leg), lw=1.5, ls="--",
                     label=f"{leg} faulted: {m['legs'][leg]['mean']:.0f} N (−{m['legs'][leg]['decrease_pct']:.0f} %)")
-        ax.set_xlabel("time [s]")
-        ax.set_ylabel("SUF at the gripper [N]")
-        ax.set_ylim(bottom=0.0)
-        ax.grid(True, alpha=0.3)
-        ax.legend(loc="lower right", fontsize=8)
-        ax.set_title("Fig. 5b: picking an object up; the SUF if a leg's torques and force were at their limits",
-                     fontsize=10)
-        fig.tight_layout()
-        fig.savefig(path, dpi=120)
-    finally:
-        plt.close(fig)
     return path
 
 
 def plot_gate(e, path: Path) -> Path:
     """The gate push's SUF over time on the ramp: the paper's and the exact, the grasp marked."""
-    plt = _plt()
-    fig, ax = plt.subplots(figsize=(7.5, 3.8))
-    try:
-        r, m = e.runs["baseline"], e.metrics
+    r, m = e.runs["baseline"], e.metrics
+    with _time_plot(path, f"The gate pushed open {m['executed']['opened_deg']:.0f}° standing on the "
+                          f"{m['incline_deg']:.0f}° ramp (executed)") as ax:
         grasp = r.t[e.extra["grasp_knot"]]
         ax.axvline(grasp, color="0.5", lw=1.0, ls=":", label=f"grasp ({grasp:.1f} s)")
         ax.plot(r.t, r.suf_values, color=COLORS["baseline"], lw=2.0, label=f"paper's SUF: mean {m['suf_mean']:.0f} N")
         ax.plot(r.t, r.exact_values, color=COLORS["exact-robust"], lw=1.5, ls="--",
                 label=f"exact SUF: mean {m['suf_exact_mean']:.0f} N")
-        ax.set_xlabel("time [s]")
-        ax.set_ylabel("SUF at the gripper [N]")
-        ax.set_ylim(bottom=0.0)
-        ax.grid(True, alpha=0.3)
-        ax.legend(loc="lower right", fontsize=8)
-        ax.set_title(f"The gate pushed open {m['executed']['opened_deg']:.0f}° standing on the "
-                     f"{m['incline_deg']:.0f}° ramp (executed)", fontsize=10)
-        fig.tight_layout()
-        fig.savefig(path, dpi=120)
-    finally:
-        plt.close(fig)
     return path
 
 
 def plot_contact_switching(e, path: Path) -> Path:
-    plt = _plt()
-    fig, ax = plt.subplots(figsize=(7.5, 3.8))
-    try:
+    with _time_plot(path, "Fig. 6: SUF while a foot breaks and makes contact (mean before → during → after)",
+                    ylabel="SUF [N]") as ax:
         t0, t1 = e.extra["swing_time"]
         ax.axvspan(t0, t1, color="0.85", label=f"{e.extra['swing_foot']} foot in the air")
         for who in ("baseline", "proposed"):
@@ -618,17 +613,6 @@ def plot_contact_switching(e, path: Path) -> Path:
                 ax.plot(r.t, r.suf_values, color=COLORS[who], lw=2.0,
                         label=f"{who} ({'NLP 1' if who == 'baseline' else 'NLP 3'}): {m.get('before_mean', 0):.0f} → "
                               f"{m.get('during_mean', 0):.0f} → {m.get('after_mean', 0):.0f} N")
-        ax.set_xlabel("time [s]")
-        ax.set_ylabel("SUF [N]")
-        ax.set_ylim(bottom=0.0)
-        ax.grid(True, alpha=0.3)
-        ax.legend(loc="lower right", fontsize=8)
-        ax.set_title("Fig. 6: SUF while a foot breaks and makes contact (mean before → during → after)",
-                     fontsize=10)
-        fig.tight_layout()
-        fig.savefig(path, dpi=120)
-    finally:
-        plt.close(fig)
     return path
 
 

@@ -4,7 +4,6 @@ the paper's leg-fault analysis on it (Fig. 5b)."""
 import numpy as np
 import pytest
 
-from roloma_planner.nlp.verify import check_trajectory, eom_residuals
 
 
 @pytest.fixture(scope="module")
@@ -17,19 +16,14 @@ def pick_plan(robot):
 
 
 def test_the_objects_weight_is_in_the_plans_dynamics(robot, pick_plan):
+    from test.integration.test_rope_and_bucket import the_load_is_in_the_dynamics
+
     tr = pick_plan
-    load = np.asarray(tr.meta["ee_load_n"])
-    grasp = int(round(tr.meta["execution"]["grasp_at_s"] / tr.h))
+    load, grasp = the_load_is_in_the_dynamics(robot, tr)
     weight = tr.meta["task_params"]["object_mass"] * 9.81
-    assert np.all(load[:grasp] == 0.0)                                   # nothing held before the grasp
     assert np.all(load[grasp:, 2] < 0) and np.allclose(load[grasp:, :2], 0.0)   # straight down: lifted vertically
     assert np.allclose(-load[grasp:, 2], weight, rtol=0.2)               # m (g + z̈)
     assert np.mean(-load[grasp:, 2]) == pytest.approx(weight, rel=0.02)  # z̈ averages out over a rest-to-rest lift
-    c = check_trajectory(robot, tr)
-    assert c["eom_rel"] < 1e-6 and c["ee_pos_err"] < 1e-4, c
-    bare = type(tr)(tr.t, tr.q, tr.v, tr.tau, tr.lam, tr.stance, {k: v for k, v in tr.meta.items() if k != "ee_load_n"})
-    miss = np.linalg.norm(eom_residuals(robot, bare)[:, :3], axis=1)      # without it, the base rows miss the load
-    assert np.allclose(miss, np.linalg.norm(load, axis=1), rtol=1e-3, atol=1e-3)
     # the gripper goes down to the handle on the floor, then up by the lift height
     ee = np.array([robot.frame_placement(q, robot.ee_frame).translation for q in tr.q])
     target = np.asarray(tr.meta["task_params"]["target_position"])

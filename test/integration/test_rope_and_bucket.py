@@ -16,20 +16,25 @@ def rope_plan(robot):
     return res.trajectory
 
 
-def test_the_rope_tension_is_in_the_plans_dynamics(robot, rope_plan):
-    tr = rope_plan
+def the_load_is_in_the_dynamics(robot, tr) -> tuple[np.ndarray, int]:
+    """A plan with a known load at the gripper (meta ee_load_n): zero before the grasp; Pinocchio's equations of
+    motion hold with it and, without it, their base force rows miss exactly the load. Returns (load, grasp knot)."""
     load = np.asarray(tr.meta["ee_load_n"])
     grasp = int(round(tr.meta["execution"]["grasp_at_s"] / tr.h))
-    weight = tr.meta["task_params"]["bucket_mass"] * 9.81
-    assert np.all(load[:grasp] == 0.0)                                  # slack before the grasp
-    assert np.allclose(np.linalg.norm(load[grasp:], axis=1), weight, rtol=0.05)   # m (g + L̈), L̈ small
-    assert np.all(load[grasp:, 2] > 0)                                  # towards the pulley, up and away
+    assert np.all(load[:grasp] == 0.0)                                  # nothing pulls before the grasp
     c = check_trajectory(robot, tr)
-    assert c["eom_rel"] < 1e-6, c
-    # Pinocchio without the load: the equations of motion miss exactly the rope's pull
+    assert c["eom_rel"] < 1e-6 and c["ee_pos_err"] < 1e-4, c
     bare = type(tr)(tr.t, tr.q, tr.v, tr.tau, tr.lam, tr.stance, {k: v for k, v in tr.meta.items() if k != "ee_load_n"})
     miss = np.linalg.norm(eom_residuals(robot, bare)[:, :3], axis=1)      # base force rows (base frame)
     assert np.allclose(miss, np.linalg.norm(load, axis=1), rtol=1e-3, atol=1e-3)
+    return load, grasp
+
+
+def test_the_rope_tension_is_in_the_plans_dynamics(robot, rope_plan):
+    load, grasp = the_load_is_in_the_dynamics(robot, rope_plan)
+    weight = rope_plan.meta["task_params"]["bucket_mass"] * 9.81
+    assert np.allclose(np.linalg.norm(load[grasp:], axis=1), weight, rtol=0.05)   # m (g + L̈), L̈ small
+    assert np.all(load[grasp:, 2] > 0)                                  # towards the pulley, up and away
 
 
 def test_bucket_lifted_while_stepping_back(robot, rope_plan):

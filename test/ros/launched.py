@@ -42,6 +42,29 @@ def system_config_for(task: str | None, directory, **simulator) -> str:
     return str(cfg)
 
 
+def task_over_ros(tmp_path, task: str, config: str, rate_hz: float = 20.0):
+    """`roloma launch --headless --record` with `config`, the operator calls /roloma/<task> and waits for what the
+    robot did, then Ctrl-C. Returns (the call's answer, the outcome recorded for its trajectory on
+    /roloma/task_outcome, the recording's folder); asserts the launcher stopped cleanly and the task was done."""
+    import json
+
+    from roloma_planner.ros.bag import read_messages
+    from roloma_planner.ros.client import call_task
+    from test.conftest import DOMAIN_ID
+
+    bag = tmp_path / "bag"
+    with launched_system(bag, "--config", config) as launcher:
+        res = call_task(task, rate_hz=rate_hz, wait=True, timeout=600, domain=DOMAIN_ID)
+        assert stop(launcher) == 0, launcher.lines[-20:]
+    assert res["success"], res
+    print(f"[{task} over ROS] {res['outcome']}")
+    assert res["executed"] and res["outcome"]["done"], res["outcome"]
+    recorded = [json.loads(m.data) for _, _, m in read_messages(bag, ["/roloma/task_outcome"])]
+    mine = [r for r in recorded if r["trajectory_id"] == res["trajectory_id"]]
+    assert mine, recorded
+    return res, mine[-1], bag
+
+
 def stop(launcher) -> int:
     """Ctrl-C to the launcher (the recording is finalised); its exit code."""
     os.killpg(launcher.popen.pid, signal.SIGINT)

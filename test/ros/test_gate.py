@@ -2,7 +2,6 @@
 on the ramp below the gate (the simulator's start_x / start_y), the operator calls /roloma/push_gate, the planner plans
 from the robot's state on the simulator's terrain (/roloma/terrain) and the gate's motion-capture pose; the gate's
 hinge angle is read from the recording (/roloma/prop_joints), the grasp and no fall from the task outcome."""
-import json
 import math
 
 import pytest
@@ -11,25 +10,14 @@ pytestmark = [pytest.mark.ros, pytest.mark.timeout(900)]
 
 
 def test_push_gate_over_ros_opens_the_gate_from_the_ramp(tmp_path):
+    from roloma_planner.cli.experiments import RAMP_STANCE
     from roloma_planner.model.terrain import Terrain
     from roloma_planner.ros.bag import read_messages
-    from roloma_planner.ros.client import call_task
-    from test.conftest import DOMAIN_ID
-    from roloma_planner.cli.experiments import RAMP_STANCE
-    from test.ros.launched import launched_system, stop, system_config_for
+    from test.ros.launched import system_config_for, task_over_ros
 
-    bag = tmp_path / "bag"
     cfg = system_config_for(None, tmp_path, start_x=RAMP_STANCE[0], start_y=RAMP_STANCE[1])
-    with launched_system(bag, "--config", cfg) as launcher:
-        res = call_task("push_gate", rate_hz=20.0, wait=True, timeout=600, domain=DOMAIN_ID)
-        assert stop(launcher) == 0, launcher.lines[-20:]
-    assert res["success"], res
-    o = res["outcome"]
-    print(f"[gate over ROS] {o}")
-    assert res["executed"] and o["done"], o
-    mine = [json.loads(m.data) for _, _, m in read_messages(bag, ["/roloma/task_outcome"])]
-    mine = [r for r in mine if r["trajectory_id"] == res["trajectory_id"]]
-    assert mine and mine[-1]["grasped"] == "gate" and not mine[-1]["fell"], mine
+    _, r, bag = task_over_ros(tmp_path, "push_gate", cfg)
+    assert r["grasped"] == "gate" and not r["fell"], r
     # the terrain the planner planned on is in the recording: the ramp under the robot's start
     terrain = [Terrain.from_json(m.data) for _, _, m in read_messages(bag, ["/roloma/terrain"])]
     assert terrain and not terrain[0].is_flat

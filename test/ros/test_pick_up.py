@@ -2,8 +2,6 @@
 on the floor in front of the robot (the simulator's task pick_up), the operator calls /roloma/pick_up, the planner
 plans from the robot's state and the object's motion-capture pose; the object's rise is read from the recording of its
 motion-capture pose, the grasp and no fall from the task outcome."""
-import json
-
 import pytest
 
 pytestmark = [pytest.mark.ros, pytest.mark.timeout(900)]
@@ -11,23 +9,10 @@ pytestmark = [pytest.mark.ros, pytest.mark.timeout(900)]
 
 def test_pick_up_over_ros_lifts_the_object(tmp_path):
     from roloma_planner.ros.bag import read_messages
-    from roloma_planner.ros.client import call_task
-    from test.conftest import DOMAIN_ID
-    from test.ros.launched import launched_system, stop, system_config_for
+    from test.ros.launched import system_config_for, task_over_ros
 
-    bag = tmp_path / "bag"
-    with launched_system(bag, "--config", system_config_for("pick_up", tmp_path)) as launcher:
-        res = call_task("pick_up", rate_hz=20.0, wait=True, timeout=600, domain=DOMAIN_ID)
-        assert stop(launcher) == 0, launcher.lines[-20:]
-    assert res["success"], res
-    o = res["outcome"]
-    print(f"[pick_up over ROS] {o}")
-    assert res["executed"] and o["done"], o
-    recorded = [json.loads(m.data) for _, _, m in read_messages(bag, ["/roloma/task_outcome"])]
-    mine = [r for r in recorded if r["trajectory_id"] == res["trajectory_id"]]
-    assert mine, recorded
-    r = mine[-1]
-    assert r["done"] and r["grasped"] == "object" and not r["fell"], r
+    _, r, bag = task_over_ros(tmp_path, "pick_up", system_config_for("pick_up", tmp_path))
+    assert r["grasped"] == "object" and not r["fell"], r
     # the object's height from its motion-capture pose (the handle): on the floor, then at least 0.3 m higher
     z = [m.pose.position.z for _, _, m in read_messages(bag, ["/roloma/mocap/object/pose"])]
     assert len(z) > 100
