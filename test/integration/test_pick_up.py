@@ -32,16 +32,9 @@ def test_the_objects_weight_is_in_the_plans_dynamics(robot, pick_plan):
 
 
 def test_the_object_is_lifted_in_the_simulator(robot, pick_plan):
-    from roloma_sim.execute import execute_trajectory
+    from test.integration.test_rope_and_bucket import lifted_in_the_simulator
 
-    m = execute_trajectory(pick_plan)
-    o = m["outcome"]
-    print(f"[pick_up] object rose {100 * o['lift_achieved_m']:.1f} cm of {100 * o['lift_planned_m']:.1f} cm planned, "
-          f"grasp {m['grasp']['message']}, EE error max {100 * m['ee_tracking_error_max_m']:.1f} cm, "
-          f"foot slip {1e3 * m['foot_slip_max_m']:.1f} mm")
-    assert o["done"], o["why_not"]
-    assert o["grasped"] == "object" and not m["fell"]
-    assert o["lift_achieved_m"] >= 0.3
+    m = lifted_in_the_simulator(pick_plan, "object", 0.3)
     assert m["ee_tracking_error_max_m"] < 0.05
 
 

@@ -37,17 +37,24 @@ def test_the_rope_tension_is_in_the_plans_dynamics(robot, rope_plan):
     assert np.all(load[grasp:, 2] > 0)                                  # towards the pulley, up and away
 
 
-def test_bucket_lifted_while_stepping_back(robot, rope_plan):
+def lifted_in_the_simulator(plan, prop: str, min_rise_m: float) -> dict:
+    """Execute a lifting plan in the simulator: done, `prop` grasped, no fall, risen >= min_rise_m [m] while held
+    (measured). Returns the execution's metrics."""
     from roloma_sim.execute import execute_trajectory
 
-    m = execute_trajectory(rope_plan)
+    m = execute_trajectory(plan)
     o = m["outcome"]
-    print(f"[rope] bucket rose {100 * o['lift_achieved_m']:.1f} cm of {100 * o['lift_planned_m']:.1f} cm planned, "
-          f"grasp {m['grasp']['message']}, EE error max {100 * m['ee_tracking_error_max_m']:.1f} cm, "
+    print(f"[{plan.meta['task']}] {prop} rose {100 * o['lift_achieved_m']:.1f} cm of {100 * o['lift_planned_m']:.1f} "
+          f"cm planned, grasp {m['grasp']['message']}, EE error max {100 * m['ee_tracking_error_max_m']:.1f} cm, "
           f"foot slip {1e3 * m['foot_slip_max_m']:.1f} mm")
     assert o["done"], o["why_not"]
-    assert o["grasped"] == "bucket" and not m["fell"]
-    assert o["lift_achieved_m"] >= 0.25
+    assert o["grasped"] == prop and not m["fell"]
+    assert o["lift_achieved_m"] >= min_rise_m
+    return m
+
+
+def test_bucket_lifted_while_stepping_back(robot, rope_plan):
+    m = lifted_in_the_simulator(rope_plan, "bucket", 0.25)
     # it stepped back with the plan (measured in the simulator)
     assert m["base_position_final"][0] == pytest.approx(rope_plan.q[-1][0], abs=0.03)
     assert rope_plan.q[-1][0] < rope_plan.q[0][0] - 0.05
