@@ -90,11 +90,13 @@ def run(rates, runs, seed, solver=None, options=None, quiet=False, peer: bool = 
                    "build_s": statistics.median(builds), "paper": PAPER.get(rate, {})}
             if peer:
                 pt = [p["solve_s"] for p in peers if not math.isnan(p["solve_s"])]
+                done = [p["solve_s"] for p in peers if p["converged"]]
                 row.update(peer="crocoddyl 3.2.1 + mim-solvers 0.3.0 CSQP",
                            peer_mean_s=statistics.mean(pt) if pt else math.nan,
                            peer_iterations=statistics.median([p["iterations"] for p in peers]),
                            peer_converged=sum(p["converged"] for p in peers),
-                           ratio_ours_peer=row["mean_s"] / statistics.mean(pt) if pt else math.nan,
+                           # a time is compared only where the peer converged: a stop at 0 iterations is no solve
+                           ratio_ours_peer=row["mean_s"] / statistics.mean(done) if done else math.nan,
                            peer_errors=sorted({p["error"] for p in peers if "error" in p}))
             rows.append(row)
     return rows
