@@ -102,10 +102,12 @@ def test_sim_node_topics_references_and_mode(sim_node):
     pub.publish(_reference(names, robot.q_arm_parked, 0, 2, "ros-late", stamp=0.0))
     assert _spin_until(ex, lambda: bool(status) and status[-1]["controller"]["late"] >= 1, 10.0), status[-1:]
     assert counters().get("references_accepted", 0) == 0
-    now = js[-1][1]
+    # 2 s (sim) ahead of the last joint state this test has read: on a loaded host that state can be seconds old
+    # (the CI run beside a whole mission read it late, and a sample 0.3 s ahead of it arrived late and was refused)
+    now = js[-1][1] + 1.7
     pub.publish(_reference(names, robot.q_arm_parked, 0, 2, "ros-test", stamp=now + 0.3))
     assert _spin_until(ex, lambda: counters().get("references_accepted", 0) >= 1, 10.0), status[-1:]
-    assert _spin_until(ex, lambda: "autonomous" in modes, 5.0), modes
+    assert _spin_until(ex, lambda: "autonomous" in modes, 15.0), modes
     # ---- a NaN reference is rejected, counted and logged ----------------------------------------------
     bad = np.array(robot.q_arm_parked, dtype=float)
     bad[2] = math.nan
