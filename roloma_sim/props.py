@@ -43,6 +43,7 @@ from roloma_planner.config import load_config, models_dir
 from roloma_planner.model.geometry import rot_z, yaw_of
 from roloma_sim.model import apply_contact_params
 from roloma_sim.pin_mujoco import quat_wxyz_from_matrix
+from roloma_sim.settings import FacilitySettings
 
 GRASP_TOLERANCE = 0.05     # [m] capture range of the gripper: a handle this close is grasped
 KINDS = ("wheel", "lever", "gate", "bucket", "object")
@@ -388,7 +389,8 @@ def default_layout(robot, task: str | None = "turn_wheel", primary: PropPlacemen
     robot standing at the origin; the other of wheel/lever at its own default target when that is clear of
     it (the defaults put them side by side), else at y = +2.5 m (its task's default target for a robot
     standing at (0, 2.5)); gate and
-    ramp at y = -3 m, bucket handle at x = -2.4 m (pulley and bucket beyond it), object at (2.5, 2.5)."""
+    ramp and bucket where config/facility.yaml puts them (ramp's low end at (0.6, -3) m, bucket handle at x = -2.4 m,
+    pulley and bucket beyond it), object at (2.5, 2.5)."""
     placements: list[PropPlacement] = []
     if primary is None and task is not None:
         primary = task_placement(robot, task)
@@ -410,11 +412,10 @@ def default_layout(robot, task: str | None = "turn_wheel", primary: PropPlacemen
                 pl.position = np.asarray(pl.position) + side
                 side = side + np.array([0.0, 2.5, 0.0])
             placements.append(pl)
-        elif kind == "gate":
-            placements.append(PropPlacement("gate", "gate", [0.6, -3.0, 0.0], np.eye(3), {}))
-        elif kind == "bucket":
-            # handle platform facing the robot's station at the origin, rope running away from it
-            placements.append(PropPlacement("bucket", "bucket", [-2.4, 0.0, 0.0], rot_z(math.pi), {}))
+        elif kind in ("gate", "bucket"):
+            # where config/facility.yaml puts them (the bucket's handle facing the origin, its rope running away)
+            x, y, yaw = getattr(FacilitySettings.load(), kind)
+            placements.append(PropPlacement(kind, kind, [x, y, 0.0], rot_z(math.radians(yaw)), {}))
         elif kind == "object":
             placements.append(PropPlacement("object", "object", [2.5, 2.5, 0.0], np.eye(3), {}))
         else:
@@ -428,15 +429,10 @@ STATION_PROPS = {"turn_wheel": "wheel", "pull_lever": "lever", "pick_up": "objec
 def facility_layout(robot, config: str | dict = "facility") -> list[PropPlacement]:
     """Every prop where config/facility.yaml puts it: wheel, lever and object at their tasks' default targets for
     the robot standing at the tasks' stations, the gate (its ramp's low end) and the bucket at their poses."""
-    from roloma_sim.settings import FacilitySettings
-
     f = FacilitySettings.load(config)
     out = []
-    for task, kind in STATION_PROPS.items():
-        if task not in f.stations:
-            raise ValueError(f"config/facility.yaml: no station for {task}")
-        x, y, yaw = f.stations[task]
-        out.append(task_placement(robot, task, q_start=robot.standing(x, y, math.radians(yaw))))
+    for task in STATION_PROPS:
+        out.append(task_placement(robot, task, q_start=robot.standing(*f.station(task))))
     for kind, (x, y, yaw) in (("gate", f.gate), ("bucket", f.bucket)):
         out.append(PropPlacement(kind, kind, [x, y, 0.0], rot_z(math.radians(yaw)), {}))
     return out

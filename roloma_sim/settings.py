@@ -4,6 +4,7 @@ The YAML holds every value (no defaults here); `load_sim_settings()` checks it. 
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 from roloma_planner.schema import ConfigFile
@@ -102,6 +103,13 @@ class FacilitySettings(ConfigFile):
     stations: dict[str, list[float]]   # task -> where the robot stands to do it
     gate: list[float]                  # the ramp's low end and uphill heading
     bucket: list[float]                # the rope handle's stand
+
+    def station(self, task: str) -> tuple[float, float, float]:
+        """(x [m], y [m], yaw [rad]) where the robot stands to do `task`; ValueError if it has no station."""
+        if task not in self.stations:
+            raise ValueError(f"config/facility.yaml: no station for {task}")
+        x, y, yaw = self.stations[task]
+        return float(x), float(y), math.radians(yaw)
 
     def check(self) -> str:
         for name, pose in [*self.stations.items(), ("gate", self.gate), ("bucket", self.bucket)]:

@@ -556,7 +556,11 @@ def pick_up(rate_hz: float = 20.0, robot: RobotDescription | None = None, progre
 
 
 # ---- Sec. 4.1: the gate pushed open while standing on the ramp ------------------------------------------------------
-RAMP_STANCE = (1.55, -3.0, 0.0)      # [m, m, rad] 0.95 m up the default layout's ramp (its low end at x = 0.6)
+def ramp_stance() -> tuple[float, float, float]:
+    """(x [m], y [m], yaw [rad]) push_gate's station on the ramp (config/facility.yaml; the default layout's ramp)."""
+    from roloma_sim.settings import FacilitySettings
+
+    return FacilitySettings.load().station("push_gate")
 
 
 def gate_on_ramp(rate_hz: float = 20.0, robot: RobotDescription | None = None, progress=None) -> Experiment:
@@ -564,14 +568,13 @@ def gate_on_ramp(rate_hz: float = 20.0, robot: RobotDescription | None = None, p
     settled), NLP 1 from its measured state on the simulator's terrain (friction pyramids on the ramp's normal) to
     the gate's motion-capture pose; its SUF profiles (the paper's and the exact); executed (the hinge's measured
     opening)."""
-    import math as _m
-
     from roloma_planner.requests import Pose
     from roloma_sim.execute import execute_trajectory
     from roloma_sim.simulator import Simulator
 
     robot = robot or load_robot()
-    sim = Simulator(robot, mode="teleop", start_pose=RAMP_STANCE)
+    stance = ramp_stance()
+    sim = Simulator(robot, mode="teleop", start_pose=stance)
     sim.run(3.0)
     q, _ = sim.robot_state()
     mp = sim.mocap(noise=False)["gate"]
@@ -584,17 +587,17 @@ def gate_on_ramp(rate_hz: float = 20.0, robot: RobotDescription | None = None, p
     _log(progress, "push_gate: executed in the simulator")
     m = execute_trajectory(run.trajectory, sim=sim)
     o = m["outcome"]
-    normal = sim.terrain.surface(RAMP_STANCE[0], RAMP_STANCE[1])[1]
-    metrics = {"incline_deg": _m.degrees(_m.acos(normal[2])), "suf_mean": float(run.suf_values.mean()),
+    normal = sim.terrain.surface(stance[0], stance[1])[1]
+    metrics = {"incline_deg": math.degrees(math.acos(normal[2])), "suf_mean": float(run.suf_values.mean()),
                "suf_min": float(run.suf_values.min()), "suf_exact_mean": float(run.exact_values.mean()),
                "suf_exact_min": float(run.exact_values.min()),
                "executed": {"done": bool(o["done"]), "why_not": o["why_not"], "grasped": o.get("grasped"),
-                            "fell": bool(m["fell"]), "opened_deg": _m.degrees(o.get("prop_motion_achieved_rad") or 0.0),
+                            "fell": bool(m["fell"]), "opened_deg": math.degrees(o.get("prop_motion_achieved_rad") or 0.0),
                             "planned_deg": float(pb.task_params["open_angle_deg"]),
                             "foot_slip_max_m": m["foot_slip_max_m"],
                             "ee_tracking_error_max_m": m["ee_tracking_error_max_m"]}}
     extra = {"grasp_knot": min(tg.knot for tg in pb.ee_targets)}
-    settings = {"task": "push_gate", "rate_hz": rate_hz, "start": "fixed", "stance": list(RAMP_STANCE)}
+    settings = {"task": "push_gate", "rate_hz": rate_hz, "start": "fixed", "stance": list(stance)}
     return Experiment("gate_on_ramp", {"baseline": run}, metrics, PAPER["gate_on_ramp"], settings, extra)
 
 

@@ -65,7 +65,8 @@ def _cmd_drive(args: argparse.Namespace) -> int:
     from roloma_sim.simulator import Simulator
 
     route = ramp_route(args.laps, flat_loop=args.flat_loop)
-    sim = Simulator(task="turn_wheel", mode="teleop", start_pose=(0.6 - 1.5, -3.0, 0.0))
+    start = route[-1]                                   # the route ends where it starts
+    sim = Simulator(task="turn_wheel", mode="teleop", start_pose=(start.x, start.y, start.yaw))
     sim.run(2.0)
     t0 = time.perf_counter()
 

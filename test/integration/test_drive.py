@@ -8,9 +8,10 @@ def test_up_the_ramp_stand_and_back_down(robot):
     from roloma_sim.drive import drive, ramp_route
     from roloma_sim.simulator import Simulator
 
-    sim = Simulator(robot, task="turn_wheel", mode="teleop", start_pose=(-0.9, -3.0, 0.0))
-    sim.run(2.0)
     route = ramp_route(1, flat_loop=1.0)
+    start = route[-1]                                   # the route ends where it starts
+    sim = Simulator(robot, task="turn_wheel", mode="teleop", start_pose=(start.x, start.y, start.yaw))
+    sim.run(2.0)
     rep = drive(sim, route)
     legs = rep["legs"]
     print(f"[drive] {rep['distance_m']:.1f} m, velocity error rms {rep['velocity_error_rms']:.3f} m/s, tilt max "

@@ -7,7 +7,9 @@ import math
 import numpy as np
 import pytest
 
-from roloma_planner.cli.experiments import RAMP_STANCE       # 0.95 m up the default layout's ramp
+from roloma_planner.cli.experiments import ramp_stance
+
+RAMP_STANCE = ramp_stance()          # push_gate's station, 0.95 m up the default layout's ramp
 from roloma_planner.nlp.verify import check_trajectory
 
 

@@ -10,11 +10,12 @@ pytestmark = [pytest.mark.ros, pytest.mark.timeout(900)]
 
 
 def test_push_gate_over_ros_opens_the_gate_from_the_ramp(tmp_path):
-    from roloma_planner.cli.experiments import RAMP_STANCE
+    from roloma_planner.cli.experiments import ramp_stance
     from roloma_planner.model.terrain import Terrain
     from roloma_planner.ros.bag import read_messages
     from test.ros.launched import system_config_for, task_over_ros
 
+    RAMP_STANCE = ramp_stance()
     cfg = system_config_for(None, tmp_path, start_x=RAMP_STANCE[0], start_y=RAMP_STANCE[1])
     _, r, bag = task_over_ros(tmp_path, "push_gate", cfg)
     assert r["grasped"] == "gate" and not r["fell"], r
