@@ -68,6 +68,8 @@ gait:
   stance_width_extra: 0.0    # [m] lateral foot offset added to the standing footprint
   centre_on_com: true        # shift the footprint under the centre of mass (arm parked)
   k_velocity: 0.06           # [s] Raibert foot placement gain on the velocity error
+  k_attitude: 1.5            # [-] roll/pitch feedback through the feet (0: off). Turning in place on the 8° ramp,
+                             # 4 half-turns from each of 3 stances: 0 -> 3 of 3 fell, 1.0-2.0 -> none fell
   max_accel: 0.5             # [m/s^2] command rate limit
   stop_after: 0.6            # [s] of zero command before the legs stop stepping
   ik_iterations: 2            # Newton steps per tick (warm-started)

@@ -19,7 +19,9 @@ How it works (per control tick, from the measured state q, v):
   terrain under the nominal footprint: a plane fitted through its four heights gives the base's height
   (base_height above it) and its pitch and roll (the base parallel to the plane). The targets are the feet relative
   to that desired base, in its (tilted) frame; on flat ground a level base at base_height, so the legs' joint
-  stiffness also restores roll and pitch.
+  stiffness also restores roll and pitch. Attitude feedback (`k_attitude`) strengthens that: the feet are placed
+  for a base turned past the desired one by k_attitude times the measured roll/pitch error. Without it the trot
+  turning in place on the 8° ramp rolled downhill, its hind feet landed later each step, and it fell.
 - Leg inverse kinematics: Newton steps with Pinocchio's foot Jacobians (base at identity), warm-started.
 - Feed-forward torques: gravity of the whole robot at the measured configuration, balanced by the
   stance feet (least-squares forces) — `static_torques_forces`-style.
@@ -93,6 +95,7 @@ class TeleopGait:
         self.duty = cfg.duty
         self.step_height = cfg.step_height
         self.k_velocity = cfg.k_velocity
+        self.k_attitude = cfg.k_attitude
         self.max_accel = cfg.max_accel
         self.stop_after = cfg.stop_after
         self.ik_iterations = cfg.ik_iterations
@@ -288,11 +291,20 @@ class TeleopGait:
             slope = np.asarray(slope)
         n = np.array([-slope[0], -slope[1], 1.0])
         n /= np.linalg.norm(n)
+        z_base = a + self.base_height / n[2]
         x_b = np.array([1.0, 0.0, slope[0]]) / math.hypot(1.0, slope[0])
         y_b = np.cross(n, x_b)
         R_tilt = np.column_stack([x_b, y_b, n])                 # desired base frame in the horizontal frame
-        z_base = a + self.base_height / n[2]
         feet = np.column_stack([self.p_h[:, :2], z_feet + self.arc - z_base])
+        if self.k_attitude:
+            # attitude feedback: the feet are placed for a base turned past the desired one by k_attitude times
+            # the measured roll/pitch error, so the legs' joint stiffness pushes the base back harder than it alone
+            # would (a trot's diagonal support holds no roll by itself: on a slope, turning, the base rolled
+            # downhill and the late-landing feet let it fall)
+            Rb = pin.Quaternion(np.asarray(q[3:7], dtype=float)).toRotationMatrix()
+            err = pin.log3(R_tilt @ (Rz.T @ Rb).T)              # [rad] desired ∘ measured⁻¹, horizontal frame
+            err[2] = 0.0                                         # heading is the operator's
+            R_tilt = pin.exp3(self.k_attitude * err) @ R_tilt
         return feet @ R_tilt                                    # = (R_tiltᵀ f)ᵀ per foot
 
     def _advance(self, dt: float, v_h: np.ndarray, want: np.ndarray) -> None:

@@ -93,6 +93,7 @@ class Gait:
     stance_width_extra: float  # [m] lateral foot offset added to the standing footprint
     centre_on_com: bool        # shift the footprint under the centre of mass (arm parked)
     k_velocity: float          # [s] Raibert foot placement gain
+    k_attitude: float          # [-] roll/pitch feedback: feet placed for the base turned past the desired by this x error
     max_accel: float           # [m/s^2] command rate limit
     stop_after: float          # [s] of zero command before the legs stop stepping
     ik_iterations: int         # Newton steps per tick (warm-started)

@@ -24,3 +24,25 @@ def test_up_the_ramp_stand_and_back_down(robot):
     assert all(lg["stand_creep_m"] < 0.005 for lg in legs if lg["stand_creep_m"] is not None)   # stands still
     assert legs[2]["surface_height_m"] == pytest.approx(0.0)  # back down on the flat
     assert rep["velocity_error_rms"] < 0.2
+
+
+def test_turns_round_and_back_on_the_ramp(robot):
+    """Turning in place on the 8° ramp, 0.6 m up its middle: round and back twice (4 half-turns, standing between),
+    no fall, each heading reached where it started. Without the gait's attitude feedback (`k_attitude` 0) the base
+    rolled downhill once across the slope and the robot fell in the first half-turn."""
+    import math
+
+    from roloma_sim.drive import Waypoint, drive, ramp_route
+    from roloma_sim.simulator import Simulator
+
+    top = ramp_route(1)[0]                              # where the route stands and turns on the ramp
+    sim = Simulator(robot, task="turn_wheel", mode="teleop", start_pose=(top.x, top.y, 0.0))
+    sim.run(2.0)
+    assert sim.terrain.surface(top.x, top.y)[0] > 0.06
+    route = [Waypoint(top.x, top.y, yaw, 3.0) for yaw in (math.pi, 0.0, math.pi, 0.0)]
+    rep = drive(sim, route)
+    print(f"[ramp turns] tilt max {rep['base_tilt_max_deg']:.1f} deg, end errors "
+          + ", ".join(f"{100 * lg['error_m']:.1f} cm" for lg in rep["legs"]))
+    assert rep["ok"] and not rep["fell"]
+    assert all(lg["error_m"] < 0.1 for lg in rep["legs"])
+    assert rep["base_tilt_max_deg"] < 20.0

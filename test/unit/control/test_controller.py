@@ -325,6 +325,29 @@ def test_gait_foot_targets_follow_the_terrain(robot):
     assert math.degrees(math.acos(Rb[2, 2])) == pytest.approx(8.0, abs=1e-6)
 
 
+def test_gait_attitude_feedback_rolls_the_base_back(robot):
+    """A base measured rolled by φ (left side up) gets foot targets placed for a base rolled k_attitude φ the other
+    way: the left feet higher in the base frame than the right by 2 w sin(k φ) (w: half the track), so the legs
+    roll it back; without the feedback they are level. On an 8° ramp at the desired attitude, nothing changes."""
+    import dataclasses
+    import math
+
+    import pinocchio as pin
+
+    cfg = load_controller_settings().gait
+    phi = math.radians(3.0)
+    q = robot.standing(0.0, 0.0, 0.0)
+    q[3:7] = pin.Quaternion(pin.rpy.rpyToMatrix(phi, 0.0, 0.0)).coeffs()
+    for k in (0.0, cfg.k_attitude):
+        gait = TeleopGait(robot, dataclasses.replace(cfg, k_attitude=k), 0.5)
+        t = gait.terrain_targets(q)
+        left, right = gait.p_h[:, 1] > 0, gait.p_h[:, 1] < 0
+        w = 0.5 * (gait.p_h[left, 1].mean() - gait.p_h[right, 1].mean())
+        dz = t[left, 2].mean() - t[right, 2].mean()
+        assert dz == pytest.approx(2 * w * math.sin(k * phi), rel=0.05, abs=1e-9)
+    assert cfg.k_attitude > 0.0
+
+
 def test_the_operators_stick():
     """Proportional towards the goal, clipped; facing: turn towards a far goal before walking, only forward."""
     import math
