@@ -33,7 +33,7 @@ from bench.calibration import emit
 PEER_PYTHON = Path(__file__).resolve().parents[1] / ".venv" / "peers" / "bin" / "python"
 PEER_SCRIPT = Path(__file__).resolve().parent / "peers" / "crocoddyl_peer.py"
 # CSQP settings: SQP steps until the KKT residual is below `tolerance` (at most max_iter), each QP (ADMM) to
-# qp_eps_abs within max_qp_iters; Baumgarte gains of the contacts (Crocoddyl's examples' [0, 50]); a state
+# qp_eps_abs within max_qp_iters; Baumgarte gains of the contacts (`baumgarte_gains`; [0, 50] when measured); a state
 # regularisation (without it the base drifts: stance drift 0.8 m, 200 iterations in 295 s, not converged); the
 # end-effector positions as a penalty (ee_weight > 0; 0 makes them constraints). Measured at 25 Hz, from the
 # standing pose (bench/peers/crocoddyl_peer.py run directly, 2 cores, load ~1.5):
@@ -44,7 +44,15 @@ PEER_SCRIPT = Path(__file__).resolve().parent / "peers" / "crocoddyl_peer.py"
 #   lever KKT 1.2e-3 after 200 (EE off 3.6 mm). So the peer's result solves a penalised problem, not NLP 1's
 #   exact one: the checks report its end-effector error.
 PEER_SETTINGS = {"tolerance": 1e-4, "max_iter": 300, "max_qp_iters": 200, "qp_eps_abs": 1e-4,
-                 "baumgarte": [0.0, 50.0], "state_weight": 3e-2, "ee_weight": 1e3}
+                 "state_weight": 3e-2, "ee_weight": 1e3}
+BAUMGARTE_KD = 50.0     # [1/s] the contacts' velocity gain (Crocoddyl's examples), at most 1/h: with semi-implicit Euler
+                        # the contact velocity error is scaled by 1 - kd h per step, so kd h > 2 diverges. At 20 Hz the
+                        # examples' 50 did (the first step's KKT residual was inf: CSQP stopped after 0 iterations)
+
+
+def baumgarte_gains(h: float) -> list[float]:
+    """[kp, kd] of the peer's contacts for a step of h [s]: no position gain, kd = min(BAUMGARTE_KD, 1/h)."""
+    return [0.0, min(BAUMGARTE_KD, 1.0 / float(h))]
 
 
 def peer_spec(robot, problem) -> dict:
@@ -63,7 +71,7 @@ def peer_spec(robot, problem) -> dict:
             "q_limits": {j: [float(lo), float(hi)] for j, lo, hi in zip(robot.joint_names, robot.q_lower, robot.q_upper)},
             "ee_targets": [{"knot": t.knot, "position": np.asarray(t.position, float).tolist(), "pos_tol": t.pos_tol}
                            for t in problem.ee_targets if t.position is not None],
-            **PEER_SETTINGS}
+            "baumgarte": baumgarte_gains(problem.h), **PEER_SETTINGS}
 
 
 def run_peer(spec: dict, workdir: str) -> dict:

@@ -35,3 +35,14 @@ def test_the_calibration_workload_runs():
 
     c = cal.calibration_s.__wrapped__(n=200, repeat=1)
     assert c > 0.0 and math.isfinite(c)
+
+
+def test_the_peers_contact_gains_are_stable_at_every_rate():
+    """Semi-implicit Euler scales the peer's contact velocity error by 1 - kd h per step: |1 - kd h| <= 1 at every
+    benchmarked rate (20 Hz with Crocoddyl's 50 /s diverged: CSQP stopped after 0 iterations), 50 /s where stable."""
+    from bench.bench_peers import BAUMGARTE_KD, baumgarte_gains
+
+    for rate in (20.0, 25.0, 50.0, 100.0):
+        kp, kd = baumgarte_gains(1.0 / rate)
+        assert kp == 0.0 and 0.0 < kd / rate <= 1.0
+        assert kd == min(BAUMGARTE_KD, rate)
