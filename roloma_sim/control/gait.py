@@ -273,8 +273,9 @@ class TeleopGait:
     def terrain_targets(self, q: np.ndarray) -> np.ndarray:
         """(4, 3) foot targets [m] in the desired base frame: the feet's horizontal-frame xy (p_h) at the surface's
         height under each (plus its swing arc), relative to the desired base pose, a plane through the terrain's
-        heights under the nominal footprint: base_height above it, parallel to it. q: measured (25), for the base's
-        world position and heading."""
+        heights under the nominal footprint: base_height above it, parallel to it; with `k_attitude` that base is turned
+        further by k_attitude times the measured roll/pitch error. q: measured (25), for the base's world position,
+        heading and attitude."""
         Rz = rot_z(quaternion_yaw(*(float(c) for c in q[3:7])))
         base = np.asarray(q[:3], dtype=float)
         terrain = self.terrain
