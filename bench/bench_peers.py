@@ -45,6 +45,7 @@ PEER_SCRIPT = Path(__file__).resolve().parent / "peers" / "crocoddyl_peer.py"
 #   exact one: the checks report its end-effector error.
 PEER_SETTINGS = {"tolerance": 1e-4, "max_iter": 300, "max_qp_iters": 200, "qp_eps_abs": 1e-4,
                  "state_weight": 3e-2, "ee_weight": 1e3}
+PEER_TIMEOUT_S = 1800.0  # [s] one peer solve at most (wall time)
 BAUMGARTE_KD = 50.0     # [1/s] the contacts' velocity gain (Crocoddyl's examples), at most 1/h: with semi-implicit Euler
                         # the contact velocity error is scaled by 1 - kd h per step, so kd h > 2 diverges. At 20 Hz the
                         # examples' 50 did (the first step's KKT residual was inf: CSQP stopped after 0 iterations)
@@ -75,7 +76,8 @@ def peer_spec(robot, problem) -> dict:
 
 
 def run_peer(spec: dict, workdir: str) -> dict:
-    """Solve `spec` in the peer's venv; its npz as a dict. Raises RuntimeError with the peer's last line."""
+    """Solve `spec` in the peer's venv; its npz as a dict. Raises RuntimeError with the peer's last line, or when it
+    runs longer than PEER_TIMEOUT_S."""
     if not PEER_PYTHON.exists():
         raise RuntimeError(f"the peer's venv is missing ({PEER_PYTHON}): run `make install`")
     sp, out = os.path.join(workdir, "spec.json"), os.path.join(workdir, "peer.npz")
@@ -85,8 +87,11 @@ def run_peer(spec: dict, workdir: str) -> dict:
     # project venv's libraries, which the peer's pinocchio must not load
     env = {k: os.environ[k] for k in ("PATH", "HOME", "TMPDIR") if k in os.environ}
     env.update(OPENBLAS_NUM_THREADS="1", OMP_NUM_THREADS="1")
-    p = subprocess.run([str(PEER_PYTHON), str(PEER_SCRIPT), sp, out], capture_output=True, text=True, env=env,
-                       timeout=1800)
+    try:
+        p = subprocess.run([str(PEER_PYTHON), str(PEER_SCRIPT), sp, out], capture_output=True, text=True, env=env,
+                           timeout=PEER_TIMEOUT_S)
+    except subprocess.TimeoutExpired:
+        raise RuntimeError(f"the peer did not finish within {PEER_TIMEOUT_S:g} s (stopped)") from None
     if p.returncode != 0:
         lines = (p.stderr or p.stdout or f"exit {p.returncode}").strip().splitlines()
         raise RuntimeError(f"the peer failed: {lines[-1] if lines else p.returncode}")

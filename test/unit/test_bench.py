@@ -46,3 +46,22 @@ def test_the_peers_contact_gains_are_stable_at_every_rate():
         kp, kd = baumgarte_gains(1.0 / rate)
         assert kp == 0.0 and 0.0 < kd / rate <= 1.0
         assert kd == min(BAUMGARTE_KD, rate)
+
+
+def test_a_peer_that_runs_too_long_is_a_clear_error(tmp_path, monkeypatch):
+    """A peer solve past PEER_TIMEOUT_S is stopped and reported as one RuntimeError line (the benchmarks record it as
+    the peer's error), not a subprocess traceback."""
+    import sys
+    from pathlib import Path
+
+    import pytest
+
+    import bench.bench_peers as bp
+
+    slow = tmp_path / "slow_peer.py"
+    slow.write_text("import time\ntime.sleep(30)\n")
+    monkeypatch.setattr(bp, "PEER_PYTHON", Path(sys.executable))
+    monkeypatch.setattr(bp, "PEER_SCRIPT", slow)
+    monkeypatch.setattr(bp, "PEER_TIMEOUT_S", 0.5)
+    with pytest.raises(RuntimeError, match="did not finish within 0.5 s"):
+        bp.run_peer({"n": 1}, str(tmp_path))
