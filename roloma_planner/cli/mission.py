@@ -25,7 +25,8 @@ from pathlib import Path
 
 from roloma_planner.cli.args import UsageError, positive_int
 
-WALK_TIMEOUT_S = (120.0, 40.0)     # [s, wall] a waypoint's time limit: base + per metre (a slow host runs slower)
+WALK_TIMEOUT_S = (120.0, 40.0)     # [s, simulated] a waypoint's time limit: base + per metre (walk_to counts the
+                                   # simulator's time: a slow host walks the same walk, only slower)
 VIDEO_FPS, VIDEO_SPEEDUP = 10.0, 4.0   # the mission's video: a 4x time-lapse at 10 frames per second
 
 

@@ -12,6 +12,8 @@ from roloma_planner.ros.settings import load_system_settings
 from roloma_sim.control.settings import load_controller_settings
 from roloma_planner.system.processes import isolated_ros_env
 
+WALK_WALL_GUARD = 20.0   # walk_to's wall-clock guard: this many times its simulated time limit (a host at 0.05x)
+
 
 def init_context(domain: int | None):
     """(rclpy, an initialised Context) on `domain` (default: the system's, `system_domain()`)."""
@@ -292,7 +294,9 @@ def walk_to(x: float, y: float, yaw: float, *, tolerance=(0.03, math.radians(3.0
     """Walk the robot in teleop, as an operator with a velocity stick would (`roloma_planner.operator`), to the world
     pose (x [m], y [m], yaw [rad]) on /cmd_vel, closing the loop on /odom; then stop and let it settle. Returns the
     pose reached, the remaining error, whether it came within `tolerance` (position [m], yaw [rad]) before `timeout`
-    [s, wall], and whether the robot fell (the simulator's status; the walk stops there)."""
+    [s, simulated], and whether the robot fell (the simulator's status; the walk stops there). Every duration is the
+    simulator's (the odometry's stamps), so a slow host walks the same walk, only slower; a wall-clock guard
+    (WALK_WALL_GUARD x the simulated limit, at least 60 s) ends a walk whose simulator stopped."""
     from geometry_msgs.msg import Twist
     from nav_msgs.msg import Odometry
     from std_msgs.msg import String
@@ -305,6 +309,7 @@ def walk_to(x: float, y: float, yaw: float, *, tolerance=(0.03, math.radians(3.0
         def on_odom(m: Odometry) -> None:
             p, q = m.pose.pose.position, m.pose.pose.orientation
             pose["now"] = (p.x, p.y, quaternion_yaw(q.x, q.y, q.z, q.w))
+            pose["t"] = m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec       # [s] simulated
 
         def on_status(m: String) -> None:
             try:
@@ -320,23 +325,28 @@ def walk_to(x: float, y: float, yaw: float, *, tolerance=(0.03, math.radians(3.0
             ex.spin_once(timeout_sec=0.05)
         if "now" not in pose:
             return {"reached": False, "why": "no odometry", "pose": None, "error": None}
-        deadline = time.monotonic() + timeout
+
+        def until(duration: float):
+            """Simulated seconds from now, each step spinning once; ends after `duration` [s, simulated] (or the
+            wall-clock guard)."""
+            t_end, wall_end = pose["t"] + duration, time.monotonic() + max(60.0, WALK_WALL_GUARD * duration)
+            while pose["t"] < t_end and time.monotonic() < wall_end and not pose["fell"]:
+                ex.spin_once(timeout_sec=0.05)
+                yield pose["t"]
+
         inside_since = None
         cmd = Twist()
-        while time.monotonic() < deadline and not pose["fell"]:
-            ex.spin_once(timeout_sec=0.05)
+        for t in until(timeout):
             d, e_yaw = pose_error(pose["now"], (x, y, yaw))
             inside = d < tolerance[0] and e_yaw < tolerance[1]
-            inside_since = (inside_since or time.monotonic()) if inside else None
-            if inside_since is not None and time.monotonic() - inside_since > 0.5:
+            inside_since = (t if inside_since is None else inside_since) if inside else None
+            if inside_since is not None and t - inside_since > 0.5:
                 break
             cmd.linear.x, cmd.linear.y, cmd.angular.z = stick_command(pose["now"], (x, y, yaw), gains, limits,
                                                                       face_beyond)
             pub.publish(cmd)
-        stop_until = time.monotonic() + 1.5                  # stop, and let the trot come to a stand
-        while time.monotonic() < stop_until:
+        for _ in until(1.5):                                  # stop, and let the trot come to a stand
             pub.publish(Twist())
-            ex.spin_once(timeout_sec=0.05)
         px, py, pyaw = pose["now"]
         err = (math.hypot(x - px, y - py), abs(math.remainder(yaw - pyaw, 2 * math.pi)))
         reached = err[0] < 2 * tolerance[0] and err[1] < 2 * tolerance[1] and not pose["fell"]
