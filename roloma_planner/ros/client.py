@@ -301,6 +301,7 @@ def walk_to(x: float, y: float, yaw: float, *, tolerance=(0.03, math.radians(3.0
     from nav_msgs.msg import Odometry
     from std_msgs.msg import String
 
+    from roloma_msgs_py.convert import time_from_msg
     from roloma_planner.model.geometry import quaternion_yaw
 
     with _client_node(domain) as (node, ex, cfg):
@@ -309,7 +310,7 @@ def walk_to(x: float, y: float, yaw: float, *, tolerance=(0.03, math.radians(3.0
         def on_odom(m: Odometry) -> None:
             p, q = m.pose.pose.position, m.pose.pose.orientation
             pose["now"] = (p.x, p.y, quaternion_yaw(q.x, q.y, q.z, q.w))
-            pose["t"] = m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec       # [s] simulated
+            pose["t"] = time_from_msg(m.header.stamp)                           # [s] simulated
 
         def on_status(m: String) -> None:
             try:

@@ -292,10 +292,10 @@ class TeleopGait:
             slope = np.asarray(slope)
         n = np.array([-slope[0], -slope[1], 1.0])
         n /= np.linalg.norm(n)
-        z_base = a + self.base_height / n[2]
         x_b = np.array([1.0, 0.0, slope[0]]) / math.hypot(1.0, slope[0])
         y_b = np.cross(n, x_b)
         R_tilt = np.column_stack([x_b, y_b, n])                 # desired base frame in the horizontal frame
+        z_base = a + self.base_height / n[2]
         feet = np.column_stack([self.p_h[:, :2], z_feet + self.arc - z_base])
         if self.k_attitude:
             # attitude feedback: the feet are placed for a base turned past the desired one by k_attitude times

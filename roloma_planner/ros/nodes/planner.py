@@ -46,7 +46,7 @@ from trajectory_msgs.msg import JointTrajectory
 from visualization_msgs.msg import MarkerArray
 
 from roloma_msgs_py.convert import (joint_trajectory_to_msg, suf_markers_to_msg, suf_profile_to_msg,
-                                    task_request_from_msg, task_result_to_msg, trajectory_to_msg)
+                                    task_request_from_msg, task_result_to_msg, time_from_msg, trajectory_to_msg)
 from roloma_planner.ros.parameters import node_settings
 from roloma_planner.ros.settings import Planner
 from roloma_planner.planner import plan
@@ -254,7 +254,7 @@ class PlannerNode(GuardedNode):
         q = np.concatenate([[p.x, p.y, p.z], [o.x, o.y, o.z, o.w], qj])
         speed = float(np.max(np.abs(np.concatenate([vj, [tw.linear.x, tw.linear.y, tw.linear.z,
                                                          tw.angular.x, tw.angular.y, tw.angular.z]]))))
-        return q, speed, js.header.stamp.sec + js.header.stamp.nanosec * 1e-9
+        return q, speed, time_from_msg(js.header.stamp)
 
     # ---- services -----------------------------------------------------------------------------------
     def _on_task(self, req, res, task: str | None):

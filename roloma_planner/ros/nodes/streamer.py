@@ -33,7 +33,7 @@ from rosgraph_msgs.msg import Clock
 from std_msgs.msg import String
 from std_srvs.srv import SetBool, Trigger
 
-from roloma_msgs_py.convert import reference_schedule_to_msgs, time_to_msg, trajectory_from_msg
+from roloma_msgs_py.convert import reference_schedule_to_msgs, time_from_msg, time_to_msg, trajectory_from_msg
 from roloma_planner.ros.parameters import node_settings
 from roloma_sim.control.settings import load_controller_settings
 from roloma_sim.control.reference import GraspSteps, ReferenceSchedule
@@ -93,7 +93,7 @@ class Streamer(GuardedNode):
                                  {k: v for k, v in st.items() if not isinstance(v, (dict, list))})
 
     def _on_clock(self, m: Clock) -> None:
-        self.sim_time = m.clock.sec + m.clock.nanosec * 1e-9
+        self.sim_time = time_from_msg(m.clock)
         self.sim_time_wall = time.monotonic()
 
     def _on_stop(self, req, res):

@@ -328,7 +328,8 @@ def test_gait_foot_targets_follow_the_terrain(robot):
 def test_gait_attitude_feedback_rolls_the_base_back(robot):
     """A base measured rolled by φ (left side up) gets foot targets placed for a base rolled k_attitude φ the other
     way: the left feet higher in the base frame than the right by 2 w sin(k φ) (w: half the track), so the legs
-    roll it back; without the feedback they are level. On an 8° ramp at the desired attitude, nothing changes."""
+    roll it back; without the feedback they are level. (At the desired attitude the feedback changes nothing:
+    `test_gait_foot_targets_follow_the_terrain` runs with it on.)"""
     import dataclasses
     import math
 
