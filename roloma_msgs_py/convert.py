@@ -6,8 +6,10 @@ the SUF spheres (`visualization_msgs/MarkerArray`), `tf2_msgs/TFMessage`. Stamps
 """
 from __future__ import annotations
 
+import copy
 import json
-import math
+import struct
+from typing import Callable
 
 import numpy as np
 from builtin_interfaces.msg import Time
@@ -20,13 +22,61 @@ from roloma_sim.control.reference import JointReferenceSample
 
 
 def time_to_msg(t: float) -> Time:
-    """Seconds -> builtin_interfaces/Time (t >= 0)."""
-    sec = math.floor(t)
-    return Time(sec=int(sec), nanosec=int(round((t - sec) * 1e9)) % 1_000_000_000)
+    """Seconds -> builtin_interfaces/Time (t >= 0), to the nearest nanosecond. (Rounded as a whole: rounding
+    the fraction alone took 1.9999999999 to (1 s, 0 ns), a stamp 1 s early once a second at 400 Hz.)"""
+    sec, nanosec = divmod(int(round(t * 1e9)), 1_000_000_000)
+    return Time(sec=sec, nanosec=nanosec)
 
 
 def time_from_msg(m: Time) -> float:
     return m.sec + m.nanosec * 1e-9
+
+
+class WireTemplate:
+    """A message whose layout never changes (the same strings, arrays of the same lengths), serialized once;
+    `wire(stamp, **blocks)` patches its header stamp and float64 blocks into a copy of those bytes, ready for
+    `Publisher.publish(bytes)`. Byte for byte what rclpy would serialize (test_msgs checks it), at a fraction of
+    the cost: converting the simulator's 400 Hz JointState (18 names, 3 arrays) was a fifth of its loop.
+
+    `blocks`: name -> (number of float64, a function writing that many values into a message). Each block is
+    found in the serialized template by writing distinct values and searching for their bytes."""
+
+    def __init__(self, msg, blocks: dict[str, tuple[int, Callable]]):
+        from rclpy.serialization import serialize_message
+
+        base = serialize_message(msg)
+        if base[:2] != b"\x00\x01":
+            raise ValueError("WireTemplate: expected little-endian CDR")
+        self._bytes = bytearray(base)
+        self._offsets: dict[str, tuple[int, int]] = {}
+        for k, (name, (n, put)) in enumerate(blocks.items()):
+            probe = copy.deepcopy(msg)
+            values = [1.0e5 + 1000.0 * k + i + 0.123456789 for i in range(n)]
+            put(probe, values)
+            data = serialize_message(probe)
+            pattern = struct.pack(f"<{n}d", *values)
+            i = data.find(pattern)
+            if len(data) != len(base) or i < 0 or data.find(pattern, i + 1) >= 0:
+                raise ValueError(f"WireTemplate: block {name!r} not found once in the serialized message")
+            self._offsets[name] = (i, n)
+        probe = copy.deepcopy(msg)
+        probe.header.stamp = Time(sec=0x1234567, nanosec=0x7654321)
+        data = serialize_message(probe)
+        self._stamp_at = data.find(struct.pack("<iI", 0x1234567, 0x7654321))
+        if self._stamp_at < 0:
+            raise ValueError("WireTemplate: header stamp not found")
+
+    def wire(self, stamp: Time, **blocks) -> bytes:
+        """The serialized message with `stamp` and each block's values (sequences of floats)."""
+        buf = self._bytes
+        struct.pack_into("<iI", buf, self._stamp_at, stamp.sec, stamp.nanosec)
+        for name, values in blocks.items():
+            i, n = self._offsets[name]
+            a = np.asarray(values, dtype="<f8")
+            if a.shape != (n,):
+                raise ValueError(f"WireTemplate: block {name!r} needs {n} values, got shape {a.shape}")
+            buf[i:i + 8 * n] = a.tobytes()
+        return bytes(buf)
 
 
 def pose_to_msg(p: Pose) -> PoseMsg:

@@ -5,12 +5,14 @@ import contextlib
 import functools
 import os
 import sys
+import threading
 import traceback
 from typing import Callable
 
 import rclpy
 from rclpy.exceptions import ParameterException
-from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import (ConditionReachedException, Executor, ExternalShutdownException, MultiThreadedExecutor,
+                             ShutdownException, SingleThreadedExecutor, TimeoutException)
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy_impl
 from rclpy.node import Node
 from roloma_planner.ros import names
@@ -69,6 +71,43 @@ class GuardedNode(Node):
 
     def create_timer(self, timer_period_sec, callback, **kw):
         return super().create_timer(timer_period_sec, self._guard("timer", callback), **kw)
+
+
+class PooledExecutor(MultiThreadedExecutor):
+    """rclpy's MultiThreadedExecutor without its busy loop. rclpy 7.1 hands a ready callback to its thread pool,
+    then yields the same task again, and submits it again, on every turn of its loop until a pool thread has
+    started it. On a loaded host that is thousands of turns a second: the idle planner (nice 19) spent 0.9 of a
+    core there (its 10 Hz status subscription was dispatched ~1100 times a second), and the GIL it held slowed
+    the solver beside it. Here a task already waiting in the pool is not submitted again: the loop waits (up to
+    50 ms) for a pool thread to take it."""
+
+    def __init__(self, num_threads: int, *, context=None):
+        super().__init__(num_threads=num_threads, context=context)
+        self._queued: set = set()               # tasks submitted to the pool, not yet started by a pool thread
+        self._queue_cv = threading.Condition()
+
+    def _run(self, task) -> None:
+        with self._queue_cv:
+            self._queued.discard(task)
+            self._queue_cv.notify_all()
+        task()
+
+    def _spin_once_impl(self, timeout_sec=None, wait_condition=lambda: False) -> None:
+        try:
+            task, _, _ = self.wait_for_ready_callbacks(timeout_sec, None, wait_condition)
+        except (ExternalShutdownException, ShutdownException, TimeoutException, ConditionReachedException):
+            return
+        with self._queue_cv:
+            if task in self._queued:
+                self._queue_cv.wait_for(lambda: task not in self._queued, timeout=0.05)
+                return
+            self._queued.add(task)
+        self._executor.submit(self._run, task)
+        self._futures.append(task)
+        for future in self._futures[:]:
+            if future.done():
+                self._futures.remove(future)
+                future.result()  # raise any exceptions
 
 
 def init_and_create(factory: Callable[[], "rclpy.node.Node"], args: list[str]) -> "rclpy.node.Node":

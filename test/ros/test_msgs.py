@@ -127,3 +127,54 @@ def test_suf_profile_and_reference_roundtrip(echo_node):
                           constraint_violation=1e-7, dual_infeasibility=2e-3, elapsed_s=1.25, status="running")
     back = _roundtrip_topic(node, ex, SolverProgress, "progress", prog)
     assert (back.iteration, back.objective_value, back.status) == (17, -123.5, "running")
+
+
+@pytest.mark.parametrize("t", [0.0, 1e-9, 0.5, 1.0, 1.9999999999, 2.0 - 1e-10, 7.9975, 123.0000000004, 86400.0])
+def test_stamps_round_to_the_nearest_nanosecond(t):
+    """builtin_interfaces/Time from seconds: nanosec always < 1e9, and the stamp within half a nanosecond of t
+    (float rounding aside). The 400 Hz joint states once stamped (k - 1 s, 0) for the tick at k s."""
+    from roloma_msgs_py.convert import time_from_msg, time_to_msg
+
+    m = time_to_msg(t)
+    assert 0 <= m.nanosec < 1_000_000_000
+    assert time_from_msg(m) == pytest.approx(t, abs=1e-9)
+    ticks = [time_from_msg(time_to_msg(k / 400.0)) for k in range(4000)]          # 10 s of control ticks
+    assert all(b > a for a, b in zip(ticks, ticks[1:]))                          # in order, none a second early
+
+
+def test_wire_template_is_what_rclpy_serializes():
+    """The simulator's pre-serialized JointState and Odometry are rclpy's serialization of the same message (as long,
+    and read back to an equal message: CDR's padding bytes are not defined, so bytes are not compared), for random
+    values and stamps."""
+    from nav_msgs.msg import Odometry
+    from rclpy.serialization import deserialize_message, serialize_message
+    from sensor_msgs.msg import JointState
+
+    from roloma_msgs_py.convert import WireTemplate, time_to_msg
+
+    rng = np.random.default_rng(0)
+    js = JointState(name=[f"joint_{i}" for i in range(18)], position=[0.0] * 18, velocity=[0.0] * 18,
+                    effort=[0.0] * 18)
+    wire = WireTemplate(js, {f: (18, lambda m, x, f=f: setattr(m, f, x)) for f in ("position", "velocity", "effort")})
+    for _ in range(5):
+        stamp = time_to_msg(float(rng.uniform(0, 1e5)))
+        q, v, tau = rng.normal(size=(3, 18))
+        ref = JointState(name=js.name, position=q.tolist(), velocity=v.tolist(), effort=tau.tolist())
+        ref.header.stamp = stamp
+        got = wire.wire(stamp, position=q, velocity=v, effort=tau)
+        assert len(got) == len(serialize_message(ref)) and deserialize_message(got, JointState) == ref
+
+    def put(m, x):
+        p, o = m.pose.pose.position, m.pose.pose.orientation
+        p.x, p.y, p.z, o.x, o.y, o.z, o.w = x
+
+    od = Odometry(child_frame_id="base")
+    od.header.frame_id = "world"
+    wire = WireTemplate(od, {"pose": (7, put)})
+    x = rng.normal(size=7)
+    put(od, x.tolist())
+    od.header.stamp = time_to_msg(12.5)
+    got = wire.wire(time_to_msg(12.5), pose=x)
+    assert len(got) == len(serialize_message(od)) and deserialize_message(got, Odometry) == od
+    with pytest.raises(ValueError, match="needs 7 values"):
+        wire.wire(time_to_msg(1.0), pose=x[:6])

@@ -33,7 +33,7 @@ import rclpy
 from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Odometry
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
-from rclpy.executors import MultiThreadedExecutor, SingleThreadedExecutor
+from rclpy.executors import SingleThreadedExecutor
 from roloma_planner.ros.qos import LATCHED, LATCHED_OUTCOMES
 from roloma_planner.ros.runtime import GuardedNode
 from roloma_msgs.msg import SolverProgress, SufProfile, WholeBodyTrajectory
@@ -639,14 +639,14 @@ class _GoalHooks:
 def main(argv: list[str] | None = None) -> int:
     from roloma_planner.system.processes import background
 
-    from roloma_planner.ros.runtime import run_node
+    from roloma_planner.ros.runtime import PooledExecutor, run_node
 
     # solves yield to the simulator, streamer and recorder: SCHED_BATCH at nice 19 (measured: the simulator held
     # 0.93x real time during NLP 3 solves at nice 0, see `roloma bench pace`)
     print(f"[planner] scheduling: {background('batch', batch_nice=19)}", flush=True)
     # its DDS threads at SCHED_FIFO 1 like every reader's: a batch-priority receive thread starved while
     # holding its shared-memory port blocked the streamer's sends to it
-    return run_node(PlannerNode, argv, executor=lambda: MultiThreadedExecutor(num_threads=4),
+    return run_node(PlannerNode, argv, executor=lambda: PooledExecutor(num_threads=4),
                     on_stop=lambda n: n.shutdown(), realtime_dds=True)
 
 if __name__ == "__main__":

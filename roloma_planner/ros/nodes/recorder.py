@@ -20,6 +20,7 @@ from pathlib import Path
 import rclpy
 from roloma_planner.ros.runtime import GuardedNode, init_and_create
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.experimental import EventsExecutor
 from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.rosbag2.enums import CompressionFormat, CompressionMode
 
@@ -137,10 +138,16 @@ def main(argv: list[str] | None = None) -> int:
 
     signal.signal(signal.SIGINT, on_signal)
     signal.signal(signal.SIGTERM, on_signal)
+    # rclpy's events executor (C++): a message costs one callback, where the default executor rebuilt its wait set
+    # in Python for every one (~1000 a second here: 0.56 of a core, beside the simulator it slowed)
+    ex = EventsExecutor(context=rec.context)
+    ex.add_node(rec)
     try:
         while not stop["flag"] and rclpy.ok():
-            rclpy.spin_once(rec, timeout_sec=0.05)
+            ex.spin_once(timeout_sec=0.05)
     finally:
+        ex.remove_node(rec)
+        ex.shutdown()
         rec.close()
         rec.get_logger().info(f"closed {out} ({rec.count} messages)")
         rec.destroy_node()

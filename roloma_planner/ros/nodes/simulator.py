@@ -71,7 +71,7 @@ from std_srvs.srv import SetBool, Trigger
 from tf2_msgs.msg import TFMessage
 
 from roloma_msgs.msg import JointReference
-from roloma_msgs_py.convert import joint_reference_from_msg, time_to_msg, transforms_to_msg
+from roloma_msgs_py.convert import WireTemplate, joint_reference_from_msg, time_to_msg, transforms_to_msg
 from roloma_planner.ros.parameters import node_settings
 from roloma_planner.ros.qos import LATCHED, LATCHED_OUTCOMES
 from roloma_planner.ros.runtime import GuardedNode
@@ -210,11 +210,26 @@ class SimNode(GuardedNode):
     def _init_wiring(self) -> None:
         sim = self.sim
         self.monitor = TaskMonitor(sim, on_outcome=self._on_outcome)
-        self._js = JointState()
-        self._js.name = list(sim.robot.joint_names)
-        self._odom = Odometry()
-        self._odom.header.frame_id = "world"
-        self._odom.child_frame_id = "base"
+        # the 400 Hz state messages go out pre-serialized (WireTemplate): their layout never changes
+        js = JointState()
+        js.name = list(sim.robot.joint_names)
+        nj = len(js.name)
+        js.position = js.velocity = js.effort = [0.0] * nj
+        self._js_wire = WireTemplate(js, {f: (nj, lambda m, x, f=f: setattr(m, f, x))
+                                          for f in ("position", "velocity", "effort")})
+        od = Odometry()
+        od.header.frame_id = "world"
+        od.child_frame_id = "base"
+
+        def put_pose(m, x):
+            p, o = m.pose.pose.position, m.pose.pose.orientation
+            p.x, p.y, p.z, o.x, o.y, o.z, o.w = x
+
+        def put_twist(m, x):
+            tl, ta = m.twist.twist.linear, m.twist.twist.angular
+            tl.x, tl.y, tl.z, ta.x, ta.y, ta.z = x
+
+        self._odom_wire = WireTemplate(od, {"pose": (7, put_pose), "twist": (6, put_twist)})
         self._last_mode = None
         self._event_lock = threading.Lock()
         self._events: list[tuple[str, str]] = []
@@ -308,21 +323,8 @@ class SimNode(GuardedNode):
         stamp = time_to_msg(sim.t)
         if n % self.js_every == 0:
             q, v = sim.q_measured, sim.v_measured
-            js = self._js
-            js.header.stamp = stamp
-            js.position = q[7:].tolist()
-            js.velocity = v[6:].tolist()
-            js.effort = sim.controller.tau.tolist()
-            self.pub_js.publish(js)
-            od = self._odom                      # preallocated: building an Odometry costs more than publishing it
-            od.header.stamp = stamp
-            p, o = od.pose.pose.position, od.pose.pose.orientation
-            p.x, p.y, p.z = float(q[0]), float(q[1]), float(q[2])
-            o.x, o.y, o.z, o.w = float(q[3]), float(q[4]), float(q[5]), float(q[6])
-            tl, ta = od.twist.twist.linear, od.twist.twist.angular
-            tl.x, tl.y, tl.z = float(v[0]), float(v[1]), float(v[2])
-            ta.x, ta.y, ta.z = float(v[3]), float(v[4]), float(v[5])
-            self.pub_odom.publish(od)
+            self.pub_js.publish(self._js_wire.wire(stamp, position=q[7:], velocity=v[6:], effort=sim.controller.tau))
+            self.pub_odom.publish(self._odom_wire.wire(stamp, pose=q[:7], twist=v[:6]))
         if self.publish_clock and n % self.clock_every == 0:
             self.pub_clock.publish(Clock(clock=stamp))
         if n % self.tf_every == 0:

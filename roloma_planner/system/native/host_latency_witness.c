@@ -16,6 +16,10 @@
  * and every 100 ms a heartbeat "H <t>" tells the reader that the witness is alive up to t.
  * After a late wake-up the next deadline is one period after it (missed deadlines are not
  * replayed). Runs until SIGINT/SIGTERM or until its stdout is closed.
+ * Each line goes out in one write(2) (shorter than PIPE_BUF, so atomic): no lock is shared between the
+ * threads. A lock would invert priorities: the normal-priority heartbeat, holding it on a CPU that a
+ * top-priority process then monopolises, would stall the other CPUs' witnesses behind it, and a busy CPU
+ * would read as a machine stall.
  * Usage: host_latency_witness [period_us=250] [threshold_us=500]
  */
 #define _GNU_SOURCE
@@ -23,6 +27,7 @@
 #include <pthread.h>
 #include <sched.h>
 #include <signal.h>
+#include <stdarg.h>
 #include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -33,7 +38,20 @@
 
 static int64_t period_ns = 250000, threshold_ns = 500000;
 static volatile sig_atomic_t stop = 0;
-static pthread_mutex_t out_lock = PTHREAD_MUTEX_INITIALIZER;
+
+/* One line to stdout in one write(2); -1 once stdout is closed. */
+static int emit(const char *fmt, ...) __attribute__((format(printf, 1, 2)));
+static int emit(const char *fmt, ...) {
+    char line[160];
+    va_list ap;
+    va_start(ap, fmt);
+    int n = vsnprintf(line, sizeof line, fmt, ap);
+    va_end(ap);
+    if (n < 0 || n >= (int)sizeof line) return -1;
+    ssize_t w;
+    while ((w = write(STDOUT_FILENO, line, (size_t)n)) < 0 && errno == EINTR) {}
+    return w == n ? 0 : -1;
+}
 
 static int64_t now_ns(clockid_t c) {
     struct timespec t;
@@ -53,10 +71,7 @@ static void *watch(void *arg) {
         int64_t seen = previous;
         previous = real;
         if (late > threshold_ns) {
-            pthread_mutex_lock(&out_lock);
-            printf("S %d %.6f %.6f\n", cpu, seen * 1e-9, real * 1e-9);
-            fflush(stdout);
-            pthread_mutex_unlock(&out_lock);
+            if (emit("S %d %.6f %.6f\n", cpu, seen * 1e-9, real * 1e-9) != 0) stop = 1;
             next = mono + period_ns;
         } else {
             next += period_ns;
@@ -97,16 +112,11 @@ int main(int argc, char **argv) {
             return 1;
         }
     }
-    pthread_mutex_lock(&out_lock);
-    printf("W %d %lld %lld %s\n", n, (long long)(period_ns / 1000), (long long)(threshold_ns / 1000), sched);
-    fflush(stdout);
-    pthread_mutex_unlock(&out_lock);
+    emit("W %d %lld %lld %s\n", n, (long long)(period_ns / 1000), (long long)(threshold_ns / 1000), sched);
     while (!stop) {
         struct timespec beat = {.tv_sec = 0, .tv_nsec = 100000000};
         nanosleep(&beat, NULL);
-        pthread_mutex_lock(&out_lock);
-        if (printf("H %.6f\n", now_ns(CLOCK_REALTIME) * 1e-9) < 0 || fflush(stdout) != 0) stop = 1;
-        pthread_mutex_unlock(&out_lock);
+        if (emit("H %.6f\n", now_ns(CLOCK_REALTIME) * 1e-9) != 0) stop = 1;
     }
     for (int c = 0; c < n; c++) pthread_join(threads[c], NULL);
     return 0;
