@@ -35,8 +35,9 @@ def time_from_msg(m: Time) -> float:
 class WireTemplate:
     """A message whose layout never changes (the same strings, arrays of the same lengths), serialized once;
     `wire(stamp, **blocks)` patches its header stamp and float64 blocks into a copy of those bytes, ready for
-    `Publisher.publish(bytes)`. Byte for byte what rclpy would serialize (test_msgs checks it), at a fraction of
-    the cost: converting the simulator's 400 Hz JointState (18 names, 3 arrays) was a fifth of its loop.
+    `Publisher.publish(bytes)`. The message rclpy would serialize (test_msgs checks it), at half the cost: a
+    publish of the simulator's JointState (18 names, 3 arrays) took 24 µs through rclpy's conversion and 12 µs
+    this way (no subscriber); in the running system the simulator's publishing fell from 0.44 to 0.39 of its loop.
 
     `blocks`: name -> (number of float64, a function writing that many values into a message). Each block is
     found in the serialized template by writing distinct values and searching for their bytes."""
