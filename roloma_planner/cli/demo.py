@@ -88,6 +88,7 @@ def running_system(bag: Path, domain: int, sim_rtf: float | None = None, who: st
 def recorded_outcomes(bag: Path) -> dict:
     """trajectory id -> the judged task outcome recorded on /roloma/task_outcome, with the prop angles'
     range over the task from the recorded /roloma/prop_joints as an independent cross-check."""
+    from roloma_msgs_py.convert import time_from_msg
     from roloma_planner.ros.bag import read_messages
 
     outcomes = {}
@@ -97,7 +98,7 @@ def recorded_outcomes(bag: Path) -> dict:
             o = json.loads(m.data)
             outcomes[o["trajectory_id"]] = o
         else:
-            props.append((m.header.stamp.sec + m.header.stamp.nanosec * 1e-9, dict(zip(m.name, m.position))))
+            props.append((time_from_msg(m.header.stamp), dict(zip(m.name, m.position))))
     for o in outcomes.values():
         joint = o.get("prop_joint")                   # "" for a task without a prop: nothing to cross-check
         a, b = o.get("sim_time_start_s"), o.get("sim_time_end_s")

@@ -156,6 +156,7 @@ def _from_recording(bag: Path, summary: dict) -> None:
     /roloma/prop_joints and, for a lift, the object's recorded motion-capture height range over the task."""
     from roloma_planner.cli.demo import recorded_outcomes
     from roloma_planner.ros import names
+    from roloma_msgs_py.convert import time_from_msg
     from roloma_planner.ros.bag import read_messages
 
     T = names.topics()
@@ -170,7 +171,7 @@ def _from_recording(bag: Path, summary: dict) -> None:
         if o.get("lift_planned_m") is not None:
             prop = o["prop"]
             if prop not in heights:
-                heights[prop] = [(m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec, m.pose.position.z)
+                heights[prop] = [(time_from_msg(m.header.stamp), m.pose.position.z)
                                  for _, _, m in read_messages(bag, [T.mocap.format(prop=prop)])]
             a, b = o.get("sim_time_start_s"), o.get("sim_time_end_s")
             z = [h for t, h in heights[prop] if a is not None and a <= t <= b]

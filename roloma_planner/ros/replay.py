@@ -16,6 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
+from roloma_msgs_py.convert import time_from_msg
 from roloma_planner.ros.bag import read_messages, recover
 from roloma_planner.ros import names
 
@@ -212,7 +213,7 @@ def sim_clock(log: Path) -> tuple[np.ndarray, np.ndarray]:
     wall, sim = [], []
     for _, t, m in read_messages(log, [T.clock]):
         wall.append(t * 1e-9)
-        sim.append(m.clock.sec + m.clock.nanosec * 1e-9)
+        sim.append(time_from_msg(m.clock))
     return np.array(wall), np.array(sim)
 
 
@@ -254,7 +255,7 @@ def stream_timing(log: Path, clock: tuple | None = None
     stamps: dict[str, list[float]] = {}
     received: dict[str, list[float]] = {}
     for _, t, m in read_messages(log, [T.reference]):
-        stamps.setdefault(m.trajectory_id, []).append(m.header.stamp.sec + m.header.stamp.nanosec * 1e-9)
+        stamps.setdefault(m.trajectory_id, []).append(time_from_msg(m.header.stamp))
         received.setdefault(m.trajectory_id, []).append(t * 1e-9)
     arrays = {tid: np.array(v) for tid, v in stamps.items()}
     leads = {}
@@ -314,10 +315,10 @@ def _analysis_messages(log: Path, robot) -> tuple[list, list, list, list, list]:
     for topic, t, m in read_messages(log, [T.reference, T.joint_states, T.mode,
                                            T.suf, T.whole_body_trajectory]):
         if topic == T.reference:      # stamp: the sim time at which it applies
-            refs.append((m.header.stamp.sec + m.header.stamp.nanosec * 1e-9, m.trajectory_id, np.array(m.position)))
+            refs.append((time_from_msg(m.header.stamp), m.trajectory_id, np.array(m.position)))
         elif topic == T.joint_states:        # stamp: the sim time of the measurement
             idx = {n: i for i, n in enumerate(m.name)}
-            js.append((m.header.stamp.sec + m.header.stamp.nanosec * 1e-9,
+            js.append((time_from_msg(m.header.stamp),
                        np.array([m.position[idx[n]] for n in robot.joint_names])))
         elif topic == T.mode:
             modes.append((t, m.data))
