@@ -48,24 +48,30 @@ class WireTemplate:
         base = serialize_message(msg)
         if base[:2] != b"\x00\x01":
             raise ValueError("WireTemplate: expected little-endian CDR")
+
+        def offset_of(what: str, put: Callable, pattern: bytes) -> int:
+            """Where `pattern` lands in the serialized message once `put(probe)` wrote it (found exactly once)."""
+            probe = copy.deepcopy(msg)
+            put(probe)
+            data = serialize_message(probe)
+            i = data.find(pattern)
+            if len(data) != len(base) or i < 0 or data.find(pattern, i + 1) >= 0:
+                raise ValueError(f"WireTemplate: {what} not found once in the serialized message")
+            return i
+
         self._bytes = bytearray(base)
         self._offsets: dict[str, tuple[int, int]] = {}
         for k, (name, (n, put)) in enumerate(blocks.items()):
-            probe = copy.deepcopy(msg)
             values = [1.0e5 + 1000.0 * k + i + 0.123456789 for i in range(n)]
-            put(probe, values)
-            data = serialize_message(probe)
-            pattern = struct.pack(f"<{n}d", *values)
-            i = data.find(pattern)
-            if len(data) != len(base) or i < 0 or data.find(pattern, i + 1) >= 0:
-                raise ValueError(f"WireTemplate: block {name!r} not found once in the serialized message")
+            i = offset_of(f"block {name!r}", lambda m, put=put, values=values: put(m, values),
+                          struct.pack(f"<{n}d", *values))
             self._offsets[name] = (i, n)
-        probe = copy.deepcopy(msg)
-        probe.header.stamp = Time(sec=0x1234567, nanosec=0x7654321)
-        data = serialize_message(probe)
-        self._stamp_at = data.find(struct.pack("<iI", 0x1234567, 0x7654321))
-        if self._stamp_at < 0:
-            raise ValueError("WireTemplate: header stamp not found")
+        sec, nanosec = 0x1234567, 0x7654321
+
+        def put_stamp(m):
+            m.header.stamp = Time(sec=sec, nanosec=nanosec)
+
+        self._stamp_at = offset_of("the header stamp", put_stamp, struct.pack("<iI", sec, nanosec))
 
     def wire(self, stamp: Time, **blocks) -> bytes:
         """The serialized message with `stamp` and each block's values (sequences of floats)."""

@@ -87,16 +87,16 @@ def test_witness_tells_a_frozen_machine_from_a_busy_cpu():
     # A busy CPU is told from a stall by the other CPU being seen running for most of that time, not all of it:
     # this VM's host often runs its second vCPU late while the first spins (CPU 1 silent 7-39 ms of CPU 0's
     # ~60 ms in trials here), which the witness rightly reports; a freeze silences every CPU for all of it.
-    def right(frozen, freeze, cpu0_busy, stalled_busy):
-        return freeze - 0.01 <= frozen <= freeze + 0.015 and cpu0_busy >= 0.05 and stalled_busy < 0.5 * cpu0_busy
+    def failed(frozen, freeze, cpu0_busy, stalled_busy) -> list[str]:
+        checks = {"the freeze is a machine stall of its length": freeze - 0.01 <= frozen <= freeze + 0.015,
+                  "CPU 0 was silent while monopolised": cpu0_busy >= 0.05,
+                  "... the machine, for most of it, was not": stalled_busy < 0.5 * cpu0_busy}
+        return [what for what, ok in checks.items() if not ok]
 
     with Witness() as w:
         assert w.log.cpus == os.cpu_count() and w.log.realtime, w.log.scheduling
         for _ in range(3):
             trials.append(_trial(w))
-            if right(*trials[-1]):
+            if not failed(*trials[-1]):
                 break
-    frozen, freeze, cpu0_busy, stalled_busy = trials[-1]
-    assert freeze - 0.01 <= frozen <= freeze + 0.015, trials      # the freeze is a machine stall of its length
-    assert cpu0_busy >= 0.05, trials                  # CPU 0 was silent while monopolised ...
-    assert stalled_busy < 0.5 * cpu0_busy, trials     # ... the machine, for most of it, was not
+    assert not failed(*trials[-1]), (failed(*trials[-1]), trials)
