@@ -113,18 +113,20 @@ def drive(sim, route: list[Waypoint], *, limits=(0.25, 0.12, 0.4), gains=(1.5, 1
             "ramp_ascents": ascents}
 
 
-def ramp_route(laps: int = 1, *, ramp_start=None, up_to: float = 0.6, below: float = 1.5,
+def ramp_route(laps: int = 1, *, ramp_start=None, up_to: float = 0.6, below: float = 1.5, lane: float = 0.0,
                flat_loop: float = 0.0, stand_s: float = 4.0) -> list[Waypoint]:
     """Laps up and down a ramp whose low end is at `ramp_start` (x, y [m]; uphill along +x): from `below` [m] before
-    it, walk up to `up_to` [m] along it, stand, turn round on the ramp, walk down, turn round, stand. With
-    flat_loop > 0 each lap ends with a square of that side [m] walked on the flat behind the ramp (more metres, and
-    turns on flat ground). Default ramp: config/facility.yaml's gate. The route ends where it starts, facing uphill:
-    its last waypoint is where to start the robot."""
+    it, walk up to `up_to` [m] beyond its low end (past the ramp's 1.39 m: on the landing), stand, turn round there,
+    walk down, turn round, stand; all along the line `lane` [m] to the left of the ramp's start (the gate's ramp:
+    -0.9 is the middle of its lane beside the gate, 0 the line up to the gate). With flat_loop > 0 each lap
+    ends with a square of that side [m] walked on the flat behind the ramp (more metres, and turns on flat ground).
+    Default ramp: config/facility.yaml's gate. The route ends where it starts, facing uphill: its last waypoint is
+    where to start the robot."""
     if ramp_start is None:
         from roloma_sim.settings import FacilitySettings
 
         ramp_start = FacilitySettings.load().gate[:2]
-    x0, y0 = ramp_start
+    x0, y0 = ramp_start[0], ramp_start[1] + lane
     start, top = (x0 - below, y0), (x0 + up_to, y0)
     route = []
     for _ in range(int(laps)):

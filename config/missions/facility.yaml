@@ -15,7 +15,7 @@ legs:
   - {name: pull the lever, task: pull_lever}
   - {name: walk up the ramp, walk: [[-0.9, 0.0, -90.0], [-0.9, -3.0, 0.0], [1.55, -3.0, 0.0]]}
   - {name: push the gate open, task: push_gate}
-  - {name: back down the ramp, walk: [[-0.9, -3.0, 0.0]], facing: false}   # (turning at the gate station, 1 m ramp: 2 of 3 off-centre trials stepped off its edge)
+  - {name: back down the ramp, walk: [[-0.9, -3.0, 0.0]], facing: false}   # (on the old 1 m ramp 2 of 3 off-centre turns at the gate station stepped off its edge; README)
   - {name: walk to the object, walk: [[-0.9, -1.6, 90.0], [3.0, -1.0, 0.0]]}
   - {name: pick the object up, task: pick_up}
   - {name: walk back, walk: [[-0.5, -1.0, 180.0], [0.0, 0.0, 0.0]]}

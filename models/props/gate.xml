@@ -2,9 +2,11 @@
 the way up; its knob is grasped by a ball (connect) constraint at gate_grasp and pushed open away from the ramp.
 
 Frame of this file: origin at the ramp's low end on the ground, x = uphill, z up. The ramp is 1.4 m long and
-1 m wide (top end at x = 1.4 cos 8° = 1.38638, z = 1.4 sin 8° = 0.194842); the landing (0.8 m) follows it at the
-top's height. The gate's hinge stands 0.264 m into the landing (x = 1.65) and 0.3 m to the left; its panel (0.42 m
-wide, 0.8 m high) closes along -y; hinge angle 0 = closed, positive = open away from the ramp (+x). The knob sits
+2 m wide, from y = 0.5 (left) to y = -1.5 (top end at x = 1.4 cos 8° = 1.38638, z = 1.4 sin 8° = 0.194842); the
+landing (1.4 m deep, as wide) follows it at the top's height. The gate's hinge stands 0.264 m into the landing
+(x = 1.65) and 0.3 m to the left of the origin; its panel (0.42 m wide, 0.8 m high) closes along -y, across the
+ramp's left metre: the right metre is a lane to the landing beside the gate, room for the robot to stand on the
+landing and turn on it; hinge angle 0 = closed, positive = open away from the ramp (+x). The knob sits
 gate_knob_distance from the hinge along the closed panel and gate_knob_offset in front of it (towards the ramp), at
 gate_knob_height above the landing; the target frame `gate_target` is the hinge's axis at the knob's height, its x
 axis the way up (the push task, config/tasks/push_gate.yaml, uses the same parameter names).
@@ -28,11 +30,11 @@ file does not compile alone). Units: m, kg, degrees. Contact parameters come fro
     <!-- the ramp's top face (its middle), a 5 cm plate below it; the scene's ramp material -->
     <frame name="gate_ramp_top" pos="0.693187648119 0 0.097421170672" euler="0 -8 0">
       <frame name="gate_ramp_floor">
-        <geom name="gate_ramp" type="box" size="0.7 0.5 0.025" pos="0 0 -0.025" material="ramp_material"/>
+        <geom name="gate_ramp" type="box" size="0.7 1.0 0.025" pos="0 -0.5 -0.025" material="ramp_material"/>
       </frame>
     </frame>
     <frame name="gate_floor">
-      <geom name="gate_landing" type="box" size="0.4 0.5 0.097421170672" pos="1.78637529624 0 0.097421170672"
+      <geom name="gate_landing" type="box" size="0.7 1.0 0.097421170672" pos="2.08637529624 -0.5 0.097421170672"
             rgba="0.55 0.4 0.25 1"/>
     </frame>
     <body name="gate_post">

@@ -1,6 +1,8 @@
 """An operator drives the robot by the velocity stick (issue 15, item 1; `roloma_sim.drive`): up the 8° ramp, stands on
 it without creeping, turns round on it, walks back down, a square on the flat with turns in place; physical (joint torques only), the
-feet on the terrain under them (`TeleopGait.terrain_targets`). `roloma drive` runs the long version (10 laps)."""
+feet on the terrain under them (`TeleopGait.terrain_targets`); up beside the gate onto the ramp's landing, stands and
+turns round there. `roloma drive` runs the long version (10 laps)."""
+import numpy as np
 import pytest
 
 
@@ -46,3 +48,34 @@ def test_turns_round_and_back_on_the_ramp(robot):
     assert rep["ok"] and not rep["fell"]
     assert all(lg["error_m"] < 0.1 for lg in rep["legs"])
     assert rep["base_tilt_max_deg"] < 20.0
+
+
+def test_onto_the_landing_stand_turn_round_and_back_down(robot):
+    """Up the lane beside the gate (the ramp is 2 m wide; the lane's middle is 0.9 m right of the gate's line) over the
+    slope break onto the landing, stand there with every foot on it, turn round on it, walk back down facing
+    downhill, over the slope break again."""
+    import math
+
+    from roloma_sim.drive import drive, ramp_route
+    from roloma_sim.simulator import Simulator
+
+    route = ramp_route(1, up_to=2.1, lane=-0.9)            # the landing: 1.39 to 2.79 m beyond the ramp's low end
+    start = route[-1]
+    sim = Simulator(robot, task="turn_wheel", mode="teleop", start_pose=(start.x, start.y, start.yaw))
+    sim.run(2.0)
+    landing_z = 1.4 * math.sin(math.radians(8.0))          # the ramp's top end (models/props/gate.xml)
+    up = drive(sim, route[:1])
+    feet_z = [sim.terrain.surface(p[0], p[1])[0] for p in sim.foot_positions()]
+    stand = up["legs"][0]
+    print(f"[landing] surface under the feet {np.round(feet_z, 3)} m, stop {100 * stand['stop_travel_m']:.1f} cm, "
+          f"creep {1e3 * stand['stand_creep_m']:.1f} mm, tilt max {up['base_tilt_max_deg']:.1f} deg")
+    assert up["ok"] and not up["fell"], up["legs"]
+    assert feet_z == pytest.approx([landing_z] * 4, abs=1e-6)     # every foot on the landing
+    assert stand["stand_creep_m"] < 0.005                        # stands still on it
+    down = drive(sim, route[1:])
+    legs = down["legs"]
+    print(f"[landing] turned round: {100 * legs[0]['error_m']:.1f} cm, {legs[0]['error_deg']:.1f} deg; back down: "
+          f"{100 * legs[1]['error_m']:.1f} cm; tilt max {down['base_tilt_max_deg']:.1f} deg")
+    assert down["ok"] and not down["fell"], legs
+    assert legs[0]["surface_height_m"] == pytest.approx(landing_z, abs=1e-6)   # turned round on the landing
+    assert legs[1]["surface_height_m"] == pytest.approx(0.0)                   # back down on the flat
