@@ -38,16 +38,21 @@ class Patch:
     def normal(self) -> np.ndarray:
         return self.rotation[:, 2].copy()
 
-    def height(self, x: float, y: float) -> float:
-        """[m] the patch's plane's height over (x, y) (inside or not)."""
+    def height(self, x, y):
+        """[m] the patch's plane's height over (x, y) [m, world] (inside or not); floats, or arrays of one shape."""
         n, c = self.rotation[:, 2], self.centre
-        return float(c[2] - (n[0] * (x - c[0]) + n[1] * (y - c[1])) / n[2])
+        z = c[2] - (n[0] * np.subtract(x, c[0]) + n[1] * np.subtract(y, c[1])) / n[2]
+        return float(z) if np.ndim(z) == 0 else z
 
-    def contains(self, x: float, y: float, margin: float = 1e-9) -> bool:
-        """Whether (x, y) lies over the rectangle (its point on the plane within the half sizes + margin [m])."""
-        p = np.array([x, y, self.height(x, y)]) - self.centre
-        u, v = self.rotation[:, 0] @ p, self.rotation[:, 1] @ p
-        return abs(u) <= self.half_size[0] + margin and abs(v) <= self.half_size[1] + margin
+    def contains(self, x, y, margin: float = 1e-9):
+        """Whether (x, y) lies over the rectangle (its point on the plane within the half sizes + margin [m]);
+        floats, or arrays of one shape (then a boolean array)."""
+        c, R = self.centre, self.rotation
+        px, py, pz = np.subtract(x, c[0]), np.subtract(y, c[1]), np.subtract(self.height(x, y), c[2])
+        u = R[0, 0] * px + R[1, 0] * py + R[2, 0] * pz
+        v = R[0, 1] * px + R[1, 1] * py + R[2, 1] * pz
+        inside = (np.abs(u) <= self.half_size[0] + margin) & (np.abs(v) <= self.half_size[1] + margin)
+        return bool(inside) if np.ndim(inside) == 0 else inside
 
     def to_dict(self) -> dict:
         return {"name": self.name, "centre": self.centre.tolist(), "rotation": self.rotation.tolist(),
@@ -71,18 +76,22 @@ class Terrain:
 
     def surface(self, x: float, y: float) -> tuple[float, np.ndarray]:
         """(height [m], unit normal [world]) of the highest surface over (x, y)."""
-        best, n = float(self.ground_height), UP
-        for p in self.patches:
-            if p.contains(x, y):
-                z = p.height(x, y)
-                if z > best:
-                    best, n = z, p.normal
-        return best, n.copy()
+        z, n = self.under_feet(np.array([[x, y]], dtype=float))
+        return float(z[0]), n[0]
 
     def under_feet(self, feet: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Heights (n,) [m] and normals (n, 3) [world] of the surface under the feet (n, 3) [m, world]."""
-        out = [self.surface(float(f[0]), float(f[1])) for f in np.asarray(feet, dtype=float)]
-        return np.array([z for z, _ in out]), np.array([n for _, n in out])
+        """Heights (n,) [m] and normals (n, 3) [world] of the highest surface under the feet (n, 2 or 3) [m, world]:
+        each patch over the foot if it is higher than the ground and the patches before it."""
+        xy = np.asarray(feet, dtype=float).reshape(-1, np.shape(feet)[-1])
+        x, y = xy[:, 0], xy[:, 1]
+        best = np.full(len(xy), float(self.ground_height))
+        normals = np.tile(UP, (len(xy), 1))
+        for p in self.patches:
+            z = p.height(x, y)
+            higher = p.contains(x, y) & (z > best)
+            best[higher] = z[higher]
+            normals[higher] = p.rotation[:, 2]
+        return best, normals
 
     def to_json(self) -> str:
         return json.dumps({"ground_height": self.ground_height, "patches": [p.to_dict() for p in self.patches]})

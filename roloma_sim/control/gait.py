@@ -121,6 +121,9 @@ class TeleopGait:
         bh = cfg.base_height
         self.base_height = float(-self.p_nom[:, 2].mean() if bh is None else bh)
         self.p_nom[:, 2] = -self.base_height
+        # least squares z = a + b x + c y through the nominal footprint (horizontal frame): (a, b, c) = fit @ z
+        self._ik_damping = 1e-4 * np.eye(3)
+        self._plane_fit = np.linalg.pinv(np.column_stack([np.ones(len(self.p_nom)), self.p_nom[:, :2]]))
         self.q_parked = np.asarray(robot.q_arm_parked, dtype=float)
         self.reset()
 
@@ -179,29 +182,27 @@ class TeleopGait:
         return np.array([pin.updateFramePlacement(m, d, f).translation.copy() for f in self.foot_ids])
 
     def ik(self, p_b: np.ndarray, q_guess: np.ndarray) -> np.ndarray:
-        """Leg joints putting the feet at base-frame positions p_b (4, 3); arm joints copied from q_guess."""
+        """Leg joints putting the feet at base-frame positions p_b (4, 3) [m]; arm joints copied from q_guess.
+        Damped Gauss-Newton per leg (its 3 joints), each step at most 0.3 rad per joint; the legs' 3 x 3 systems are
+        solved together."""
         m, d = self.model, self.data
         q18 = np.asarray(q_guess, dtype=float).copy()
         self.ik_converged = False
         for _ in range(self.ik_iterations):
-            qf = self._q_full(q18)
-            pin.computeJointJacobians(m, d, qf)
+            pin.computeJointJacobians(m, d, self._q_full(q18))
             pin.updateFramePlacements(m, d)
-            done = True
-            for i, (fid, idx) in enumerate(zip(self.foot_ids, self.leg_idx)):
-                err = p_b[i] - d.oMf[fid].translation
-                if abs(err[0]) + abs(err[1]) + abs(err[2]) < 1e-6:
-                    continue
-                done = False
-                J = pin.getFrameJacobian(m, d, fid, pin.LOCAL_WORLD_ALIGNED)[:3, 6 + idx]
-                dq = np.linalg.solve(J.T @ J + 1e-4 * np.eye(3), J.T @ err)
-                n = np.max(np.abs(dq))
-                if n > 0.3:
-                    dq *= 0.3 / n
-                q18[idx] += dq
-            if done:
+            err = p_b - np.array([d.oMf[fid].translation for fid in self.foot_ids])
+            legs = np.flatnonzero(np.abs(err).sum(axis=1) >= 1e-6)
+            if not len(legs):
                 self.ik_converged = True
                 break
+            J = np.array([pin.getFrameJacobian(m, d, self.foot_ids[i], pin.LOCAL_WORLD_ALIGNED)[:3, 6 + self.leg_idx[i]]
+                          for i in legs])                                       # (k, 3, 3)
+            Jt = J.transpose(0, 2, 1)
+            dq = np.linalg.solve(Jt @ J + self._ik_damping, (Jt @ err[legs, :, None]))[..., 0]
+            dq *= np.minimum(1.0, 0.3 / np.maximum(np.abs(dq).max(axis=1, keepdims=True), 1e-300))
+            for row, i in enumerate(legs):
+                q18[self.leg_idx[i]] += dq[row]
         return q18
 
     def feedforward(self, q: np.ndarray, stance: np.ndarray) -> np.ndarray:
@@ -283,17 +284,15 @@ class TeleopGait:
             z_feet = np.full(4, terrain.ground_height)
             a, slope = terrain.ground_height, np.zeros(2)
         else:
-            world = base[:2] + self.p_h[:, :2] @ Rz[:2, :2].T
-            z_feet = terrain.under_feet(np.column_stack([world, np.zeros(4)]))[0]
-            nominal = base[:2] + self.p_nom[:, :2] @ Rz[:2, :2].T
-            zn = terrain.under_feet(np.column_stack([nominal, np.zeros(4)]))[0]
-            A = np.column_stack([np.ones(4), self.p_nom[:, :2]])            # z = a + b x + c y (horizontal frame)
-            a, *slope = np.linalg.lstsq(A, zn, rcond=None)[0]
+            # the feet's points, then the nominal footprint's, in the world
+            z = terrain.under_feet(base[:2] + np.vstack([self.p_h[:, :2], self.p_nom[:, :2]]) @ Rz[:2, :2].T)[0]
+            z_feet = z[:4]
+            a, *slope = self._plane_fit @ z[4:]
             slope = np.asarray(slope)
         n = np.array([-slope[0], -slope[1], 1.0])
         n /= np.linalg.norm(n)
         x_b = np.array([1.0, 0.0, slope[0]]) / math.hypot(1.0, slope[0])
-        y_b = np.cross(n, x_b)
+        y_b = np.array([n[1] * x_b[2] - n[2] * x_b[1], n[2] * x_b[0] - n[0] * x_b[2], n[0] * x_b[1] - n[1] * x_b[0]])  # n x x_b
         R_tilt = np.column_stack([x_b, y_b, n])                 # desired base frame in the horizontal frame
         z_base = a + self.base_height / n[2]
         feet = np.column_stack([self.p_h[:, :2], z_feet + self.arc - z_base])
