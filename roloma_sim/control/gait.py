@@ -122,8 +122,8 @@ class TeleopGait:
         self.base_height = float(-self.p_nom[:, 2].mean() if bh is None else bh)
         self.p_nom[:, 2] = -self.base_height
         # least squares z = a + b x + c y through the nominal footprint (horizontal frame): (a, b, c) = fit @ z
-        self._ik_damping = 1e-4 * np.eye(3)
         self._plane_fit = np.linalg.pinv(np.column_stack([np.ones(len(self.p_nom)), self.p_nom[:, :2]]))
+        self._ik_damping = 1e-4 * np.eye(3)     # added to JᵀJ in the legs' Gauss-Newton steps
         self.q_parked = np.asarray(robot.q_arm_parked, dtype=float)
         self.reset()
 
@@ -292,7 +292,9 @@ class TeleopGait:
         n = np.array([-slope[0], -slope[1], 1.0])
         n /= np.linalg.norm(n)
         x_b = np.array([1.0, 0.0, slope[0]]) / math.hypot(1.0, slope[0])
-        y_b = np.array([n[1] * x_b[2] - n[2] * x_b[1], n[2] * x_b[0] - n[0] * x_b[2], n[0] * x_b[1] - n[1] * x_b[0]])  # n x x_b
+        y_b = np.array([n[1] * x_b[2] - n[2] * x_b[1],          # n x x_b (np.cross costs more than the rest here)
+                        n[2] * x_b[0] - n[0] * x_b[2],
+                        n[0] * x_b[1] - n[1] * x_b[0]])
         R_tilt = np.column_stack([x_b, y_b, n])                 # desired base frame in the horizontal frame
         z_base = a + self.base_height / n[2]
         feet = np.column_stack([self.p_h[:, :2], z_feet + self.arc - z_base])
