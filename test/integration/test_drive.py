@@ -1,7 +1,7 @@
 """An operator drives the robot by the velocity stick (issue 15, item 1; `roloma_sim.drive`): up the 8° ramp, stands on
 it without creeping, turns round on it, walks back down, a square on the flat with turns in place; physical (joint torques only), the
 feet on the terrain under them (`TeleopGait.terrain_targets`); up beside the gate onto the ramp's landing, stands and
-turns round there. `roloma drive` runs the long version (10 laps)."""
+turns round there. each way of the stick on the flat. `roloma drive` runs the long version (10 laps)."""
 import numpy as np
 import pytest
 
@@ -79,3 +79,52 @@ def test_onto_the_landing_stand_turn_round_and_back_down(robot):
     assert down["ok"] and not down["fell"], legs
     assert legs[0]["surface_height_m"] == pytest.approx(landing_z, abs=1e-6)   # turned round on the landing
     assert legs[1]["surface_height_m"] == pytest.approx(0.0)                   # back down on the flat
+
+
+@pytest.mark.parametrize("stick", ["forward", "back", "left", "right", "turn left", "turn right"])
+def test_each_way_of_the_stick_then_stop_and_stand(robot, stick):
+    """On the flat, each way the operator's stick goes (`Simulator.set_command`, the /cmd_vel and /joy command):
+    held for 3 s (sent at 10 Hz), the robot travels that way (heading frame: along it at least half the commanded distance,
+    across it less than a quarter of that, or turns that way in place), then stops within STOP_S and stands
+    still (< 5 mm of creep in 2 s)."""
+    import math
+
+    from roloma_planner.model.geometry import quaternion_yaw
+    from roloma_sim.drive import SAMPLE_S, STOP_S
+    from roloma_sim.simulator import Simulator
+
+    command = {"forward": (0.2, 0.0, 0.0), "back": (-0.2, 0.0, 0.0), "left": (0.0, 0.1, 0.0),
+               "right": (0.0, -0.1, 0.0), "turn left": (0.0, 0.0, 0.3), "turn right": (0.0, 0.0, -0.3)}[stick]
+    sim = Simulator(robot, task="turn_wheel", mode="teleop", start_pose=(-1.5, -1.5, 0.0))
+    sim.run(2.0)
+    pose = lambda q: (float(q[0]), float(q[1]), quaternion_yaw(*(float(c) for c in q[3:7])))   # noqa: E731
+    x0, y0, yaw0 = pose(sim.robot_state()[0])
+    duration = 3.0
+    for _ in range(round(duration / SAMPLE_S)):          # held: a command lasts only its timeout (a deadman)
+        sim.set_command(*command)
+        sim.run(SAMPLE_S)
+    sim.set_command(0.0, 0.0, 0.0)
+    sim.run(STOP_S)
+    q_stop = sim.robot_state()[0]
+    sim.run(2.0)
+    q_end = sim.robot_state()[0]
+    x1, y1, yaw1 = pose(q_stop)
+    c, s = math.cos(yaw0), math.sin(yaw0)
+    along, across = c * (x1 - x0) + s * (y1 - y0), -s * (x1 - x0) + c * (y1 - y0)    # start's heading frame [m]
+    turned = math.remainder(yaw1 - yaw0, 2 * math.pi)
+    creep = float(np.linalg.norm(q_end[:3] - q_stop[:3]))
+    print(f"[stick {stick}] moved {100 * along:+.1f} cm along, {100 * across:+.1f} cm across, turned "
+          f"{math.degrees(turned):+.1f} deg; creep {1e3 * creep:.1f} mm")
+    assert not sim.fell
+    vx, vy, w = command
+    travel = np.array([along, across])
+    if w:
+        assert math.copysign(1.0, turned) == math.copysign(1.0, w) and abs(turned) > 0.5 * abs(w) * duration
+        assert np.linalg.norm(travel) < 0.1                      # in place
+    else:
+        want = np.array([vx, vy]) * duration
+        u = want / np.linalg.norm(want)
+        assert travel @ u > 0.5 * np.linalg.norm(want)            # that way
+        assert abs(u[0] * travel[1] - u[1] * travel[0]) < 0.25 * np.linalg.norm(want)   # not another way
+        assert abs(turned) < math.radians(10.0)
+    assert creep < 0.005
