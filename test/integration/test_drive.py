@@ -1,7 +1,7 @@
 """An operator drives the robot by the velocity stick (issue 15, item 1; `roloma_sim.drive`): up the 8° ramp, stands on
 it without creeping, turns round on it, walks back down, a square on the flat with turns in place; physical (joint torques only), the
 feet on the terrain under them (`TeleopGait.terrain_targets`); up beside the gate onto the ramp's landing, stands and
-turns round there. each way of the stick on the flat. `roloma drive` runs the long version (10 laps)."""
+turns round there; each way of the stick held on the flat. `roloma drive` runs the long version (10 laps)."""
 import numpy as np
 import pytest
 
