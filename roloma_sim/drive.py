@@ -37,7 +37,8 @@ class Waypoint:
     face: bool = True
 
 
-def _pose(q: np.ndarray) -> tuple[float, float, float]:
+def planar_pose(q: np.ndarray) -> tuple[float, float, float]:
+    """(x [m], y [m], yaw [rad]) of the base, world, from a configuration q (25)."""
     return float(q[0]), float(q[1]), quaternion_yaw(*(float(c) for c in q[3:7]))
 
 
@@ -57,7 +58,7 @@ def drive(sim, route: list[Waypoint], *, limits=(0.25, 0.12, 0.4), gains=(1.5, 1
         goal = (wp.x, wp.y, wp.yaw)
         t0, reached, inside_since = sim.t, False, None
         while sim.t - t0 < leg_timeout_s and not sim.fell:
-            pose = _pose(q)
+            pose = planar_pose(q)
             d, e = pose_error(pose, goal)
             if d < tolerance[0] and e < tolerance[1]:
                 inside_since = sim.t if inside_since is None else inside_since
@@ -71,7 +72,7 @@ def drive(sim, route: list[Waypoint], *, limits=(0.25, 0.12, 0.4), gains=(1.5, 1
             sim.set_command(*cmd)
             sim.run(SAMPLE_S)
             q1, _ = sim.robot_state()
-            p1 = _pose(q1)
+            p1 = planar_pose(q1)
             c, s = math.cos(pose[2]), math.sin(pose[2])
             dx, dy = p1[0] - pose[0], p1[1] - pose[1]
             v = np.array([c * dx + s * dy, -s * dx + c * dy]) / SAMPLE_S          # heading frame, measured
@@ -95,7 +96,7 @@ def drive(sim, route: list[Waypoint], *, limits=(0.25, 0.12, 0.4), gains=(1.5, 1
             sim.run(max(0.0, wp.stand_s - STOP_S))
             q, _ = sim.robot_state()
             creep = float(np.linalg.norm(q[:3] - q_stand[:3]))  # [m] while standing, after the stop
-        d, e = pose_error(_pose(q), goal)
+        d, e = pose_error(planar_pose(q), goal)
         legs.append({"goal": [wp.x, wp.y, wp.yaw], "reached": reached, "error_m": d, "error_deg": math.degrees(e),
                      "t_s": sim.t - t0, "surface_height_m": sim.terrain.surface(q[0], q[1])[0],
                      "stop_travel_m": stop, "stand_creep_m": creep})

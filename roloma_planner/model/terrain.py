@@ -47,12 +47,16 @@ class Patch:
     def contains(self, x, y, margin: float = 1e-9):
         """Whether (x, y) lies over the rectangle (its point on the plane within the half sizes + margin [m]);
         floats, or arrays of one shape (then a boolean array)."""
+        inside = self._over(x, y, self.height(x, y), margin)
+        return bool(inside) if np.ndim(inside) == 0 else inside
+
+    def _over(self, x, y, z, margin: float):
+        """Whether the plane's points (x, y, z) [m, world] (z = `height(x, y)`) lie within the half sizes + margin."""
         c, R = self.centre, self.rotation
-        px, py, pz = np.subtract(x, c[0]), np.subtract(y, c[1]), np.subtract(self.height(x, y), c[2])
+        px, py, pz = np.subtract(x, c[0]), np.subtract(y, c[1]), np.subtract(z, c[2])
         u = R[0, 0] * px + R[1, 0] * py + R[2, 0] * pz
         v = R[0, 1] * px + R[1, 1] * py + R[2, 1] * pz
-        inside = (np.abs(u) <= self.half_size[0] + margin) & (np.abs(v) <= self.half_size[1] + margin)
-        return bool(inside) if np.ndim(inside) == 0 else inside
+        return (np.abs(u) <= self.half_size[0] + margin) & (np.abs(v) <= self.half_size[1] + margin)
 
     def to_dict(self) -> dict:
         return {"name": self.name, "centre": self.centre.tolist(), "rotation": self.rotation.tolist(),
@@ -88,7 +92,7 @@ class Terrain:
         normals = np.tile(UP, (len(xy), 1))
         for p in self.patches:
             z = p.height(x, y)
-            higher = p.contains(x, y) & (z > best)
+            higher = p._over(x, y, z, 1e-9) & (z > best)
             best[higher] = z[higher]
             normals[higher] = p.rotation[:, 2]
         return best, normals

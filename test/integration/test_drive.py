@@ -54,8 +54,6 @@ def test_onto_the_landing_stand_turn_round_and_back_down(robot):
     """Up the lane beside the gate (the ramp is 2 m wide; the lane's middle is 0.9 m right of the gate's line) over the
     slope break onto the landing, stand there with every foot on it, turn round on it, walk back down facing
     downhill, over the slope break again."""
-    import math
-
     from roloma_sim.drive import drive, ramp_route
     from roloma_sim.simulator import Simulator
 
@@ -63,7 +61,7 @@ def test_onto_the_landing_stand_turn_round_and_back_down(robot):
     start = route[-1]
     sim = Simulator(robot, task="turn_wheel", mode="teleop", start_pose=(start.x, start.y, start.yaw))
     sim.run(2.0)
-    landing_z = 1.4 * math.sin(math.radians(8.0))          # the ramp's top end (models/props/gate.xml)
+    landing_z = next(p.centre[2] for p in sim.terrain.patches if p.name.endswith("_landing"))   # the gate's landing
     up = drive(sim, route[:1])
     feet_z = [sim.terrain.surface(p[0], p[1])[0] for p in sim.foot_positions()]
     stand = up["legs"][0]
@@ -89,15 +87,13 @@ def test_each_way_of_the_stick_then_stop_and_stand(robot, stick):
     still (< 5 mm of creep in 2 s)."""
     import math
 
-    from roloma_planner.model.geometry import quaternion_yaw
-    from roloma_sim.drive import SAMPLE_S, STOP_S
+    from roloma_sim.drive import SAMPLE_S, STOP_S, planar_pose as pose
     from roloma_sim.simulator import Simulator
 
     command = {"forward": (0.2, 0.0, 0.0), "back": (-0.2, 0.0, 0.0), "left": (0.0, 0.1, 0.0),
                "right": (0.0, -0.1, 0.0), "turn left": (0.0, 0.0, 0.3), "turn right": (0.0, 0.0, -0.3)}[stick]
     sim = Simulator(robot, task="turn_wheel", mode="teleop", start_pose=(-1.5, -1.5, 0.0))
     sim.run(2.0)
-    pose = lambda q: (float(q[0]), float(q[1]), quaternion_yaw(*(float(c) for c in q[3:7])))   # noqa: E731
     x0, y0, yaw0 = pose(sim.robot_state()[0])
     duration = 3.0
     for _ in range(round(duration / SAMPLE_S)):          # held: a command lasts only its timeout (a deadman)
