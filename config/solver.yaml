@@ -44,5 +44,7 @@ nlp3:
     max_iter: 1000
     mu_strategy: monotone     # NLP 3 is warm-started near the optimum, inside the cones: adaptive took
     mu_init: 1.0e-5           # 770-1000 iterations on the lever, monotone from a small mu 21-46
+    fast_step_computation: "yes"  # wheel and lever, 25 Hz, both formulations: the same optima (to 1e-13),
+                                  # 14-26 % less time (README, exact robustness)
     mumps_mem_percent: 10     # (as nlp1: MUMPS grows it itself when a factorization needs more)
     hessian_approximation: exact
