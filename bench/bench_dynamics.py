@@ -22,6 +22,7 @@ import time
 import numpy as np
 
 from bench.calibration import emit as emit_json
+from roloma_planner.cli.args import positive_int
 
 
 def _median_us(fun, n_inner: int, repeats: int) -> float:
@@ -39,9 +40,9 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="python -m bench.bench_dynamics", description=__doc__.splitlines()[0])
     ap.add_argument("--json", action="store_true", help="one JSON object per line")
     ap.add_argument("--fresh", action="store_true", help="compile into a temporary cache (time the compile)")
-    ap.add_argument("--opt", default="-O1", help="C compiler optimisation flag (default -O1)")
-    ap.add_argument("--batch", type=int, default=1000, help="evaluations per map call")
-    ap.add_argument("--repeats", type=int, default=21)
+    ap.add_argument("--opt", default="-O1", choices=["-O0", "-O1", "-O2", "-O3"], help="C compiler optimisation flag (default -O1)")
+    ap.add_argument("--batch", type=positive_int, default=1000, help="evaluations per map call")
+    ap.add_argument("--repeats", type=positive_int, default=21)
     args = ap.parse_args(argv)
     if args.fresh:
         os.environ["ROLOMA_CACHE_DIR"] = tempfile.mkdtemp(prefix="roloma_bench_")

@@ -15,6 +15,7 @@ import argparse
 import time
 
 from bench.calibration import emit
+from roloma_planner.cli.args import positive_float
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -22,7 +23,7 @@ def main(argv: list[str] | None = None) -> int:
 
     p = argparse.ArgumentParser(prog="roloma bench latency", description=__doc__.splitlines()[0])
     p.add_argument("--json", action="store_true", help="one JSON object")
-    p.add_argument("--seconds", type=float, default=60.0, help="[s] how long to watch (default 60)")
+    p.add_argument("--seconds", type=positive_float, default=60.0, help="[s] how long to watch (default 60)")
     a = p.parse_args(argv)
     t0 = time.time()
     with Witness() as w:

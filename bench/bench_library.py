@@ -22,6 +22,7 @@ import time
 from pathlib import Path
 
 from bench.calibration import emit
+from roloma_planner.cli.args import UsageError, positive_float
 
 
 def _calibration() -> float:
@@ -93,14 +94,17 @@ def main(argv=None) -> int:
     ap.add_argument("--task", default="turn_wheel")
     ap.add_argument("--poses", default="random:6")
     ap.add_argument("--objective", default="robust", choices=["robust", "baseline"])
-    ap.add_argument("--rate-hz", type=float, default=25.0)
+    ap.add_argument("--rate-hz", type=positive_float, default=25.0)
     ap.add_argument("--no-ray", action="store_true", help="skip the Ray run")
     ap.add_argument("--between", type=int, default=3, help="warm-vs-cold requests between library poses")
     args = ap.parse_args(argv)
 
     from roloma_planner.library.build import build, poses_from_spec
 
-    poses = poses_from_spec(args.poses, seed=11)
+    try:
+        poses = poses_from_spec(args.poses, seed=11)
+    except ValueError as e:
+        raise UsageError(str(e)) from None
     calib = _calibration()
     runs = [("in process", 1, None), ("process pool", 2, None)] + ([] if args.no_ray else [("ray local", 2, "local")])
     rows = []

@@ -26,6 +26,7 @@ import sys
 import time
 
 from bench.calibration import emit
+from roloma_planner.cli.args import positive_float, positive_int
 
 PAPER_TIME_S = {50: 12.40, 100: 23.7}
 PAPER_ITERS = {50: 590, 100: 73}
@@ -108,9 +109,9 @@ def _exact_row(robot, traj, rate: float, paper, repeat: int) -> dict:
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="python -m bench.bench_nlp2", description=__doc__.splitlines()[0])
     ap.add_argument("--json", action="store_true", help="one JSON object per line")
-    ap.add_argument("--rates", type=float, nargs="+", default=[50.0, 100.0])
-    ap.add_argument("--repeat", type=int, default=7, help="timed runs of the conic SUF (>= 5 recommended)")
-    ap.add_argument("--nlp-repeat", type=int, default=3, help="timed runs of the IPOPT NLP")
+    ap.add_argument("--rates", type=positive_float, nargs="+", default=[50.0, 100.0])
+    ap.add_argument("--repeat", type=positive_int, default=7, help="timed runs of the conic SUF (>= 5 recommended)")
+    ap.add_argument("--nlp-repeat", type=positive_int, default=3, help="timed runs of the IPOPT NLP")
     ap.add_argument("--no-nlp", action="store_true", help="skip the IPOPT formulation")
     ap.add_argument("--replan", action="store_true", help="plan the trajectories again (refresh the cache)")
     argv = list(sys.argv[1:] if argv is None else argv)

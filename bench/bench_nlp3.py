@@ -17,8 +17,8 @@ formulation also re-solves with exact cuts until no mesh point is below the base
 (`planner._exact_floor`): its NLP 3 time and iterations include those re-solves (`exact_floor_resolves`), IPOPT's
 breakdown is of the last one.
 
---ipopt: IPOPT options for NLP 3 on top of config/solver.yaml, default `experiments.NLP3_OPTIONS`
-(monotone barrier from μ = 1e-5, see there); '{}' measures the configuration alone.
+--ipopt: IPOPT options for NLP 3 on top of config/solver.yaml's `nlp3` (default none: the configuration,
+a monotone barrier from μ = 1e-5 × 100 / N intervals). Setting `mu_init` there fixes it at every rate.
 --blas-threads: OpenBLAS threads of CasADi's IPOPT/MUMPS (default $OPENBLAS_NUM_THREADS, else 1 —
 single-threaded like the paper's Table 1; measured: 2 threads give the same wall time on 2 cores and
 twice the CPU time, most of it spinning in the kernel when other processes share the cores).
@@ -26,7 +26,6 @@ twice the CPU time, most of it spinning in the kernel when other processes share
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import os
 import re
@@ -34,6 +33,7 @@ import statistics
 import tempfile
 
 from bench.calibration import emit
+from roloma_planner.cli.args import parse_json_object, positive_float, positive_int
 
 
 PAPER = {  # Ferrolho et al. 2023, Table 1 (Apple M1, Knitro; iterations in parentheses) and Table 2 (100 Hz)
@@ -189,19 +189,17 @@ def _row(rate, form, start, floor, ipopt, runs, per: list, st) -> dict:
 
 
 def main(argv=None) -> int:
-    from roloma_planner.cli.experiments import NLP3_OPTIONS
-
     ap = argparse.ArgumentParser(prog="roloma bench nlp3", description=__doc__.splitlines()[0])
     ap.add_argument("--json", action="store_true")
-    ap.add_argument("--rates", type=float, nargs="+", default=[50.0, 100.0])
-    ap.add_argument("--runs", type=int, default=3)
+    ap.add_argument("--rates", type=positive_float, nargs="+", default=[50.0, 100.0])
+    ap.add_argument("--runs", type=positive_int, default=3)
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--start", choices=["fixed", "free"], default="fixed")
     ap.add_argument("--no-floor", action="store_true", help="NLP 3 without the baseline's SUF as lower bound")
     ap.add_argument("--formulations", nargs="+", choices=["vertices", "paper"], default=["vertices", "paper"],
                     help="NLP 3 formulations, each from the same NLP 1 solution (default both)")
-    ap.add_argument("--ipopt", default=None, help="NLP 3 IPOPT options as JSON (default: experiments.NLP3_OPTIONS)")
-    ap.add_argument("--blas-threads", type=int, default=None,
+    ap.add_argument("--ipopt", default=None, help="NLP 3 IPOPT options as JSON, on top of config/solver.yaml (default: none)")
+    ap.add_argument("--blas-threads", type=positive_int, default=None,
                     help="OpenBLAS threads (default: $OPENBLAS_NUM_THREADS, else 1)")
     args = ap.parse_args(argv)
     # read by OpenBLAS when CasADi loads its IPOPT plugin (at the first solve of this process)
@@ -209,7 +207,7 @@ def main(argv=None) -> int:
         os.environ["OPENBLAS_NUM_THREADS"] = str(args.blas_threads)
     else:
         os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
-    ipopt = dict(NLP3_OPTIONS) if args.ipopt is None else json.loads(args.ipopt)
+    ipopt = parse_json_object(args.ipopt, "--ipopt")
     rows = run(args.rates, max(1, args.runs), args.seed, args.start, not args.no_floor, ipopt, quiet=args.json,
                formulations=tuple(args.formulations))
     for r in rows:

@@ -19,6 +19,7 @@ import tempfile
 from pathlib import Path
 
 from bench.calibration import emit
+from roloma_planner.cli.args import positive_float
 
 
 def _calibration(seconds: float = 5.0) -> float:
@@ -34,8 +35,8 @@ def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="roloma bench pace", description=__doc__.splitlines()[0])
     p.add_argument("--json", action="store_true", help="one JSON object")
     p.add_argument("--objective", default="robust", choices=["baseline", "robust"], help="for turn_wheel")
-    p.add_argument("--sim-rtf", type=float, default=1.0, help="the simulator's target pace")
-    p.add_argument("--rate-hz", type=float, default=0.0, help="planning rate (0: the task's default)")
+    p.add_argument("--sim-rtf", type=positive_float, default=1.0, help="the simulator's target pace")
+    p.add_argument("--rate-hz", type=positive_float, default=None, help="planning rate [Hz] (default: the task's)")
     a = p.parse_args(argv)
     from roloma_planner.system.processes import ProcessGroup, isolated_ros_env, free_domain_id
     from roloma_planner.ros.bag import read_messages
@@ -54,7 +55,7 @@ def main(argv: list[str] | None = None) -> int:
             print("error: the system did not start", file=sys.stderr)
             return 1
         for task, objective in (("turn_wheel", a.objective), ("pull_lever", "baseline")):
-            r = call_task(task, objective=objective, rate_hz=a.rate_hz, wait=True, timeout=900, domain=domain)
+            r = call_task(task, objective=objective, rate_hz=a.rate_hz or 0.0, wait=True, timeout=900, domain=domain)
             results[task] = {"done": r.get("executed"), "solve_time_s": r.get("solve_time_s"),
                              "why_not": (r.get("outcome") or {}).get("why_not")}
         import os

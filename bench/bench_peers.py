@@ -29,6 +29,7 @@ from pathlib import Path
 import numpy as np
 
 from bench.calibration import emit
+from roloma_planner.cli.args import positive_float, positive_int
 
 PEER_PYTHON = Path(__file__).resolve().parents[1] / ".venv" / "peers" / "bin" / "python"
 PEER_SCRIPT = Path(__file__).resolve().parent / "peers" / "crocoddyl_peer.py"
@@ -215,8 +216,8 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="roloma bench peers", description=__doc__.splitlines()[0])
     ap.add_argument("--json", action="store_true")
     ap.add_argument("--tasks", nargs="+", default=["turn_wheel", "pull_lever"])
-    ap.add_argument("--rate-hz", type=float, default=25.0)
-    ap.add_argument("--runs", type=int, default=2)
+    ap.add_argument("--rate-hz", type=positive_float, default=25.0)
+    ap.add_argument("--runs", type=positive_int, default=2)
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--no-sim", action="store_true", help="skip the execution in the simulator")
     args = ap.parse_args(argv)

@@ -13,6 +13,7 @@ import math
 import time
 
 from bench.calibration import emit
+from roloma_planner.cli.args import UsageError, positive_float
 
 
 def _synthetic_trajectory(robot, duration: float):
@@ -36,6 +37,9 @@ def _synthetic_trajectory(robot, duration: float):
     return Trajectory(t, q, v, tau, np.zeros((n - 1, 4, 3)), np.ones((n - 1, 4), bool), {"task": "bench"})
 
 
+CASES = ("stand", "trajectory", "teleop")   # --cases: standing still, a streamed trajectory, teleop walking
+
+
 def _run(case: str, duration: float, physics_hz: float, control_hz: float) -> dict:
     from roloma_planner.model.robot import load_robot
     from roloma_sim.execute import TrajectoryStreamer
@@ -51,7 +55,7 @@ def _run(case: str, duration: float, physics_hz: float, control_hz: float) -> di
         sim = Simulator(robot, task="turn_wheel", mode="autonomous", physics_rate_hz=physics_hz,
                         control_rate_hz=control_hz)
         sim.pre_tick_hooks.append(TrajectoryStreamer(_synthetic_trajectory(robot, duration), sim))
-    else:
+    else:                                # "stand"
         sim = Simulator(robot, task="turn_wheel", mode="autonomous", physics_rate_hz=physics_hz,
                         control_rate_hz=control_hz)
     build = time.perf_counter() - t0
@@ -77,11 +81,14 @@ def _run(case: str, duration: float, physics_hz: float, control_hz: float) -> di
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="roloma bench sim", description=__doc__.splitlines()[0])
     p.add_argument("--json", action="store_true", help="one JSON object")
-    p.add_argument("--duration", type=float, default=10.0, help="[s] simulated per case (default 10)")
-    p.add_argument("--physics-hz", type=float, default=1000.0)
-    p.add_argument("--control-hz", type=float, default=400.0)
-    p.add_argument("--cases", default="stand,trajectory,teleop", help="comma-separated subset")
+    p.add_argument("--duration", type=positive_float, default=10.0, help="[s] simulated per case (default 10)")
+    p.add_argument("--physics-hz", type=positive_float, default=1000.0)
+    p.add_argument("--control-hz", type=positive_float, default=400.0)
+    p.add_argument("--cases", default=",".join(CASES), help=f"comma-separated subset of {', '.join(CASES)}")
     a = p.parse_args(argv)
+    unknown = [c.strip() for c in a.cases.split(",") if c.strip() and c.strip() not in CASES]
+    if unknown:
+        raise UsageError(f"--cases: unknown case(s) {', '.join(unknown)} (available: {', '.join(CASES)})")
     results = [_run(c.strip(), a.duration, a.physics_hz, a.control_hz) for c in a.cases.split(",") if c.strip()]
     goal = 5.0
     out = {"benchmark": "sim", "goal_real_time_factor": goal, "cases": results,

@@ -28,6 +28,10 @@ nlp3:
                           # (planner._exact_floor). Off: from the default and an unseen pose 2-3 re-solves (+6 s) end
                           # with no mesh point below; from a settled simulator state 3 re-solves took 93 s and left 8
                           # points below (-3.6 N): not yet reliable enough for the running system
+  mu_init_intervals: 100  # ipopt.mu_init below is for a plan of 100 intervals (the wheel's 4 s at 25 Hz) and is
+                          # scaled by 100 / N: the objective is a mean over the mesh, IPOPT's barrier a sum over it.
+                          # Wheel, vertices (paper's), fixed -> scaled: 50 Hz 24.7 -> 14.5 s (8.7 -> 6.6 s), 100 Hz
+                          # 64.9 -> 33.8 s (11.6 -> 9.6 s), the same exact SUF gains (README, exact robustness)
   weights:            # objective: -rho * mean(SUF / 100 N) + optional baseline-style regularisation
     rho: 1.0
     tau: 0.1

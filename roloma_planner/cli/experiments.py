@@ -59,13 +59,6 @@ PAPER = {
                   "claim": "the SUF dips while a foot is in the air (one dip per step)"},
 }
 
-# IPOPT options for NLP 3 on top of config/solver.yaml: NLP 3 starts from the baseline's SUF solution
-# scaled into the interior (near-optimal, strictly feasible for the cones), so a monotone barrier
-# started at a small μ stays close to it. IPOPT's default adaptive μ (and μ_init = 0.1) re-centres the
-# iterate first and then wanders through the large null space of K̄_λ (steps of norm 10-70 in the
-# scaled variables): measured 1000 iterations without convergence for the lever at 20 Hz versus
-# 46 iterations with these options, and 770 -> 21 iterations for the lever with a fixed start + floor.
-NLP3_OPTIONS = {"mu_strategy": "monotone", "mu_init": 1e-5}
 # NLP 3 formulation -> the run's label in an experiment
 ROBUST_RUNS = {"paper": "proposed", "vertices": "exact-robust"}
 
@@ -157,8 +150,7 @@ def baseline_and_proposed(robot: RobotDescription, problem: Problem, *, floor: b
     """NLP 1 with the baseline objective, then NLP 3 (of `problem.robust_formulation`) warm-started from it
     (`solve_robust`).
 
-    solver_options go to both solves; NLP 3 gets `NLP3_OPTIONS` updated with solver_options and then
-    nlp3_options (pass {"mu_strategy": "adaptive"} to get the configuration's plain behaviour)."""
+    solver_options go to both solves, nlp3_options to NLP 3 only (on top of config/solver.yaml's `nlp3`)."""
     pb1 = copy.copy(problem)
     pb1.objective = "baseline"
     _log(progress, f"{problem.task or 'problem'}: NLP 1 (baseline), {problem.n_intervals} intervals")
@@ -184,7 +176,7 @@ def robust_run(robot: RobotDescription, problem: Problem, base: Run, label: str,
     _log(progress, f"{problem.task or 'problem'}: NLP 3 ({label}, {pb3.robust_formulation or 'configured'} "
                    f"formulation), floor={floor}, warm={warm}, start={pb3.start}")
     t0 = time.perf_counter()
-    opts3 = {**NLP3_OPTIONS, **(solver_options or {}), **(nlp3_options or {})}
+    opts3 = {**(solver_options or {}), **(nlp3_options or {})}
     r3 = solve_robust(pb3, guess=base.trajectory, solver_options=opts3, progress=None,
                       suf_frame=frame, floor=floor, warm=warm)
     total = time.perf_counter() - t0 + base.solve_s

@@ -9,7 +9,7 @@ import argparse
 import importlib
 import sys
 
-from roloma_planner.cli.args import UsageError, parse_floats, parse_json_object, parse_pose, positive_float  # noqa: F401
+from roloma_planner.cli.args import UsageError, parse_floats, parse_json_object, parse_pose, positive_float, positive_int  # noqa: F401
 from roloma_planner.nlp.solver_settings import ROBUST_FORMULATIONS
 
 # Modules that add their own subcommands: each has `register(subparsers)` and imports its heavy
@@ -157,7 +157,13 @@ def _cmd_bench(args: argparse.Namespace) -> int:
         return 2
     # the benchmark's own options: `bench X --json -- ARGS` and `bench X -- ARGS --json` both arrive here
     rest = [a for a in args.rest if a != "--"]
-    return int(mod.main(rest + (["--json"] if args.json else [])) or 0)
+    from roloma_planner.nlp.transcription import PlanningError
+    from roloma_planner.validation import ValidationError
+
+    try:
+        return int(mod.main(rest + (["--json"] if args.json else [])) or 0)
+    except (PlanningError, ValidationError) as e:      # the benchmark's task, rate or pose as asked cannot be posed
+        raise UsageError(str(e)) from None
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -170,8 +176,8 @@ def build_parser() -> argparse.ArgumentParser:
     s = sub.add_parser("render", help="write a PNG of the robot in the scene (headless)")
     s.add_argument("--out", default="out/robot.png", help="PNG path")
     s.add_argument("--q", help="configuration, 25 comma-separated numbers (default: standing)")
-    s.add_argument("--width", type=int, default=640)
-    s.add_argument("--height", type=int, default=480)
+    s.add_argument("--width", type=positive_int, default=640)
+    s.add_argument("--height", type=positive_int, default=480)
     s.set_defaults(func=_cmd_render)
 
     s = sub.add_parser("model", help="export the simulator's robot-and-scene model")
@@ -201,7 +207,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     s = sub.add_parser("demo", help="the main job: the default mission (walk between the stations, do the tasks) into out/")
     s.add_argument("--out", default="out")
-    s.add_argument("--sim-rtf", type=float, default=None, metavar="F",
+    s.add_argument("--sim-rtf", type=positive_float, default=None, metavar="F",
                    help="pace the simulator at F x real time (a slow host on purpose); every task must still be done")
     s.set_defaults(func=_cmd_demo)
 

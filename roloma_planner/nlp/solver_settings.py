@@ -42,6 +42,7 @@ class Nlp3:
     formulation: str           # "vertices" (exact-robust, `nlp.directions`) or "paper" (the linear response K̄)
     vertices: int              # force directions of the vertex formulation (6, 12 or 42)
     exact_floor_rounds: int    # vertices + floor: re-solves with exact cuts until no interval is below the baseline
+    mu_init_intervals: int     # ipopt.mu_init is for a plan of this many intervals; scaled by it / N (`solver_options`)
     weights: Nlp3Weights
     ipopt: dict[str, Any]
 

@@ -1056,10 +1056,19 @@ def robust_formulation(name: str | None = None) -> tuple[str, int]:
     return form, (int(cfg.vertices) if form == "vertices" else 0)
 
 
-def solver_options(name: str = "ipopt", overrides: dict | None = None, section: str = "nlp1") -> dict:
-    """Solver options from config/solver.yaml (`<section>.<solver>`), with overrides."""
+def solver_options(name: str = "ipopt", overrides: dict | None = None, section: str = "nlp1",
+                   n_intervals: int | None = None) -> dict:
+    """Solver options from config/solver.yaml (`<section>.<solver>`), with overrides.
+
+    NLP 3 (with n_intervals): the configured `mu_init` is for a plan of `nlp3.mu_init_intervals` intervals
+    and is scaled by mu_init_intervals / n_intervals, unless the overrides set it. NLP 3's objective is a
+    mean over the mesh while IPOPT's barrier is a sum over it, so a fixed μ would weigh the barrier N times
+    more at N intervals."""
     cfg = getattr(load_solver_settings(), section)
     opts = dict(getattr(cfg, name, None) or {})
+    ref = getattr(cfg, "mu_init_intervals", None)
+    if n_intervals and ref and "mu_init" in opts and "mu_init" not in (overrides or {}):
+        opts["mu_init"] = float(opts["mu_init"]) * ref / n_intervals
     opts.update(overrides or {})
     return opts
 
@@ -1083,7 +1092,7 @@ def solve(problem: Problem, guess: Trajectory | None = None, solver: str | None 
     if name != "ipopt":
         raise PlanningError(f"solver '{name}' is not supported: roloma hands the NLP solver exact assembled "
                             "derivatives (jac_g, hess_lag), which only the CasADi 'ipopt' plugin accepts")
-    plugin_opts = solver_options(name, options, section)
+    plugin_opts = solver_options(name, options, section, tr.N if tr.robust else None)
     if warm_start is not None:
         plugin_opts = {**plugin_opts, **WARM_START_IPOPT}
     opts = {"jac_g": jac_g, "hess_lag": hess_lag, "print_time": False, "calc_lam_p": False,

@@ -32,6 +32,19 @@ BAD = [
     ["analyze", "nowhere.npz"],
     ["push-test", "--directions", "-3"],
     ["bench", "nosuch"],
+    ["bench", "nlp1", "--runs", "0"],
+    ["bench", "nlp1", "--rates", "2", "--no-peer"],          # below the planner's rate limit
+    ["bench", "nlp3", "--ipopt", "{"],
+    ["bench", "nlp3", "--rates", "-5"],
+    ["bench", "peers", "--tasks", "nosuch", "--no-sim"],
+    ["bench", "sim", "--cases", "nosuch"],
+    ["bench", "sim", "--duration", "-1"],
+    ["bench", "latency", "--seconds", "-1"],
+    ["bench", "dynamics", "--batch", "0"],
+    ["bench", "library", "--poses", "nosuch"],
+    ["bench", "pace", "--rate-hz", "-3"],
+    ["render", "--width", "0", "--out", "x.png"],
+    ["demo", "--sim-rtf", "-1"],
     ["nosuch"],
 ]
 

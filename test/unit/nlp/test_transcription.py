@@ -49,3 +49,17 @@ def test_cut_rows_hold_for_the_lps_response_and_not_beyond(robot, standing, dire
     base, fric, torq = _cut_rows(robot, K, q, tau, lam, 1.05 * dlam, 1.05 * alpha * d, mu)
     assert np.abs(base).max() < 1e-9
     assert fric.max() > 1e-6 or np.abs(torq).max() > 1 + 1e-6
+
+
+def test_nlp3_barrier_start_scales_with_the_mesh():
+    """NLP 3's configured mu_init holds for `nlp3.mu_init_intervals` intervals and scales by that / N (its objective is
+    a mean over the mesh, the barrier a sum); a mu_init set by the caller is kept as given, and NLP 1 is untouched."""
+    from roloma_planner.nlp.solver_settings import load_solver_settings
+    from roloma_planner.nlp.transcription import solver_options
+
+    cfg = load_solver_settings()
+    mu, ref = float(cfg.nlp3.ipopt["mu_init"]), cfg.nlp3.mu_init_intervals
+    assert solver_options("ipopt", None, "nlp3", ref)["mu_init"] == pytest.approx(mu)
+    assert solver_options("ipopt", None, "nlp3", 4 * ref)["mu_init"] == pytest.approx(mu / 4)
+    assert solver_options("ipopt", {"mu_init": 3e-6}, "nlp3", 4 * ref)["mu_init"] == 3e-6
+    assert solver_options("ipopt", None, "nlp1", 4 * ref) == solver_options("ipopt", None, "nlp1")
