@@ -15,6 +15,8 @@ from __future__ import annotations
 import argparse
 import sys
 
+from roloma_planner.cli.args import output_dir
+
 
 def register(subparsers) -> None:
     s = subparsers.add_parser("analyze", help="SUF (robustness) profile of a trajectory (.npz)",
@@ -25,7 +27,7 @@ def register(subparsers) -> None:
     s.add_argument("--legs", action="store_true",
                    help="also the SUF with each leg unable to adapt (paper Fig. 5) and the weakest leg")
     s.add_argument("--json", action="store_true", help="print exactly one JSON object on stdout")
-    s.add_argument("--out", help="directory for suf.csv and suf.png")
+    s.add_argument("--out", type=output_dir, help="directory for suf.csv and suf.png")
     s.add_argument("--solver", choices=["clarabel", "ipopt"], default="clarabel",
                    help="clarabel: one SOCP per mesh point (default); ipopt: the paper's single NLP")
     s.add_argument("--quiet", action="store_true", help="no progress on stderr")

@@ -7,6 +7,8 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import tempfile
+from pathlib import Path
 
 
 class UsageError(ValueError):
@@ -22,6 +24,54 @@ def positive_float(text: str) -> float:
     if not (math.isfinite(v) and v > 0):
         raise argparse.ArgumentTypeError(f"{text} must be a finite number > 0")
     return v
+
+
+def nonnegative_float(text: str) -> float:
+    """argparse type: a finite number >= 0."""
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"'{text}' is not a number") from None
+    if not (math.isfinite(v) and v >= 0):
+        raise argparse.ArgumentTypeError(f"{text} must be a finite number >= 0")
+    return v
+
+
+def output_file(text: str) -> str:
+    """argparse type: a file to be written. Its folder is created; an error if that fails or the file cannot be
+    written there (checked by opening it for appending; a file that did not exist is removed again)."""
+    p = Path(text).expanduser()
+    try:
+        p.parent.mkdir(parents=True, exist_ok=True)
+        existed = p.exists()
+        with open(p, "ab"):
+            pass
+        if not existed:
+            p.unlink()
+    except OSError as e:
+        raise argparse.ArgumentTypeError(f"cannot write {text}: {e.strerror or e}") from None
+    return text
+
+
+def output_dir(text: str) -> str:
+    """argparse type: a folder to be written into; created, and an error if that fails or it is not writable."""
+    p = Path(text).expanduser()
+    try:
+        p.mkdir(parents=True, exist_ok=True)
+        with tempfile.TemporaryFile(dir=p):
+            pass
+    except OSError as e:
+        raise argparse.ArgumentTypeError(f"cannot write into the folder {text}: {e.strerror or e}") from None
+    return text
+
+
+def new_dir(text: str) -> str:
+    """argparse type: a folder that a writer creates (a rosbag2 recording): its parent must be writable."""
+    p = Path(text).expanduser()
+    output_dir(str(p.parent))
+    if p.exists() and not p.is_dir():
+        raise argparse.ArgumentTypeError(f"{text} exists and is not a folder")
+    return text
 
 
 def positive_int(text: str) -> int:

@@ -9,7 +9,8 @@ import argparse
 import importlib
 import sys
 
-from roloma_planner.cli.args import UsageError, parse_floats, parse_json_object, parse_pose, positive_float, positive_int  # noqa: F401
+from roloma_planner.cli.args import (UsageError, output_dir, output_file, parse_floats, parse_json_object,  # noqa: F401
+                                     parse_pose, positive_float, positive_int)
 from roloma_planner.nlp.solver_settings import ROBUST_FORMULATIONS
 
 # Modules that add their own subcommands: each has `register(subparsers)` and imports its heavy
@@ -174,14 +175,14 @@ def build_parser() -> argparse.ArgumentParser:
     s.set_defaults(func=_cmd_prepare)
 
     s = sub.add_parser("render", help="write a PNG of the robot in the scene (headless)")
-    s.add_argument("--out", default="out/robot.png", help="PNG path")
+    s.add_argument("--out", type=output_file, default="out/robot.png", help="PNG path")
     s.add_argument("--q", help="configuration, 25 comma-separated numbers (default: standing)")
     s.add_argument("--width", type=positive_int, default=640)
     s.add_argument("--height", type=positive_int, default=480)
     s.set_defaults(func=_cmd_render)
 
     s = sub.add_parser("model", help="export the simulator's robot-and-scene model")
-    s.add_argument("--mjcf", required=True, help="MJCF XML output path")
+    s.add_argument("--mjcf", type=output_file, required=True, help="MJCF XML output path")
     s.set_defaults(func=_cmd_model)
 
     s = sub.add_parser("plan", help="solve a task and write the trajectory (.npz)")
@@ -202,11 +203,11 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--library", nargs="?", const="", metavar="DB",
                    help="serve from the behaviour library when an entry matches (else warm-start from the nearest); "
                         "DB default from config/library.yaml")
-    s.add_argument("--out", default="out/trajectory.npz")
+    s.add_argument("--out", type=output_file, default="out/trajectory.npz")
     s.set_defaults(func=_cmd_plan)
 
     s = sub.add_parser("demo", help="the main job: the default mission (walk between the stations, do the tasks) into out/")
-    s.add_argument("--out", default="out")
+    s.add_argument("--out", type=output_dir, default="out")
     s.add_argument("--sim-rtf", type=positive_float, default=None, metavar="F",
                    help="pace the simulator at F x real time (a slow host on purpose); every task must still be done")
     s.set_defaults(func=_cmd_demo)

@@ -23,7 +23,7 @@ import sys
 import time
 from pathlib import Path
 
-from roloma_planner.cli.args import UsageError, positive_int
+from roloma_planner.cli.args import UsageError, output_dir, positive_int
 
 WALK_TIMEOUT_S = (120.0, 40.0)     # [s, simulated] a waypoint's time limit: base + per metre (walk_to counts the
                                    # simulator's time: a slow host walks the same walk, only slower)
@@ -34,7 +34,8 @@ def register(sub) -> None:
     s = sub.add_parser("mission", help="run a mission: walk between stations and do the tasks (the running system)",
                        description=__doc__.splitlines()[0])
     s.add_argument("file", nargs="?", help="mission YAML (default config/missions/facility.yaml)")
-    s.add_argument("--out", default="out/mission", help="output directory (recording, video, summary.json)")
+    s.add_argument("--out", type=output_dir, default="out/mission",
+                   help="output directory (recording, video, summary.json)")
     s.add_argument("--legs", type=positive_int, help="run only the first N legs (a shortened mission)")
     s.add_argument("--no-video", action="store_true", help="do not render the video")
     s.add_argument("--sim-rtf", type=float, help="pace the simulator at F x real time (default: the config's)")

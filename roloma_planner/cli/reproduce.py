@@ -19,6 +19,8 @@ Exit code 0 if every problem was solved, 1 otherwise (the rest is still written)
 """
 from __future__ import annotations
 
+from roloma_planner.cli.args import UsageError, output_dir, positive_float
+
 import argparse
 import contextlib
 import csv
@@ -40,10 +42,11 @@ FOOT_COLORS = {"nominal": "tab:blue", "baseline": "tab:orange", "proposed": "tab
 def register(subparsers) -> None:
     s = subparsers.add_parser("reproduce", help="re-run the paper's experiments: tables and figures",
                               description=__doc__.splitlines()[0])
-    s.add_argument("--out", default="out/reproduce", help="output directory")
+    s.add_argument("--out", type=output_dir, default="out/reproduce", help="output directory")
     s.add_argument("--quick", action="store_true", help=f"low rates for speed ({QUICK_RATE:g} Hz instead of "
                                                         f"{FULL_RATE:g} Hz)")
-    s.add_argument("--rate-hz", type=float, help="transcription rate [Hz] for every experiment (overrides --quick)")
+    s.add_argument("--rate-hz", type=positive_float,
+                   help="transcription rate [Hz] for every experiment (overrides --quick)")
     s.add_argument("--only", nargs="+", choices=EXPERIMENTS, help="run only these experiments")
     s.add_argument("--quiet", action="store_true", help="no progress lines")
     s.set_defaults(func=_cmd_reproduce)
@@ -58,6 +61,10 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
     from roloma_planner.system.progress import Progress
 
     rate = args.rate_hz or (QUICK_RATE if args.quick else FULL_RATE)
+    from roloma_planner.validation import LIMITS
+
+    if not LIMITS["min_rate_hz"] <= rate <= LIMITS["max_rate_hz"]:
+        raise UsageError(f"--rate-hz {rate:g} outside {LIMITS['min_rate_hz']:g}..{LIMITS['max_rate_hz']:g} Hz")
     if args.quiet:
         return reproduce(args.out, rate, args.only or EXPERIMENTS, None)
     bar = Progress("reproduce")

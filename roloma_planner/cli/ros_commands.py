@@ -4,7 +4,7 @@ from __future__ import annotations
 import json
 import sys
 
-from roloma_planner.cli.args import UsageError, parse_json_object, parse_pose, positive_float
+from roloma_planner.cli.args import UsageError, new_dir, output_file, parse_json_object, parse_pose, positive_float
 
 
 def _launch(args) -> int:
@@ -12,7 +12,7 @@ def _launch(args) -> int:
     from roloma_planner.ros.settings import load_system_settings
 
     try:
-        load_system_settings(args.config)
+        settings = load_system_settings(args.config)
     except (FileNotFoundError, ValueError) as e:
         raise UsageError(f"--config: {e}") from None
     sim_args = []
@@ -20,9 +20,39 @@ def _launch(args) -> int:
         name, sep, value = kv.partition(":=")
         if not sep or not name.isidentifier() or not value:
             raise UsageError(f"--sim-param {kv!r}: expected NAME:=VALUE, e.g. layout:=facility")
+        _check_sim_param(settings.simulator, name, value)
         sim_args += ["-p", f"{name}:={value}"]
     return launch(headless=args.headless, record=args.record, config=args.config, sim_rtf=args.sim_rtf,
                   sim_args=sim_args)
+
+
+def _check_sim_param(sim, name: str, value: str) -> None:
+    """A simulator node parameter given on the command line: a known name (config/system.yaml `simulator`), a value
+    of its type and within its range (`SimulatorNode.RANGES`); UsageError otherwise."""
+    import dataclasses
+    import math
+
+    kinds = {f.name: f.type for f in dataclasses.fields(sim)}
+    if name not in kinds:
+        raise UsageError(f"--sim-param {name}: not a simulator parameter (known: {', '.join(sorted(kinds))})")
+    kind = kinds[name] if isinstance(kinds[name], str) else kinds[name].__name__
+    if kind == "bool":
+        if value.lower() not in ("true", "false"):
+            raise UsageError(f"--sim-param {name}:={value}: expected true or false")
+        return
+    if kind in ("int", "float"):
+        try:
+            v = int(value) if kind == "int" else float(value)
+        except ValueError:
+            raise UsageError(f"--sim-param {name}:={value}: expected {'a whole number' if kind == 'int' else 'a number'}") \
+                from None
+        lo, hi = type(sim).RANGES.get(name, (-math.inf, math.inf))
+        if not (math.isfinite(v) and lo <= v <= hi):
+            raise UsageError(f"--sim-param {name}:={value}: outside {lo:g}..{hi:g}")
+        return
+    problem = dataclasses.replace(sim, **{name: value}).check()       # the schema's own checks (layout)
+    if problem:
+        raise UsageError(f"--sim-param {name}:={value}: {problem}")
 
 
 def _call(args) -> int:
@@ -80,7 +110,7 @@ def _replay(args) -> int:
 def register(sub) -> None:
     s = sub.add_parser("launch", help="start simulator, planner and recorder (isolated DDS domain)")
     s.add_argument("--headless", action="store_true", help="no viewer (offscreen rendering only)")
-    s.add_argument("--record", metavar="DIR", help="record every topic to this rosbag2/MCAP folder")
+    s.add_argument("--record", type=new_dir, metavar="DIR", help="record every topic to this rosbag2/MCAP folder")
     s.add_argument("--config", default="system", help="system config (config/<name>.yaml or a path)")
     s.add_argument("--sim-rtf", type=float, default=None, metavar="F",
                    help="pace the simulator at F x real time (default: the config's simulator.real_time_factor); "
@@ -94,13 +124,13 @@ def register(sub) -> None:
     s.add_argument("--target", help="target pose x,y,z[,qx,qy,qz,qw] in the world (default: motion capture)")
     s.add_argument("--objective", default="baseline", choices=["baseline", "robust", "none"])
     s.add_argument("--no-execute", action="store_true", help="plan only")
-    s.add_argument("--duration", type=float, help="[s] (task default)")
+    s.add_argument("--duration", type=positive_float, help="[s] (task default)")
     s.add_argument("--rate-hz", type=positive_float, help="discretisation rate [Hz] (task default)")
     s.add_argument("--params", help="task parameters as JSON")
     s.add_argument("--wait", action="store_true",
                    help="(the default: the RunTask action always reports what the robot did; exit 1 if it was "
                         "not done; Ctrl-C cancels the solve or stops the robot, exit 130)")
-    s.add_argument("--timeout", type=float, default=600.0)
+    s.add_argument("--timeout", type=positive_float, default=600.0, help="[s, wall] give up waiting after this")
     s.set_defaults(func=_call)
 
     s = sub.add_parser("joy", help="send joystick commands from the keyboard or a script")
@@ -112,9 +142,9 @@ def register(sub) -> None:
     s.add_argument("log", help="rosbag2 folder")
     s.add_argument("--speed", type=positive_float, default=1.0, help="playback speed: recorded seconds per wall second (> 0)")
     s.add_argument("--topics", nargs="*", help="only these topics")
-    s.add_argument("--render", metavar="OUT.mp4", help="render the executed motions (autonomous mode) offscreen")
+    s.add_argument("--render", type=output_file, metavar="OUT.mp4", help="render the executed motions (autonomous mode) offscreen")
     s.add_argument("--all", action="store_true", help="with --render: the whole log, not only the motions")
-    s.add_argument("--analyze", metavar="OUT.png", nargs="?", const="replay_report.png",
+    s.add_argument("--analyze", type=output_file, metavar="OUT.png", nargs="?", const="replay_report.png",
                    help="tracking error and SUF from the recorded trajectory, as a PNG report")
     s.add_argument("--publish", action="store_true", help="also republish when rendering or analysing")
     s.set_defaults(func=_replay)

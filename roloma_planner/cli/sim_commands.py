@@ -9,7 +9,7 @@ import json
 import math
 import sys
 
-from roloma_planner.cli.args import positive_float, positive_int
+from roloma_planner.cli.args import nonnegative_float, output_file, positive_float, positive_int
 
 
 def _load_traj(path: str):
@@ -133,12 +133,12 @@ def register(subparsers) -> None:
     s = subparsers.add_parser("sim-run", help="execute a planned trajectory in the MuJoCo simulator (no ROS)")
     s.add_argument("trajectory", help="trajectory .npz from `roloma plan`")
     s.add_argument("--json", action="store_true", help="print one JSON object with the metrics")
-    s.add_argument("--video", help="write an offscreen MP4 of the run")
+    s.add_argument("--video", type=output_file, help="write an offscreen MP4 of the run")
     s.add_argument("--realtime", action="store_true", help="pace the simulation at real time")
     s.add_argument("--no-props", action="store_true", help="no task prop (free-space motion)")
     s.add_argument("--no-grasp", action="store_true", help="do not grasp the prop")
-    s.add_argument("--settle", type=float, default=0.25, help="[s] measured after the trajectory (default 0.25)")
-    s.add_argument("--after", type=float, default=0.0,
+    s.add_argument("--settle", type=nonnegative_float, default=0.25, help="[s] measured after the trajectory (default 0.25)")
+    s.add_argument("--after", type=nonnegative_float, default=0.0,
                    help="[s] simulated afterwards (the task completes and the robot returns to teleop)")
     s.set_defaults(func=_cmd_sim_run)
 
@@ -148,18 +148,18 @@ def register(subparsers) -> None:
     s.add_argument("--directions", type=positive_int, default=8, help="horizontal directions (default 8)")
     s.add_argument("--vertical", action="store_true", help="also push up and down")
     s.add_argument("--ramp-n-per-s", type=positive_float, default=25.0, help="[N/s] force ramp (default 25)")
-    s.add_argument("--max-force", type=float, default=400.0, help="[N] stop a trial there (default 400)")
-    s.add_argument("--ee-threshold", type=float, default=0.10, help="[m] EE deviation counted as failure")
-    s.add_argument("--slip-threshold", type=float, default=0.01, help="[m] foot slip counted as failure")
-    s.add_argument("--tilt-threshold", type=float, default=10.0, help="[deg] base tilt counted as failure")
-    s.add_argument("--push-start", type=float, help="[s] trajectory time the ramp starts (default reach_time)")
+    s.add_argument("--max-force", type=positive_float, default=400.0, help="[N] stop a trial there (default 400)")
+    s.add_argument("--ee-threshold", type=positive_float, default=0.10, help="[m] EE deviation counted as failure")
+    s.add_argument("--slip-threshold", type=positive_float, default=0.01, help="[m] foot slip counted as failure")
+    s.add_argument("--tilt-threshold", type=positive_float, default=10.0, help="[deg] base tilt counted as failure")
+    s.add_argument("--push-start", type=nonnegative_float, help="[s] trajectory time the ramp starts (default reach_time)")
     s.add_argument("--pose", default="standing", choices=["standing", "parked"], help="held pose: arm up or parked")
     s.add_argument("--json", action="store_true", help="print one JSON object")
     s.set_defaults(func=_cmd_push_test)
 
     s = subparsers.add_parser("drive", help="a scripted teleop drive up and down the ramp (simulator, no ROS)")
     s.add_argument("--laps", type=positive_int, default=10, help="laps up and down the ramp (default 10)")
-    s.add_argument("--flat-loop", type=float, default=2.0, help="[m] side of the square walked on the flat after "
+    s.add_argument("--flat-loop", type=nonnegative_float, default=2.0, help="[m] side of the square walked on the flat after "
                                                                 "each lap (default 2; 0: none)")
     s.add_argument("--json", action="store_true", help="print one JSON object")
     s.set_defaults(func=_cmd_drive)

@@ -45,6 +45,17 @@ BAD = [
     ["bench", "pace", "--rate-hz", "-3"],
     ["render", "--width", "0", "--out", "x.png"],
     ["demo", "--sim-rtf", "-1"],
+    ["plan", "turn_wheel", "--out", "/proc/roloma/x.npz"],                 # an output that cannot be written
+    ["analyze", "x.npz", "--out", "/proc/roloma"],
+    ["launch", "--record", "/proc/roloma/bag"],
+    ["sim-run", "x.npz", "--settle", "-1"],
+    ["push-test", "--max-force", "nan"],
+    ["drive", "--flat-loop", "-2"],
+    ["reproduce", "--rate-hz", "2"],
+    ["call", "turn_wheel", "--timeout", "-1"],
+    ["launch", "--sim-param", "rtf:=1"],
+    ["launch", "--sim-param", "realtime:=maybe"],
+    ["launch", "--sim-param", "layout:=moon"],
     ["nosuch"],
 ]
 
