@@ -40,7 +40,8 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="python -m bench.bench_dynamics", description=__doc__.splitlines()[0])
     ap.add_argument("--json", action="store_true", help="one JSON object per line")
     ap.add_argument("--fresh", action="store_true", help="compile into a temporary cache (time the compile)")
-    ap.add_argument("--opt", default="-O1", choices=["-O0", "-O1", "-O2", "-O3"], help="C compiler optimisation flag (default -O1)")
+    ap.add_argument("--opt", default="-O1", choices=["-O0", "-O1", "-O2", "-O3"],
+                    help="C compiler optimisation flag (default -O1)")
     ap.add_argument("--batch", type=positive_int, default=1000, help="evaluations per map call")
     ap.add_argument("--repeats", type=positive_int, default=21)
     args = ap.parse_args(argv)

@@ -198,7 +198,8 @@ def main(argv=None) -> int:
     ap.add_argument("--no-floor", action="store_true", help="NLP 3 without the baseline's SUF as lower bound")
     ap.add_argument("--formulations", nargs="+", choices=["vertices", "paper"], default=["vertices", "paper"],
                     help="NLP 3 formulations, each from the same NLP 1 solution (default both)")
-    ap.add_argument("--ipopt", default=None, help="NLP 3 IPOPT options as JSON, on top of config/solver.yaml (default: none)")
+    ap.add_argument("--ipopt", default=None,
+                    help="NLP 3 IPOPT options as JSON, on top of config/solver.yaml (default: none)")
     ap.add_argument("--blas-threads", type=positive_int, default=None,
                     help="OpenBLAS threads (default: $OPENBLAS_NUM_THREADS, else 1)")
     args = ap.parse_args(argv)

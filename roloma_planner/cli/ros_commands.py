@@ -44,8 +44,8 @@ def _check_sim_param(sim, name: str, value: str) -> None:
         try:
             v = int(value) if kind == "int" else float(value)
         except ValueError:
-            raise UsageError(f"--sim-param {name}:={value}: expected {'a whole number' if kind == 'int' else 'a number'}") \
-                from None
+            what = "a whole number" if kind == "int" else "a number"
+            raise UsageError(f"--sim-param {name}:={value}: expected {what}") from None
         lo, hi = type(sim).RANGES.get(name, (-math.inf, math.inf))
         if not (math.isfinite(v) and lo <= v <= hi):
             raise UsageError(f"--sim-param {name}:={value}: outside {lo:g}..{hi:g}")
