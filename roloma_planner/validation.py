@@ -181,15 +181,19 @@ def check_problem_size(duration: float, rate_hz: float, prefix: str = "params_js
     """Duration and rate in range, and the number of intervals within LIMITS."""
     if not (_is_number(duration) and math.isfinite(duration) and 0 < duration <= LIMITS["max_duration_s"]):
         raise ValidationError(f"{prefix}.duration: {duration} s outside (0, {LIMITS['max_duration_s']:g}] s")
-    if not (_is_number(rate_hz) and LIMITS["min_rate_hz"] <= rate_hz <= LIMITS["max_rate_hz"]):
-        raise ValidationError(f"{prefix}.rate_hz: {rate_hz} outside {LIMITS['min_rate_hz']:g}.."
-                              f"{LIMITS['max_rate_hz']:g} Hz")
+    check_rate_hz(rate_hz, f"{prefix}.rate_hz")
     n = int(round(duration * rate_hz))
     if n > LIMITS["max_intervals"]:
         raise ValidationError(f"duration x rate_hz: {duration:g} s x {rate_hz:g} Hz = {n} intervals, more than the "
                               f"{LIMITS['max_intervals']} one problem may have")
     if n < 2:
         raise ValidationError(f"duration x rate_hz: {duration:g} s x {rate_hz:g} Hz = {n} interval(s); at least 2")
+
+
+def check_rate_hz(rate_hz: float, name: str = "params_json.rate_hz") -> None:
+    """A transcription rate [Hz] within LIMITS; `name` says where it came from in the error."""
+    if not (_is_number(rate_hz) and LIMITS["min_rate_hz"] <= rate_hz <= LIMITS["max_rate_hz"]):
+        raise ValidationError(f"{name}: {rate_hz} outside {LIMITS['min_rate_hz']:g}..{LIMITS['max_rate_hz']:g} Hz")
 
 
 def check_string(name: str, value: str, limit_key: str = "max_name_chars") -> None:

@@ -15,26 +15,25 @@ class UsageError(ValueError):
     """Bad command-line input: one line, exit code 2."""
 
 
-def positive_float(text: str) -> float:
-    """argparse type: a finite number > 0."""
+def _finite_float(text: str, zero_ok: bool) -> float:
+    """A finite number > 0 (>= 0 with zero_ok), else argparse's type error."""
     try:
         v = float(text)
     except ValueError:
         raise argparse.ArgumentTypeError(f"'{text}' is not a number") from None
-    if not (math.isfinite(v) and v > 0):
-        raise argparse.ArgumentTypeError(f"{text} must be a finite number > 0")
+    if not (math.isfinite(v) and (v > 0 or (zero_ok and v == 0))):
+        raise argparse.ArgumentTypeError(f"{text} must be a finite number {'>=' if zero_ok else '>'} 0")
     return v
+
+
+def positive_float(text: str) -> float:
+    """argparse type: a finite number > 0."""
+    return _finite_float(text, False)
 
 
 def nonnegative_float(text: str) -> float:
     """argparse type: a finite number >= 0."""
-    try:
-        v = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"'{text}' is not a number") from None
-    if not (math.isfinite(v) and v >= 0):
-        raise argparse.ArgumentTypeError(f"{text} must be a finite number >= 0")
-    return v
+    return _finite_float(text, True)
 
 
 def output_file(text: str) -> str:

@@ -19,8 +19,6 @@ Exit code 0 if every problem was solved, 1 otherwise (the rest is still written)
 """
 from __future__ import annotations
 
-from roloma_planner.cli.args import UsageError, output_dir, positive_float
-
 import argparse
 import contextlib
 import csv
@@ -30,6 +28,8 @@ import sys
 import time
 import traceback
 from pathlib import Path
+
+from roloma_planner.cli.args import UsageError, output_dir, positive_float
 
 EXPERIMENTS = ("wheel_lever", "contact_switching", "footstep", "pick_up", "gate_on_ramp", "rope_pull", "bucket_weights",
                "pushes")
@@ -61,10 +61,12 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
     from roloma_planner.system.progress import Progress
 
     rate = args.rate_hz or (QUICK_RATE if args.quick else FULL_RATE)
-    from roloma_planner.validation import LIMITS
+    from roloma_planner.validation import ValidationError, check_rate_hz
 
-    if not LIMITS["min_rate_hz"] <= rate <= LIMITS["max_rate_hz"]:
-        raise UsageError(f"--rate-hz {rate:g} outside {LIMITS['min_rate_hz']:g}..{LIMITS['max_rate_hz']:g} Hz")
+    try:
+        check_rate_hz(rate, "--rate-hz")
+    except ValidationError as e:
+        raise UsageError(str(e)) from None
     if args.quiet:
         return reproduce(args.out, rate, args.only or EXPERIMENTS, None)
     bar = Progress("reproduce")

@@ -142,7 +142,8 @@ def register(sub) -> None:
     s.add_argument("log", help="rosbag2 folder")
     s.add_argument("--speed", type=positive_float, default=1.0, help="playback speed: recorded seconds per wall second (> 0)")
     s.add_argument("--topics", nargs="*", help="only these topics")
-    s.add_argument("--render", type=output_file, metavar="OUT.mp4", help="render the executed motions (autonomous mode) offscreen")
+    s.add_argument("--render", type=output_file, metavar="OUT.mp4",
+                   help="render the executed motions (autonomous mode) offscreen")
     s.add_argument("--all", action="store_true", help="with --render: the whole log, not only the motions")
     s.add_argument("--analyze", type=output_file, metavar="OUT.png", nargs="?", const="replay_report.png",
                    help="tracking error and SUF from the recorded trajectory, as a PNG report")

@@ -137,7 +137,8 @@ def register(subparsers) -> None:
     s.add_argument("--realtime", action="store_true", help="pace the simulation at real time")
     s.add_argument("--no-props", action="store_true", help="no task prop (free-space motion)")
     s.add_argument("--no-grasp", action="store_true", help="do not grasp the prop")
-    s.add_argument("--settle", type=nonnegative_float, default=0.25, help="[s] measured after the trajectory (default 0.25)")
+    s.add_argument("--settle", type=nonnegative_float, default=0.25,
+                   help="[s] measured after the trajectory (default 0.25)")
     s.add_argument("--after", type=nonnegative_float, default=0.0,
                    help="[s] simulated afterwards (the task completes and the robot returns to teleop)")
     s.set_defaults(func=_cmd_sim_run)
@@ -152,15 +153,16 @@ def register(subparsers) -> None:
     s.add_argument("--ee-threshold", type=positive_float, default=0.10, help="[m] EE deviation counted as failure")
     s.add_argument("--slip-threshold", type=positive_float, default=0.01, help="[m] foot slip counted as failure")
     s.add_argument("--tilt-threshold", type=positive_float, default=10.0, help="[deg] base tilt counted as failure")
-    s.add_argument("--push-start", type=nonnegative_float, help="[s] trajectory time the ramp starts (default reach_time)")
+    s.add_argument("--push-start", type=nonnegative_float,
+                   help="[s] trajectory time the ramp starts (default reach_time)")
     s.add_argument("--pose", default="standing", choices=["standing", "parked"], help="held pose: arm up or parked")
     s.add_argument("--json", action="store_true", help="print one JSON object")
     s.set_defaults(func=_cmd_push_test)
 
     s = subparsers.add_parser("drive", help="a scripted teleop drive up and down the ramp (simulator, no ROS)")
     s.add_argument("--laps", type=positive_int, default=10, help="laps up and down the ramp (default 10)")
-    s.add_argument("--flat-loop", type=nonnegative_float, default=2.0, help="[m] side of the square walked on the flat after "
-                                                                "each lap (default 2; 0: none)")
+    s.add_argument("--flat-loop", type=nonnegative_float, default=2.0,
+                   help="[m] side of the square walked on the flat after each lap (default 2; 0: none)")
     s.add_argument("--json", action="store_true", help="print one JSON object")
     s.set_defaults(func=_cmd_drive)
 

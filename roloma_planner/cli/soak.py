@@ -26,7 +26,8 @@ def register(sub) -> None:
     s.add_argument("--objective", default="robust", choices=["robust", "baseline"])
     s.add_argument("--rate-hz", type=positive_float, help="transcription rate [Hz] (task default)")
     s.add_argument("--seed", type=int, default=0, help="of the walking targets")
-    s.add_argument("--out", type=output_dir, default="out/soak", help="folder for the recording (bag/) and summary.json")
+    s.add_argument("--out", type=output_dir, default="out/soak",
+                   help="folder for the recording (bag/) and summary.json")
     s.add_argument("--json", action="store_true", help="one JSON object on stdout")
     s.set_defaults(func=_cmd_soak)
 
