@@ -25,9 +25,9 @@ nlp3:
                           # (roloma_planner.nlp.directions); "paper": the paper's linear response K-bar (Sec. 3.4.3)
   vertices: 12            # icosahedron: the exact SUF is at least 0.795 x the vertex radius (6: 0.577, 42: 0.934)
   exact_floor_rounds: 0   # with the floor: re-solves adding exact cuts where the exact SUF is below the baseline's
-                          # (planner._exact_floor). Off: from the default and an unseen pose 2-3 re-solves (+6 s) end
-                          # with no mesh point below; from a settled simulator state 3 re-solves took 93 s and left 8
-                          # points below (-3.6 N): not yet reliable enough for the running system
+                          # (planner._exact_floor). Off: wheel and lever at 25 Hz from the standing, an unseen and the
+                          # simulator's settled pose end with no mesh point below in 1-4 re-solves, but from the settled
+                          # wheel stance they cost 7x the first solve (51 s against 7 s; README, exact robustness)
   mu_init_intervals: 100  # ipopt.mu_init below is for a plan of 100 intervals (the wheel's 4 s at 25 Hz) and is
                           # scaled by 100 / N: the objective is a mean over the mesh, IPOPT's barrier a sum over it.
                           # Wheel, vertices (paper's), fixed -> scaled: 50 Hz 24.7 -> 14.5 s (8.7 -> 6.6 s), 100 Hz

@@ -6,6 +6,8 @@
 """
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from roloma_planner.model.robot import RobotDescription, load_robot
@@ -114,6 +116,9 @@ def solve_robust(problem, guess=None, solver=None, solver_options=None, progress
 
 EXACT_FLOOR_TOL = 1e-3      # [N] a mesh point is below the baseline if its exact SUF is lower by more than this
 EXACT_CUT_MARGIN = 2e-3     # relative: a cut asks this much more than the baseline's exact SUF
+EXACT_CUT_DIRECTIONS = 4    # cuts per mesh point and round: the worst direction and the next hull facets nearer than
+                            # the cut's force, each at least EXACT_CUT_SPREAD apart
+EXACT_CUT_SPREAD = 0.1      # [rad]
 EXACT_CUT_NEAR = 1e-2       # relative: cuts also go where the plan is less than this above the baseline (measured on
                             # the wheel and lever at 25 Hz: 2 re-solves instead of 2-3, 15 s instead of 17-20 s)
 
@@ -122,9 +127,9 @@ def _exact_floor(rob_pb, guess, res: SolveResult, rounds: int, frame: str, solve
                  progress) -> SolveResult:
     """Keep the exact-robust plan's exact SUF at or above the baseline's (`guess`) at every mesh point: the vertex
     radius floor alone does not (the exact SUF is only certified >= ratio x it). Up to `rounds` times: at each
-    mesh point k where the plan's exact SUF is below the baseline's (or less than EXACT_CUT_NEAR above it), add an
-    exact cut (`Problem.exact_cuts`: the force (1 + EXACT_CUT_MARGIN) x the baseline's exact SUF along the plan's
-    worst direction at k, resisted by a response of its own) and re-solve from the plan's primal-dual point. The
+    mesh point k where the plan's exact SUF is below the baseline's (or less than EXACT_CUT_NEAR above it), add exact
+    cuts (`Problem.exact_cuts`: the force (1 + EXACT_CUT_MARGIN) x the baseline's exact SUF along the plan's worst
+    direction at k and its nearer hull facets, `_cut_directions`, each resisted by a response of its own) and re-solve from the plan's primal-dual point. The
     baseline resists every cut but for the margin, so the re-solves are feasible in practice; one that fails
     leaves the previous plan. Returns the last successful solve, its solve time and iterations those of all solves;
     stats["exact_floor"] says how many re-solves and cuts were used and how many mesh points are still below (or
@@ -141,7 +146,7 @@ def _exact_floor(rob_pb, guess, res: SolveResult, rounds: int, frame: str, solve
     first = {"first_solve_s": res.solve_time_s, "first_iterations": res.iterations}
     try:
         base = exact_suf_profile(robot, guess, frame).suf
-        ex = exact_suf_profile(robot, res.trajectory, frame)
+        ex = exact_suf_profile(robot, res.trajectory, frame, keep_facets=True)
     except RuntimeError as e:       # the analysis did not converge: NLP 3's plan stands as it is
         res.stats["exact_floor"] = {"error": str(e), "rounds": 0}
         res.trajectory.meta["solver"]["exact_floor"] = res.stats["exact_floor"]
@@ -153,7 +158,8 @@ def _exact_floor(rob_pb, guess, res: SolveResult, rounds: int, frame: str, solve
             break
         # cut where the plan is below and where it is about to be (the re-solve moves what is not held)
         dips = np.nonzero(ex.suf < base + EXACT_CUT_NEAR * base)[0]
-        new = [(int(k), (1.0 + EXACT_CUT_MARGIN) * base[k] * ex.direction[k]) for k in dips]
+        new = [(int(k), (1.0 + EXACT_CUT_MARGIN) * base[k] * u) for k in dips
+               for u in _cut_directions(ex, int(k), (1.0 + EXACT_CUT_MARGIN) * base[k])]
         pb = copy.copy(rob_pb)
         pb.exact_cuts = cuts + new
         old = np.asarray(res.trajectory.meta["nlp3"].get("cut_responses", []), dtype=float).reshape(len(cuts),
@@ -166,7 +172,7 @@ def _exact_floor(rob_pb, guess, res: SolveResult, rounds: int, frame: str, solve
         if not r2.success:
             break
         try:
-            ex_r2 = exact_suf_profile(robot, r2.trajectory, frame)
+            ex_r2 = exact_suf_profile(robot, r2.trajectory, frame, keep_facets=True)
         except RuntimeError as e:
             first["error"] = str(e)
             break
@@ -181,6 +187,22 @@ def _exact_floor(rob_pb, guess, res: SolveResult, rounds: int, frame: str, solve
     res.trajectory.meta["solver"].update(solve_s=solve_s, iterations=iterations,
                                          exact_floor=res.stats["exact_floor"])
     return res
+
+
+def _cut_directions(ex, k: int, force: float) -> list[np.ndarray]:
+    """Unit directions (world) of the cuts at mesh point k of the exact SUF analysis `ex` (with facets): its worst
+    direction, then the normals of its hull's facets nearer than `force` [N] (where the plan may not resist the
+    cut's force: the hull lies inside the polytope of resisted forces), nearest first, each at least EXACT_CUT_SPREAD
+    from those taken, up to EXACT_CUT_DIRECTIONS."""
+    out = [np.asarray(ex.direction[k], dtype=float)]
+    normals, dist = ex.facets.get(k, (np.zeros((0, 3)), np.zeros(0)))
+    cos_min = math.cos(EXACT_CUT_SPREAD)
+    for n, d in zip(normals, dist):
+        if len(out) >= EXACT_CUT_DIRECTIONS or d >= force:
+            break
+        if all(float(np.dot(n, u)) < cos_min for u in out):
+            out.append(np.asarray(n, dtype=float))
+    return out
 
 
 def _cut_response(robot: RobotDescription, traj, k: int, force: np.ndarray, frame: str) -> np.ndarray:

@@ -53,6 +53,8 @@ class ExactSufResult(SufStats):
     exclude_legs: tuple[str, ...] = ()
     timings: dict = field(default_factory=dict)
     legs: dict = field(default_factory=dict)          # leg -> ExactSufResult with that leg faulted (if asked)
+    facets: dict = field(default_factory=dict)        # (with keep_facets) mesh point -> (unit normals (m, 3), distances
+                                                      # (m,) [N]) of its final hull, nearest first (`inradius`)
 
 
 _HIGHS_STARTED = False
@@ -119,15 +121,17 @@ class SupportLP:
         return np.array(self.h.getSolution().row_dual)
 
 
-def inradius(support, tol: float = 1e-7, max_lps: int = 400,
-             hint: np.ndarray | None = None) -> tuple[float, np.ndarray, np.ndarray]:
+def inradius(support, tol: float = 1e-7, max_lps: int = 400, hint: np.ndarray | None = None,
+             facets: list | None = None) -> tuple[float, np.ndarray, np.ndarray]:
     """(r, n, key directions): the radius of the largest ball about the origin inside the convex polytope
     whose support function is `support(u) -> (h(u), maximiser)`, the unit normal n of the facet at
     distance r, and the directions whose maximisers are the final hull's vertices (the `hint` for a
     neighbouring polytope: its first LPs, warm and already spread where it matters; without a hint the 14
     start directions). r = 0 if the origin is not strictly inside. Exact up to `tol` (relative, at least
     absolute 1e-9 N); after `max_lps` support LPs without convergence, the certified lower bound (the inradius of
-    the support points' hull) with a RuntimeWarning giving the bracket."""
+    the support points' hull) with a RuntimeWarning giving the bracket. `facets`: a list that, on convergence, gets
+    the final hull's facets as (unit normals (m, 3), distances (m,) [N]) nearest first; the hull lies inside the
+    polytope, so each distance is at most the polytope's support in that normal."""
     from scipy.spatial import QhullError
 
     points, dirs = [], []
@@ -159,6 +163,9 @@ def inradius(support, tol: float = 1e-7, max_lps: int = 400,
             continue
         hn, p = support(n)
         if hn <= d + tol * max(1.0, d):
+            if facets is not None:
+                order = np.argsort(-eq[:, 3])
+                facets.append((eq[order, :3].copy(), -eq[order, 3]))
             return d, n, np.array(dirs)[hull.vertices]
         points.append(p)
         dirs.append(n)
@@ -242,11 +249,12 @@ def _binding(lp: SupportLP, names: list[str], nb: int, tol: float = 1e-9) -> str
 
 def exact_suf_profile(robot: RobotDescription, traj: Trajectory, frame: str | None = None, exclude_legs=(),
                       *, mu: float | None = None, tau_max=None, tol: float = 1e-7,
-                      violation_tol: float = VIOLATION_TOL) -> ExactSufResult:
+                      violation_tol: float = VIOLATION_TOL, keep_facets: bool = False) -> ExactSufResult:
     """The exact SUF [N] at every mesh point of `traj` for a force on the origin of `frame` (default the
     end effector). exclude_legs: legs whose contact force and motors cannot adapt (a leg fault). Mesh
     points whose current λ or τ violate a constraint, or whose frame a faulted leg moves, get 0 (status
-    and binding as `robustness.suf_profile`). Raises ValueError for an unknown frame or leg."""
+    and binding as `robustness.suf_profile`). `keep_facets`: also return every point's final hull facets (`facets`).
+    Raises ValueError for an unknown frame or leg."""
     t0 = time.perf_counter()
     frame = frame or robot.ee_frame
     robot.frame_id(frame)
@@ -254,14 +262,14 @@ def exact_suf_profile(robot: RobotDescription, traj: Trajectory, frame: str | No
     _, _, status, binding, groups, joints = classify_mesh_points(robot, inp, exclude_legs, violation_tol)
     M = traj.t.shape[0]
     out = {"suf": np.zeros(M), "direction": np.zeros((M, 3)), "lps": np.zeros(M, dtype=int), "binding": binding,
-           "build_s": 0.0, "solve_s": 0.0}
+           "build_s": 0.0, "solve_s": 0.0, "facets": {} if keep_facets else None}
     joints_free = np.zeros(robot.nj, dtype=bool)
     joints_free[joints] = True
     for run in groups.items():      # the consecutive mesh points of one stance: one warm-started chain
         _solve_run(robot, inp, run, joints_free, tol, out)
     timings = {"jacobians_s": inp.jacobian_s, "build_s": out["build_s"], "solve_s": out["solve_s"]}
     return ExactSufResult(traj.t.copy(), out["suf"], frame, out["direction"], binding, status, out["lps"],
-                          time.perf_counter() - t0, tuple(exclude_legs), timings)
+                          time.perf_counter() - t0, tuple(exclude_legs), timings, facets=out["facets"] or {})
 
 
 def _solve_run(robot, inp, run, joints_free, tol: float, out: dict) -> None:
@@ -277,7 +285,11 @@ def _solve_run(robot, inp, run, joints_free, tol: float, out: dict) -> None:
         if basis is not None:           # the neighbour's optimal basis: same structure, a warm first solve
             lp.h.setBasis(basis)
         ts = time.perf_counter()
-        out["suf"][k], out["direction"][k], hint = inradius(lp, tol, hint=hint)   # neighbours share their worst facet
+        facets = [] if out["facets"] is not None else None
+        # neighbours share their worst facet: the hint
+        out["suf"][k], out["direction"][k], hint = inradius(lp, tol, hint=hint, facets=facets)
+        if facets:
+            out["facets"][k] = facets[0]
         out["binding"][k] = _binding(lp, names, robot.n_base)
         out["lps"][k] = lp.calls
         basis = lp.h.getBasis()

@@ -83,14 +83,7 @@ def test_certificate_floor_and_exact_gain(robot, name, request):
 
 def _unseen_start(robot):
     """The standing pose moved by (0.08 m, 0.04 m) and turned by -0.2 rad about z: a pose no default was tuned on."""
-    import pinocchio as pin
-
-    q = robot.q_standing.copy()
-    q[:2] += (0.08, 0.04)
-    R = pin.rpy.rpyToMatrix(0.0, 0.0, -0.2) @ pin.Quaternion(q[6], q[3], q[4], q[5]).toRotationMatrix()
-    quat = pin.Quaternion(R)
-    q[3:7] = (quat.x, quat.y, quat.z, quat.w)
-    return q
+    return robot.standing(0.08, 0.04, -0.2)
 
 
 @pytest.mark.parametrize("task", ["turn_wheel", "pull_lever"])

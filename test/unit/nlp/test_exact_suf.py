@@ -109,3 +109,19 @@ def test_near_coplanar_facets():
         hi = np.concatenate([[1.0, 2.0, 3.0], [1.5, 2.5, 0.8], 0.79 + rng.normal(scale=1e-9, size=40)])
         r, _, _ = E.inradius(E.SupportLP(A, np.full(len(hi), -np.inf), hi, np.full(3, -1e5), np.full(3, 1e5)))
         assert r == pytest.approx(np.min(hi / np.linalg.norm(A, axis=1)), rel=1e-6)
+
+
+def test_inradius_returns_the_hulls_facets_nearest_first():
+    """The facets `inradius` hands back (for the exact cuts' directions): unit normals, nearest first, every distance
+    at most the polytope's support in its normal (the hull lies inside), the nearest one the inradius itself."""
+    lp = _octahedron(2.0, centre=(0.3, 0.0, 0.0))
+    facets = []
+    r, n, _ = E.inradius(lp, facets=facets)
+    assert len(facets) == 1
+    normals, dist = facets[0]
+    assert normals.shape == (dist.size, 3) and dist.size >= 8
+    assert np.allclose(np.linalg.norm(normals, axis=1), 1.0)
+    assert np.all(np.diff(dist) >= 0.0) and dist[0] == pytest.approx(r, rel=1e-12)
+    assert np.allclose(normals[0], n)
+    for u, d in zip(normals, dist):
+        assert d <= lp(u)[0] + 1e-9
