@@ -23,7 +23,8 @@ def plan(task: str, q_start: np.ndarray | None = None, target: Pose | None = Non
          params: dict | None = None, objective: str = "baseline", robot: RobotDescription | None = None,
          solver: str | None = None, solver_options: dict | None = None, progress=print_progress,
          guess=None, start: str = "fixed", suf_floor: bool = True,
-         robust_formulation: str | None = None, terrain: Terrain | None = None) -> SolveResult:
+         robust_formulation: str | None = None, terrain: Terrain | None = None,
+         exact_floor_rounds: int | None = None) -> SolveResult:
     """Plan `task` from the configuration `q_start` (25, Pinocchio; default: standing).
 
     objective: "baseline" (NLP 1, min torque/force), "none" (NLP 1, feasibility) or "robust" (NLP 3).
@@ -33,6 +34,8 @@ def plan(task: str, q_start: np.ndarray | None = None, target: Pose | None = Non
     radius of the exact-robust formulation) is a per-mesh-point lower bound of NLP 3's.
     robust_formulation (robust only): "vertices" (exact-robust) or "paper"; default config/solver.yaml.
     terrain: what the feet stand on (`roloma_planner.model.terrain`; default flat ground).
+    exact_floor_rounds (robust, exact-robust formulation, floor on): re-solves with exact cuts so that the exact SUF
+    is nowhere below the baseline's (`solve_robust`); default config/solver.yaml's nlp3.exact_floor_rounds.
     Raises PlanningError (ValueError) for a request that cannot be posed (unknown task, bad parameter,
     unreachable target); a solver failure is returned as `success=False` with the last iterate.
     """
@@ -44,7 +47,7 @@ def plan(task: str, q_start: np.ndarray | None = None, target: Pose | None = Non
     if objective != "robust":
         return solve(problem, guess=guess, solver=solver, options=solver_options, progress=progress)
     return solve_robust(problem, guess=guess, solver=solver, solver_options=solver_options, progress=progress,
-                        floor=suf_floor)
+                        floor=suf_floor, exact_floor_rounds=exact_floor_rounds)
 
 
 # NLP 3 starts from the baseline's SUF solution scaled into the interior of the cones (the robustness

@@ -73,15 +73,25 @@ def new_dir(text: str) -> str:
     return text
 
 
-def positive_int(text: str) -> int:
-    """argparse type: a whole number >= 1."""
+def _whole_number(text: str, least: int) -> int:
+    """A whole number >= least, else argparse's type error."""
     try:
         v = int(text)
     except ValueError:
         raise argparse.ArgumentTypeError(f"'{text}' is not a whole number") from None
-    if v < 1:
-        raise argparse.ArgumentTypeError(f"{text} must be >= 1")
+    if v < least:
+        raise argparse.ArgumentTypeError(f"{text} must be >= {least}")
     return v
+
+
+def positive_int(text: str) -> int:
+    """argparse type: a whole number >= 1."""
+    return _whole_number(text, 1)
+
+
+def nonnegative_int(text: str) -> int:
+    """argparse type: a whole number >= 0."""
+    return _whole_number(text, 0)
 
 
 def parse_floats(text: str, what: str, count: int | tuple[int, ...] | None = None) -> list[float]:

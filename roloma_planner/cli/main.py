@@ -10,7 +10,7 @@ import importlib
 import sys
 
 from roloma_planner.cli.args import (UsageError, output_dir, output_file, parse_floats, parse_json_object,  # noqa: F401
-                                     parse_pose, positive_float, positive_int)
+                                     parse_pose, positive_float, positive_int, nonnegative_int)
 from roloma_planner.nlp.solver_settings import ROBUST_FORMULATIONS
 
 # Modules that add their own subcommands: each has `register(subparsers)` and imports its heavy
@@ -89,11 +89,16 @@ def _cmd_plan(args: argparse.Namespace) -> int:
 
     from roloma_planner.planner import plan
     from roloma_planner.model.robot import load_robot
-    from roloma_planner.nlp.transcription import PlanningError, print_progress
+    from roloma_planner.nlp.transcription import PlanningError, print_progress, robust_formulation
     from roloma_planner.nlp.verify import check_trajectory
     from roloma_planner.library.build import task_target
     from roloma_planner.system.progress import Progress, solve_progress
 
+    if args.exact_floor_rounds is not None:
+        if args.objective != "robust" or args.library is not None:
+            raise UsageError("--exact-floor-rounds is for a solved robust plan: --objective robust, without --library")
+        if robust_formulation(args.robust_formulation)[1] == 0:
+            raise UsageError("--exact-floor-rounds needs the exact-robust formulation (vertices), not the paper's")
     robot = load_robot()
     params = parse_json_object(args.params)
     if args.rate_hz is not None:
@@ -112,7 +117,8 @@ def _cmd_plan(args: argparse.Namespace) -> int:
             res = _plan_from_library(args, robot, q0, target, params, sink)
         else:
             res = plan(args.task, q_start=q0, target=target, params=params, objective=args.objective,
-                       solver=args.solver, progress=sink, robust_formulation=args.robust_formulation)
+                       solver=args.solver, progress=sink, robust_formulation=args.robust_formulation,
+                       exact_floor_rounds=args.exact_floor_rounds)
     except (PlanningError, ValueError) as e:
         bar.close()
         print(f"error: {e}", file=sys.stderr)
@@ -130,6 +136,12 @@ def _cmd_plan(args: argparse.Namespace) -> int:
         print(f"[plan] checks: EoM residual {chk['eom_abs']:.2e} (rel {chk['eom_rel']:.1e}), stance drift "
               f"{chk['stance_drift'] * 1e3:.3f} mm, EE error {chk['ee_pos_err'] * 1e3:.3f} mm")
         print(f"[plan] wrote {out}" + ("" if res.success else " (last iterate of a failed solve)"))
+    ef = st.get("exact_floor")
+    if ef and "points_below" in ef:
+        print(f"[plan] exact floor: re-solves {ef['rounds']}, exact cuts {ef['cuts']}, mesh points below the "
+              f"baseline's exact SUF {ef['points_below']} (smallest margin {ef['margin_after_n']:+.3f} N)")
+    elif ef:
+        print(f"[plan] exact floor: not applied ({ef.get('error')})")
     if not res.success:
         print(f"error: {res.reason}", file=sys.stderr)
         return 1
@@ -193,6 +205,9 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--robust-formulation", choices=list(ROBUST_FORMULATIONS),
                    help="NLP 3: vertices (exact-robust: the exact SUF's certified bound) or paper (the paper's "
                         "linear response); default from config/solver.yaml")
+    s.add_argument("--exact-floor-rounds", type=nonnegative_int, metavar="N",
+                   help="NLP 3, vertices: up to N re-solves with exact cuts until the exact SUF is nowhere below the "
+                        "baseline's (default from config/solver.yaml: nlp3.exact_floor_rounds)")
     s.add_argument("--base-offset", nargs=3, type=float, default=[0.0, 0.0, 0.0], metavar=("X", "Y", "YAW"),
                    help="robot start pose offset [m, m, deg] (the target stays put)")
     s.add_argument("--target", help="target pose in the world: x,y,z[,qx,qy,qz,qw] (task default)")

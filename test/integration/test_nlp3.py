@@ -211,3 +211,24 @@ def test_cli_plan_robust_writes_npz(tmp_path, robot, formulation):
         V = traj.meta["nlp3"]["vertices"]
         r = vertex_radius_profile(robot, traj, V).r[:N]
         assert np.all(r >= np.asarray(traj.meta["baseline"]["vertex_radius"])[:N] - SUF_TOL)
+
+
+def test_cli_plan_exact_floor_rounds(tmp_path, robot):
+    """`roloma plan --objective robust --exact-floor-rounds N`: the exact-robust plan's exact SUF, recomputed here, is
+    nowhere below the baseline's (NLP 1 of the same problem, solved here the same way as the planner's warm start),
+    and the plan's meta says how many re-solves and cuts it took."""
+    from roloma_planner.cli.main import main
+    from roloma_planner.nlp.exact_suf import exact_suf_profile
+    from roloma_planner.planner import plan
+
+    out = tmp_path / "robust.npz"
+    assert main(["plan", "reach_point", "--objective", "robust", "--rate-hz", "10", "--exact-floor-rounds", "4",
+                 "--quiet", "--out", str(out)]) == 0
+    traj = Trajectory.load(out)
+    ef = traj.meta["solver"]["exact_floor"]
+    assert ef["points_below"] == 0 and ef["rounds"] <= 4
+    base = plan("reach_point", params={"rate_hz": 10}, objective="baseline", robot=robot, progress=None)
+    assert base.success
+    s_base = exact_suf_profile(robot, base.trajectory).suf
+    s_rob = exact_suf_profile(robot, traj).suf
+    assert np.all(s_rob >= s_base - SUF_TOL), float((s_rob - s_base).min())

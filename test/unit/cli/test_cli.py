@@ -16,6 +16,10 @@ BAD = [
     ["plan", "nosuch", "--out", "x.npz"],
     ["plan", "turn_wheel", "--rate-hz", "x", "--out", "x.npz"],
     ["plan", "turn_wheel", "--target", "1,2", "--out", "x.npz"],
+    ["plan", "turn_wheel", "--exact-floor-rounds", "-1", "--out", "x.npz"],
+    ["plan", "turn_wheel", "--exact-floor-rounds", "2", "--out", "x.npz"],                     # not robust
+    ["plan", "turn_wheel", "--objective", "robust", "--robust-formulation", "paper", "--exact-floor-rounds", "2",
+     "--out", "x.npz"],                                                                          # no exact cuts there
     ["render", "--q", "1,x", "--out", "x.png"],
     ["render", "--q", "1,2,3", "--out", "x.png"],
     ["joy", "--script", "vx:3"],
