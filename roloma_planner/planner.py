@@ -132,9 +132,10 @@ def _exact_floor(rob_pb, guess, res: SolveResult, rounds: int, frame: str, solve
     radius floor alone does not (the exact SUF is only certified >= ratio x it). Up to `rounds` times: at each
     mesh point k where the plan's exact SUF is below the baseline's (or less than EXACT_CUT_NEAR above it), add exact
     cuts (`Problem.exact_cuts`: the force (1 + EXACT_CUT_MARGIN) x the baseline's exact SUF along the plan's worst
-    direction at k and its nearer hull facets, `_cut_directions`, each resisted by a response of its own) and re-solve from the plan's primal-dual point. The
-    baseline resists every cut but for the margin, so the re-solves are feasible in practice; one that fails
-    leaves the previous plan. Returns the last successful solve, its solve time and iterations those of all solves;
+    direction at k and its nearer hull facets, `_cut_directions`, each resisted by a response of its own) and
+    re-solve from the plan's primal-dual point. The baseline resists every cut but for the margin, so the re-solves
+    are feasible in practice; one that fails leaves the previous plan. Returns the last successful solve, its solve
+    time and iterations those of all solves;
     stats["exact_floor"] says how many re-solves and cuts were used and how many mesh points are still below (or
     the exact SUF analysis's error, which ends the rounds with the last plan it analysed)."""
     import copy
@@ -155,14 +156,14 @@ def _exact_floor(rob_pb, guess, res: SolveResult, rounds: int, frame: str, solve
         res.trajectory.meta["solver"]["exact_floor"] = res.stats["exact_floor"]
         return res
     first["margin_before_n"] = float(np.min(ex.suf - base))
+    cut_force = (1.0 + EXACT_CUT_MARGIN) * base        # [N] per mesh point: what a cut there asks
     cuts, used = list(rob_pb.exact_cuts), 0       # the cuts of `res`'s problem
     for rnd in range(1, rounds + 1):
         if not np.any(ex.suf < base - EXACT_FLOOR_TOL):
             break
         # cut where the plan is below and where it is about to be (the re-solve moves what is not held)
         dips = np.nonzero(ex.suf < base + EXACT_CUT_NEAR * base)[0]
-        new = [(int(k), (1.0 + EXACT_CUT_MARGIN) * base[k] * u) for k in dips
-               for u in _cut_directions(ex, int(k), (1.0 + EXACT_CUT_MARGIN) * base[k])]
+        new = [(int(k), cut_force[k] * u) for k in dips for u in _cut_directions(ex, int(k), cut_force[k])]
         pb = copy.copy(rob_pb)
         pb.exact_cuts = cuts + new
         old = np.asarray(res.trajectory.meta["nlp3"].get("cut_responses", []), dtype=float).reshape(len(cuts),
