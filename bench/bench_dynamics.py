@@ -12,7 +12,6 @@ cache_hit, opt, compiled (code-generated rows; compile_s is the load time on a c
 """
 from __future__ import annotations
 
-import argparse
 import os
 import statistics
 import sys
@@ -22,7 +21,7 @@ import time
 import numpy as np
 
 from bench.calibration import emit as emit_json
-from roloma_planner.cli.args import positive_int
+from roloma_planner.cli.args import ArgumentParser, positive_int
 
 
 def _median_us(fun, n_inner: int, repeats: int) -> float:
@@ -37,7 +36,7 @@ def _median_us(fun, n_inner: int, repeats: int) -> float:
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m bench.bench_dynamics", description=__doc__.splitlines()[0])
+    ap = ArgumentParser(prog="python -m bench.bench_dynamics", description=__doc__.splitlines()[0])
     ap.add_argument("--json", action="store_true", help="one JSON object per line")
     ap.add_argument("--fresh", action="store_true", help="compile into a temporary cache (time the compile)")
     ap.add_argument("--opt", default="-O1", choices=["-O0", "-O1", "-O2", "-O3"],

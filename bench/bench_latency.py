@@ -11,17 +11,16 @@ to see whether latency is the guest's (per-CPU spans grow with load) or the host
 """
 from __future__ import annotations
 
-import argparse
 import time
 
 from bench.calibration import emit
-from roloma_planner.cli.args import positive_float
+from roloma_planner.cli.args import ArgumentParser, positive_float
 
 
 def main(argv: list[str] | None = None) -> int:
     from roloma_planner.system.host_latency import Witness, merge
 
-    p = argparse.ArgumentParser(prog="roloma bench latency", description=__doc__.splitlines()[0])
+    p = ArgumentParser(prog="roloma bench latency", description=__doc__.splitlines()[0])
     p.add_argument("--json", action="store_true", help="one JSON object")
     p.add_argument("--seconds", type=positive_float, default=60.0, help="[s] how long to watch (default 60)")
     a = p.parse_args(argv)

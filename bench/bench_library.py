@@ -15,14 +15,13 @@ Model: a cluster of n nodes with c cores plans n*c / t_plan entries per second w
 """
 from __future__ import annotations
 
-import argparse
 import sys
 import tempfile
 import time
 from pathlib import Path
 
 from bench.calibration import emit
-from roloma_planner.cli.args import UsageError, positive_float
+from roloma_planner.cli.args import ArgumentParser, UsageError, positive_float
 
 
 def _calibration() -> float:
@@ -89,7 +88,7 @@ def _warm_vs_cold(db: Path, args, poses) -> list[dict]:
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(prog="roloma bench library")
+    ap = ArgumentParser(prog="roloma bench library")
     ap.add_argument("--json", action="store_true")
     ap.add_argument("--task", default="turn_wheel")
     ap.add_argument("--poses", default="random:6")

@@ -20,13 +20,12 @@ conic problem: non-zeros of its constraint matrix A), mean_s, median_s, iteratio
 """
 from __future__ import annotations
 
-import argparse
 import statistics
 import sys
 import time
 
 from bench.calibration import emit
-from roloma_planner.cli.args import positive_float, positive_int
+from roloma_planner.cli.args import ArgumentParser, positive_float, positive_int
 
 PAPER_TIME_S = {50: 12.40, 100: 23.7}
 PAPER_ITERS = {50: 590, 100: 73}
@@ -107,7 +106,7 @@ def _exact_row(robot, traj, rate: float, paper, repeat: int) -> dict:
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m bench.bench_nlp2", description=__doc__.splitlines()[0])
+    ap = ArgumentParser(prog="python -m bench.bench_nlp2", description=__doc__.splitlines()[0])
     ap.add_argument("--json", action="store_true", help="one JSON object per line")
     ap.add_argument("--rates", type=positive_float, nargs="+", default=[50.0, 100.0])
     ap.add_argument("--repeat", type=positive_int, default=7, help="timed runs of the conic SUF (>= 5 recommended)")

@@ -16,7 +16,6 @@ bench keys, `peer_mean_s`, `peer_iterations`, `ratio_ours_peer` and `calibration
 """
 from __future__ import annotations
 
-import argparse
 import json
 import math
 import os
@@ -29,7 +28,7 @@ from pathlib import Path
 import numpy as np
 
 from bench.calibration import emit
-from roloma_planner.cli.args import positive_float, positive_int
+from roloma_planner.cli.args import ArgumentParser, positive_float, positive_int
 
 PEER_PYTHON = Path(__file__).resolve().parents[1] / ".venv" / "peers" / "bin" / "python"
 PEER_SCRIPT = Path(__file__).resolve().parent / "peers" / "crocoddyl_peer.py"
@@ -213,7 +212,7 @@ def _row(name: str, rate: float, runs: int, recs: list[dict]) -> dict:
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(prog="roloma bench peers", description=__doc__.splitlines()[0])
+    ap = ArgumentParser(prog="roloma bench peers", description=__doc__.splitlines()[0])
     ap.add_argument("--json", action="store_true")
     ap.add_argument("--tasks", nargs="+", default=["turn_wheel", "pull_lever"])
     ap.add_argument("--rate-hz", type=positive_float, default=25.0)

@@ -8,12 +8,11 @@ forward: gait IK + feed-forward on top of the controller). Goal: >= 5x real time
 """
 from __future__ import annotations
 
-import argparse
 import math
 import time
 
 from bench.calibration import emit
-from roloma_planner.cli.args import UsageError, positive_float
+from roloma_planner.cli.args import ArgumentParser, UsageError, positive_float
 
 
 def _synthetic_trajectory(robot, duration: float):
@@ -79,7 +78,7 @@ def _run(case: str, duration: float, physics_hz: float, control_hz: float) -> di
 
 
 def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(prog="roloma bench sim", description=__doc__.splitlines()[0])
+    p = ArgumentParser(prog="roloma bench sim", description=__doc__.splitlines()[0])
     p.add_argument("--json", action="store_true", help="one JSON object")
     p.add_argument("--duration", type=positive_float, default=10.0, help="[s] simulated per case (default 10)")
     p.add_argument("--physics-hz", type=positive_float, default=1000.0)

@@ -6,6 +6,9 @@ poses:                      # the robot's start offsets from its nominal stance 
   y_m: [-0.10, 0.10]        # base y offset range [m]
   yaw_deg: [-15.0, 15.0]    # base yaw offset range [deg]
 objective: robust           # what the library stores: robust (NLP 3) or baseline (NLP 1)
+exact_floor_rounds: 6       # robust builds: up to 6 re-solves with exact cuts, so that a stored plan's exact SUF is
+                            # nowhere below its baseline's (planner._exact_floor). Offline, the guarantee is worth
+                            # the time that keeps it off online (config/solver.yaml nlp3.exact_floor_rounds: 0)
 rate_hz: null               # transcription rate [Hz]; null = the task's own
 workers: 2                  # local worker processes (one plan each at a time)
 serve:                      # online use: a request is served from an entry as close as this

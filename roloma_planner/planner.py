@@ -133,12 +133,12 @@ def _exact_floor(rob_pb, guess, res: SolveResult, rounds: int, frame: str, solve
     mesh point k where the plan's exact SUF is below the baseline's (or less than EXACT_CUT_NEAR above it), add exact
     cuts (`Problem.exact_cuts`: the force (1 + EXACT_CUT_MARGIN) x the baseline's exact SUF along the plan's worst
     direction at k and its nearer hull facets, `_cut_directions`, each resisted by a response of its own) and
-    re-solve from the plan's primal-dual point. The baseline resists every cut but for the margin, so the re-solves
-    are feasible in practice; one that fails leaves the previous plan. Returns the last successful solve, its solve
+    re-solve from the plan's primal-dual point. The baseline resists every cut but for the margin: a re-solve that
+    fails is tried once more with the cuts at the baseline's exact SUF itself, and one that fails then leaves the
+    previous plan. Returns the last successful solve, its solve
     time and iterations those of all solves;
     stats["exact_floor"] says how many re-solves and cuts were used and how many mesh points are still below (or
     the exact SUF analysis's error, which ends the rounds with the last plan it analysed)."""
-    import copy
     import time
 
     from roloma_planner.nlp.exact_suf import exact_suf_profile
@@ -157,22 +157,27 @@ def _exact_floor(rob_pb, guess, res: SolveResult, rounds: int, frame: str, solve
         return res
     first["margin_before_n"] = float(np.min(ex.suf - base))
     cut_force = (1.0 + EXACT_CUT_MARGIN) * base        # [N] per mesh point: what a cut there asks
+    if rob_pb.start == "fixed":     # mesh point 0's pose is given: asking more than the baseline there can be
+        cut_force[0] = base[0]      # infeasible (10 Hz wheel, offset (0.06 m, 0 m, -3.3 deg))
     cuts, used = list(rob_pb.exact_cuts), 0       # the cuts of `res`'s problem
     for rnd in range(1, rounds + 1):
         if not np.any(ex.suf < base - EXACT_FLOOR_TOL):
             break
         # cut where the plan is below and where it is about to be (the re-solve moves what is not held)
         dips = np.nonzero(ex.suf < base + EXACT_CUT_NEAR * base)[0]
-        new = [(int(k), cut_force[k] * u) for k in dips for u in _cut_directions(ex, int(k), cut_force[k])]
-        pb = copy.copy(rob_pb)
-        pb.exact_cuts = cuts + new
         old = np.asarray(res.trajectory.meta["nlp3"].get("cut_responses", []), dtype=float).reshape(len(cuts),
                                                                                                      n_lambda)
-        cut_guess = np.vstack([old] + [_cut_response(robot, res.trajectory, k, f, frame) for k, f in new])
-        # the previous solve's primal-dual point for everything but the new cuts' responses
-        r2 = solve(pb, guess=res.trajectory, solver=solver, options=solver_options, progress=progress,
-                   cut_guess=cut_guess, warm_start=res)
+        # with the margin; a re-solve that fails is tried once more without it (the baseline resists those cuts),
+        # and the later rounds go without it too
+        r2, pb = _resolve_with_cuts(rob_pb, res, cuts, old, dips, ex, cut_force, frame, solver, solver_options,
+                                    progress)
         solve_s, iterations = solve_s + r2.solve_time_s, iterations + max(r2.iterations, 0)
+        if not r2.success and cut_force is not base:
+            first["failed_resolves"] = first.get("failed_resolves", 0) + 1
+            cut_force = base
+            r2, pb = _resolve_with_cuts(rob_pb, res, cuts, old, dips, ex, cut_force, frame, solver, solver_options,
+                                        progress)
+            solve_s, iterations = solve_s + r2.solve_time_s, iterations + max(r2.iterations, 0)
         if not r2.success:
             break
         try:
@@ -191,6 +196,22 @@ def _exact_floor(rob_pb, guess, res: SolveResult, rounds: int, frame: str, solve
     res.trajectory.meta["solver"].update(solve_s=solve_s, iterations=iterations,
                                          exact_floor=res.stats["exact_floor"])
     return res
+
+
+def _resolve_with_cuts(rob_pb, res: SolveResult, cuts: list, old: np.ndarray, dips: np.ndarray, ex,
+                       force: np.ndarray, frame: str, solver, solver_options, progress):
+    """(result, problem) of one re-solve: `rob_pb` with the cuts of `res` (`cuts`, their responses `old`) and new
+    ones at the mesh points `dips`, of `force` [N] per mesh point along `_cut_directions`, from `res`'s primal-dual
+    point for everything but the new cuts' responses (guessed by `_cut_response`)."""
+    import copy
+
+    new = [(int(k), force[k] * u) for k in dips for u in _cut_directions(ex, int(k), force[k])]
+    pb = copy.copy(rob_pb)
+    pb.exact_cuts = cuts + new
+    cut_guess = np.vstack([old] + [_cut_response(rob_pb.robot, res.trajectory, k, f, frame) for k, f in new])
+    r2 = solve(pb, guess=res.trajectory, solver=solver, options=solver_options, progress=progress,
+               cut_guess=cut_guess, warm_start=res)
+    return r2, pb
 
 
 def _cut_directions(ex, k: int, force: float) -> list[np.ndarray]:

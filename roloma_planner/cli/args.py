@@ -15,6 +15,14 @@ class UsageError(ValueError):
     """Bad command-line input: one line, exit code 2."""
 
 
+class ArgumentParser(argparse.ArgumentParser):
+    """argparse's parser, but an argument error is one line on stderr (`PROG: error: ...; see PROG --help`) and exit
+    code 2, without the usage lines; its subcommands' parsers are of the same class."""
+
+    def error(self, message: str):
+        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+
 def _finite_float(text: str, zero_ok: bool) -> float:
     """A finite number > 0 (>= 0 with zero_ok), else argparse's type error."""
     try:

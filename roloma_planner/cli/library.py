@@ -5,7 +5,7 @@ import argparse
 import json
 import math
 
-from roloma_planner.cli.args import UsageError, parse_json_object, positive_int
+from roloma_planner.cli.args import UsageError, nonnegative_int, parse_json_object, positive_int
 
 
 def register(sub) -> None:
@@ -19,6 +19,9 @@ def register(sub) -> None:
     s.add_argument("--seed", type=int, default=0, help="seed of random:N")
     s.add_argument("--objective", choices=["robust", "baseline"], help="default from config/library.yaml")
     s.add_argument("--params", help="task parameters as JSON (every entry uses them)")
+    s.add_argument("--exact-floor-rounds", type=nonnegative_int, metavar="N",
+                   help="robust: up to N re-solves per plan with exact cuts, so that its exact SUF is nowhere below "
+                        "the baseline's (default from config/library.yaml)")
     s.add_argument("--workers", type=positive_int, help="worker processes (default from config/library.yaml)")
     s.add_argument("--ray", metavar="ADDRESS", help="run the plans on a Ray cluster ('local': a local instance "
                                                     "with --workers CPUs; else ray.init's address)")
@@ -54,7 +57,8 @@ def _cmd_build(args: argparse.Namespace) -> int:
 
     try:
         summary = build(args.task, poses, db=library_path(args.db), objective=args.objective, params=params,
-                        workers=args.workers, ray_address=args.ray, progress=progress)
+                        workers=args.workers, ray_address=args.ray, progress=progress,
+                        exact_floor_rounds=args.exact_floor_rounds)
     except ValueError as e:               # unknown task, bad parameter
         bar.close()
         raise UsageError(str(e)) from None
@@ -77,18 +81,23 @@ def _duration(s: float) -> str:
 
 
 def library_stats(lib, task: str | None = None) -> dict:
-    """Entries per task and objective, the SUF distribution over poses, the failed poses."""
+    """Entries per task and objective, the SUF distribution over poses, the failed poses; robust entries built with
+    the exact floor: how many were checked against their baseline's exact SUF and how many have points below."""
     import numpy as np
 
     out = {"db": str(lib.path), "entries": 0, "failed": 0, "tasks": {}, "failed_poses": []}
     for e in lib.entries(task):
         out["entries"] += 1
         t = out["tasks"].setdefault(f"{e.task} ({e.objective})", {"entries": 0, "failed": 0, "suf_mean": [],
-                                                                   "suf_exact_mean": []})
+                                                                   "suf_exact_mean": [], "exact_floor_checked": 0,
+                                                                   "exact_floor_below": 0})
         t["entries"] += 1
         if e.success:
             t["suf_mean"].append(e.suf_mean)
             t["suf_exact_mean"].append(e.suf_exact_mean)
+            if "exact_floor_points_below" in e.checks:
+                t["exact_floor_checked"] += 1
+                t["exact_floor_below"] += int(e.checks["exact_floor_points_below"] > 0)
         else:
             t["failed"] += 1
             out["failed"] += 1
@@ -172,7 +181,9 @@ def _cmd_stats(args: argparse.Namespace) -> int:
         s, x = t["suf_mean"], t["suf_exact_mean"]
         print(f"  {name}: {t['entries']} entries, {t['failed']} failed" +
               (f"; mean SUF over poses {s['min']:.1f} / {s['median']:.1f} / {s['max']:.1f} N (min/median/max), "
-               f"exact {x['min']:.1f} / {x['median']:.1f} / {x['max']:.1f} N" if s else ""))
+               f"exact {x['min']:.1f} / {x['median']:.1f} / {x['max']:.1f} N" if s else "") +
+              (f"; {t['exact_floor_checked'] - t['exact_floor_below']} of {t['exact_floor_checked']} never below "
+               "their baseline's exact SUF" if t["exact_floor_checked"] else ""))
     for f in out["failed_poses"]:
         print(f"  failed at offset {f['offset']}: {f['status']} {f['reason'] or ''}".rstrip())
     if args.png:

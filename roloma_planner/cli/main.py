@@ -9,7 +9,7 @@ import argparse
 import importlib
 import sys
 
-from roloma_planner.cli.args import (UsageError, output_dir, output_file, parse_floats, parse_json_object,  # noqa: F401
+from roloma_planner.cli.args import (ArgumentParser, UsageError, output_dir, output_file, parse_floats, parse_json_object,  # noqa: F401
                                      parse_pose, positive_float, positive_int, nonnegative_int)
 from roloma_planner.nlp.solver_settings import ROBUST_FORMULATIONS
 
@@ -180,7 +180,7 @@ def _cmd_bench(args: argparse.Namespace) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="roloma", description=__doc__.splitlines()[0])
+    p = ArgumentParser(prog="roloma", description=__doc__.splitlines()[0])
     sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
     s = sub.add_parser("prepare", help="generate cached assets (meshes)")

@@ -29,7 +29,7 @@ import time
 import traceback
 from pathlib import Path
 
-from roloma_planner.cli.args import UsageError, output_dir, positive_float
+from roloma_planner.cli.args import ArgumentParser, UsageError, output_dir, positive_float
 
 EXPERIMENTS = ("wheel_lever", "contact_switching", "footstep", "pick_up", "gate_on_ramp", "rope_pull", "bucket_weights",
                "pushes")
@@ -695,7 +695,7 @@ def plot_footsteps(e, path: Path) -> Path:
 
 
 def main(argv=None) -> int:
-    p = argparse.ArgumentParser(prog="roloma reproduce")
+    p = ArgumentParser(prog="roloma reproduce")
     sub = p.add_subparsers(dest="command", required=True)
     register(sub)
     args = p.parse_args(["reproduce"] + list(sys.argv[1:] if argv is None else argv))

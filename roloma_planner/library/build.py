@@ -30,12 +30,14 @@ from roloma_planner.model.geometry import planar_yaw
 
 @dataclass(frozen=True)
 class Job:
-    """One plan to make: task, objective, parameter overrides and the start offset (x [m], y [m], yaw [deg])."""
+    """One plan to make: task, objective, parameter overrides and the start offset (x [m], y [m], yaw [deg]);
+    exact_floor_rounds: the robust plan's re-solves with exact cuts at most (`planner.plan`)."""
 
     task: str
     objective: str
     offset: tuple[float, float, float]
     params: dict = field(default_factory=dict, hash=False, compare=False)
+    exact_floor_rounds: int = field(default=0, hash=False, compare=False)
 
     @property
     def key(self) -> str:
@@ -140,14 +142,19 @@ def plan_job(job: Job, code_hash: str = "", config_hash: str = "") -> dict:
         target = task_target(job.task, job.params, robot)
         row["rel_x"], row["rel_y"], row["rel_yaw"] = relative_pose(q0, target)
         t0 = time.perf_counter()
+        robust = job.objective == "robust"
         res = plan(job.task, q_start=q0, target=target, params=job.params, objective=job.objective,
-                   robot=robot, progress=None)
+                   robot=robot, progress=None, exact_floor_rounds=job.exact_floor_rounds if robust else None)
         row.update(status=res.status, reason=res.reason or None, iterations=int(res.iterations),
                    solve_s=time.perf_counter() - t0)
         if res.success and res.trajectory is not None:
             traj = res.trajectory
             checks = check_trajectory(robot, traj)
             suf, exact = suf_profile(robot, traj), exact_suf_profile(robot, traj)
+            floor = traj.meta["solver"].get("exact_floor") or {}
+            if "points_below" in floor:     # the exact floor's outcome: mesh points below the baseline's exact SUF
+                checks.update(exact_floor_rounds=floor["rounds"], exact_floor_points_below=floor["points_below"],
+                              exact_floor_margin_n=floor["margin_after_n"])
             traj.meta["checks"] = checks
             traj.meta["library"] = {"key": job.key, "offset": list(job.offset),
                                     "relative": [row["rel_x"], row["rel_y"], row["rel_yaw"]]}
@@ -191,9 +198,10 @@ class BuildSummary:
 
 def build(task: str, poses: list[tuple[float, float, float]], *, db: str | Path | None = None,
           objective: str | None = None, params: dict | None = None, workers: int | None = None,
-          ray_address: str | None = None, progress=None) -> BuildSummary:
+          ray_address: str | None = None, progress=None, exact_floor_rounds: int | None = None) -> BuildSummary:
     """Plan `task` at every start offset not yet in the database and store each result as it arrives (this
-    process is the only writer). ray_address: run the plans as Ray tasks ("local" starts a local instance with
+    process is the only writer). exact_floor_rounds (robust): re-solves with exact cuts per plan, at most (default
+    config/library.yaml's); an entry's checks then hold the outcome (`exact_floor_points_below`, `..._margin_n`). ray_address: run the plans as Ray tasks ("local" starts a local instance with
     `workers` CPUs). progress(done, total, eta_s): after each stored result. KeyboardInterrupt stops submitting,
     keeps what was stored and returns with `interrupted`."""
     from roloma_planner.tasks import get_task
@@ -202,8 +210,11 @@ def build(task: str, poses: list[tuple[float, float, float]], *, db: str | Path 
     objective = objective or st.objective
     params = st.plan_params(params)
     workers = workers or st.workers
+    rounds = st.exact_floor_rounds if exact_floor_rounds is None else int(exact_floor_rounds)
+    if rounds < 0:
+        raise ValueError(f"exact_floor_rounds must be >= 0, not {rounds}")
     get_task(task).resolve_params(params)            # a bad task or parameter fails here, before any work
-    jobs = [Job(task, objective, p, params) for p in poses]
+    jobs = [Job(task, objective, p, params, rounds) for p in poses]
     lib = Library(db)
     have = lib.keys()
     todo = [j for j in jobs if j.key not in have]

@@ -36,6 +36,7 @@ class LibrarySettings(ConfigFile):
 
     poses: PoseRanges
     objective: str
+    exact_floor_rounds: int             # robust builds (exact-robust NLP 3): re-solves with exact cuts, at most
     workers: int
     serve: Serve
     db: str | None = None
@@ -52,6 +53,8 @@ class LibrarySettings(ConfigFile):
     def check(self) -> str | None:
         if self.objective not in ("robust", "baseline"):
             return f"objective must be robust or baseline, got '{self.objective}'"
+        if self.exact_floor_rounds < 0:
+            return "exact_floor_rounds must be >= 0"
         if self.workers < 1:
             return "workers must be >= 1"
         return None

@@ -144,6 +144,42 @@ def test_a_request_between_poses_is_solved_and_checked(robot, local_db, warm_sta
     np.testing.assert_allclose(served.trajectory.q[0], q0, atol=1e-6)
 
 
+# a start whose first exact-robust NLP 3 (10 Hz) is below the baseline's exact SUF at 9 mesh points, and whose first
+# re-solve IPOPT found infeasible while the cut at the fixed start asked more than the baseline there
+FLOOR_POSE = (0.060255, -0.00419, -3.263154)
+
+
+def test_a_robust_build_holds_the_exact_floor(robot, tmp_path):
+    """Robust entries are built with the exact floor (`--exact-floor-rounds`, default config/library.yaml's): the
+    stored plan's exact SUF, recomputed here, is nowhere below the baseline's (NLP 1 of the same start, solved here),
+    the entry's checks say so, and `library stats` counts it."""
+    from roloma_planner.nlp.exact_suf import exact_suf_profile
+    from roloma_planner.planner import plan
+
+    db = tmp_path / "robust.sqlite"
+    cli = [sys.executable, "-m", "roloma_planner.cli.main", "library"]
+    out = subprocess.run(cli + ["build", "turn_wheel", "--poses", "list:" + ",".join(map(str, FLOOR_POSE)),
+                                "--objective", "robust", "--params", json.dumps(PARAMS), "--workers", "1",
+                                "--exact-floor-rounds", "6", "--db", str(db), "--json"],
+                         capture_output=True, text=True, timeout=600)
+    assert out.returncode == 0, out.stderr
+    assert json.loads(out.stdout.splitlines()[-1])["planned"] == 1
+    ((e, traj),) = _entries(db).values()
+    assert e.success, e.reason
+    floor = traj.meta["solver"]["exact_floor"]
+    assert floor["margin_before_n"] < -1.0 and floor["rounds"] >= 1      # the first solve was below: rounds were run
+    assert e.checks["exact_floor_points_below"] == 0 and e.checks["exact_floor_rounds"] == floor["rounds"]
+    q0 = robot.standing(FLOOR_POSE[0], FLOOR_POSE[1], math.radians(FLOOR_POSE[2]))
+    base = plan("turn_wheel", q_start=q0, target=task_target("turn_wheel", PARAMS, robot), params=PARAMS,
+                objective="baseline", robot=robot, progress=None)
+    assert base.success
+    s_base = exact_suf_profile(robot, base.trajectory).suf
+    s_lib = exact_suf_profile(robot, traj).suf
+    assert np.all(s_lib >= s_base - 1e-3), float((s_lib - s_base).min())
+    st = subprocess.run(cli + ["stats", "--db", str(db)], capture_output=True, text=True, timeout=120)
+    assert st.returncode == 0 and "1 of 1 never below their baseline's exact SUF" in st.stdout, st.stdout + st.stderr
+
+
 def test_stats_json_and_map(local_db, tmp_path):
     png = tmp_path / "map.png"
     out = subprocess.run([sys.executable, "-m", "roloma_planner.cli.main", "library", "stats", "--db", str(local_db),
@@ -160,6 +196,7 @@ def test_bad_library_commands_exit_2(tmp_path):
     for args in (["build", "turn_wheel", "--poses", "random:0", "--db", str(tmp_path / "x.sqlite")],
                  ["build", "nope", "--poses", "random:2", "--db", str(tmp_path / "x.sqlite")],
                  ["build", "turn_wheel", "--poses", "grid:2,x,1"],
+                 ["build", "turn_wheel", "--poses", "random:2", "--exact-floor-rounds", "-1"],
                  ["stats", "--db", str(tmp_path / "missing.sqlite")]):
         out = subprocess.run([sys.executable, "-m", "roloma_planner.cli.main", "library", *args], capture_output=True,
                              text=True, timeout=120)

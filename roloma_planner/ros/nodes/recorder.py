@@ -10,7 +10,6 @@ so a crash loses at most that; SIGINT/SIGTERM finalise the file (summary, metada
 """
 from __future__ import annotations
 
-import argparse
 import re
 import signal
 import sys
@@ -110,7 +109,9 @@ class Recorder(GuardedNode):
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog=Path(sys.argv[0]).name or "recorder")
+    from roloma_planner.cli.args import ArgumentParser
+
+    ap = ArgumentParser(prog=Path(sys.argv[0]).name or "recorder")
     ap.add_argument("out", help="rosbag2 folder to create (must not exist)")
     ap.add_argument("--exclude", nargs="*", default=[r"^/parameter_events$"],
                     help="topic regexes not to record (/rosout is recorded: node logs, restarts)")
