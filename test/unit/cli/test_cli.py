@@ -70,8 +70,8 @@ def test_bad_input_is_one_line_and_exit_2(argv, tmp_path):
                        timeout=120, cwd=tmp_path)
     assert p.returncode == 2, (p.returncode, p.stdout[-500:], p.stderr[-1500:])
     assert "Traceback" not in p.stderr + p.stdout, p.stderr[-1500:]
-    last = p.stderr.strip().splitlines()[-1]
-    assert "error" in last, p.stderr
+    lines = p.stderr.strip().splitlines()
+    assert len(lines) == 1 and "error" in lines[0], p.stderr
 
 
 def _children(pid: int) -> list[str]:
