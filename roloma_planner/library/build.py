@@ -202,8 +202,9 @@ def build(task: str, poses: list[tuple[float, float, float]], *, db: str | Path 
     """Plan `task` at every start offset not yet in the database and store each result as it arrives (this
     process is the only writer). exact_floor_rounds (robust): re-solves with exact cuts per plan, at most (default
     config/library.yaml's); an entry's checks then hold the outcome (`exact_floor_points_below`, `..._margin_n`).
-    ray_address: run the plans as Ray tasks ("local" starts a local instance with `workers` CPUs). progress(done, total, eta_s): after each stored result. KeyboardInterrupt stops submitting,
-    keeps what was stored and returns with `interrupted`."""
+    ray_address: run the plans as Ray tasks ("local" starts a local instance with `workers` CPUs).
+    progress(done, total, eta_s): after each stored result. KeyboardInterrupt stops submitting, keeps what was stored
+    and returns with `interrupted`."""
     from roloma_planner.tasks import get_task
 
     st = load_library_settings()
