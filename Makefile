@@ -13,8 +13,12 @@ export PYTHONDONTWRITEBYTECODE := 1
 install:
 	@bash scripts/install.sh
 
+# tests on TEST_WORKERS processes (pytest-xdist; each test file stays on one worker, so its fixtures are built once;
+# 0: in this process, one test after another)
+TEST_WORKERS ?= 2
+
 test: install
-	$(BIN)/python -m pytest test $(PYTEST_ARGS)
+	$(BIN)/python -m pytest test -n $(TEST_WORKERS) --dist loadfile $(PYTEST_ARGS)
 
 demo: install
 	$(BIN)/roloma demo --out out

@@ -12,7 +12,11 @@ REPO_ROOT = Path(__file__).resolve().parent.parent
 
 # Every ROS participant of the test session (this process and its children) stays on the machine
 # and on a private domain, whatever the environment CI or a developer runs us in.
-DOMAIN_ID = free_domain_id()
+# Under pytest-xdist each worker ("gw0", "gw1", ...) takes the next domain after one derived from the run's id, so the
+# workers of one run never share a domain.
+_WORKER = os.environ.get("PYTEST_XDIST_WORKER", "")
+DOMAIN_ID = (free_domain_id(int(os.environ["PYTEST_XDIST_TESTRUNUID"][:8], 16) + int(_WORKER[2:]))
+             if _WORKER.startswith("gw") and os.environ.get("PYTEST_XDIST_TESTRUNUID") else free_domain_id())
 os.environ.update({k: v for k, v in isolated_ros_env(DOMAIN_ID).items()
                    if k in ("ROS_DOMAIN_ID", "ROS_AUTOMATIC_DISCOVERY_RANGE")})
 os.environ.pop("ROS_LOCALHOST_ONLY", None)
