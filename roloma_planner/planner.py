@@ -134,9 +134,9 @@ def _exact_floor(rob_pb, guess, res: SolveResult, rounds: int, frame: str, solve
     cuts (`Problem.exact_cuts`: the force (1 + EXACT_CUT_MARGIN) x the baseline's exact SUF along the plan's worst
     direction at k and its nearer hull facets, `_cut_directions`, each resisted by a response of its own) and
     re-solve from the plan's primal-dual point. The baseline resists every cut but for the margin: a re-solve that
-    fails is tried once more with the cuts at the baseline's exact SUF itself, and one that fails then leaves the
-    previous plan. Returns the last successful solve, its solve
-    time and iterations those of all solves;
+    fails is tried once more with the cuts at the baseline's exact SUF itself (and so are the later rounds), and one
+    that fails then leaves the previous plan. With the start fixed, mesh point 0's cuts never carry the margin (its
+    pose is given). Returns the last successful solve, its solve time and iterations those of all solves;
     stats["exact_floor"] says how many re-solves and cuts were used and how many mesh points are still below (or
     the exact SUF analysis's error, which ends the rounds with the last plan it analysed)."""
     import time
@@ -169,15 +169,14 @@ def _exact_floor(rob_pb, guess, res: SolveResult, rounds: int, frame: str, solve
                                                                                                      n_lambda)
         # with the margin; a re-solve that fails is tried once more without it (the baseline resists those cuts),
         # and the later rounds go without it too
-        r2, pb = _resolve_with_cuts(rob_pb, res, cuts, old, dips, ex, cut_force, frame, solver, solver_options,
-                                    progress)
-        solve_s, iterations = solve_s + r2.solve_time_s, iterations + max(r2.iterations, 0)
-        if not r2.success and cut_force is not base:
-            first["failed_resolves"] = first.get("failed_resolves", 0) + 1
-            cut_force = base
+        while True:
             r2, pb = _resolve_with_cuts(rob_pb, res, cuts, old, dips, ex, cut_force, frame, solver, solver_options,
                                         progress)
             solve_s, iterations = solve_s + r2.solve_time_s, iterations + max(r2.iterations, 0)
+            if r2.success or cut_force is base:
+                break
+            first["failed_resolves"] = first.get("failed_resolves", 0) + 1
+            cut_force = base
         if not r2.success:
             break
         try:

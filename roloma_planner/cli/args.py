@@ -16,8 +16,8 @@ class UsageError(ValueError):
 
 
 class ArgumentParser(argparse.ArgumentParser):
-    """argparse's parser, but an argument error is one line on stderr (`PROG: error: ...; see PROG --help`) and exit
-    code 2, without the usage lines; its subcommands' parsers are of the same class."""
+    """argparse's parser, but an argument error is one line on stderr (`PROG: error: ... (see PROG --help)`) and
+    exit code 2, without the usage lines; its subcommands' parsers are of the same class."""
 
     def error(self, message: str):
         self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")

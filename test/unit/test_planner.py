@@ -28,3 +28,44 @@ def test_cut_directions_worst_first_then_nearer_facets_spread_and_capped():
 def test_cut_directions_without_facets_is_the_worst_direction():
     ex = SimpleNamespace(direction={3: np.array([0.0, 0.0, 1.0])}, facets={})
     assert np.allclose(planner._cut_directions(ex, 3, 10.0), [[0.0, 0.0, 1.0]])
+
+
+def _result(success, traj, solve_s=1.0, iterations=10):
+    return SimpleNamespace(success=success, trajectory=traj, solve_time_s=solve_s, iterations=iterations, stats={},
+                           status="ok" if success else "Infeasible_Problem_Detected")
+
+
+def _plan(name):
+    return SimpleNamespace(name=name, meta={"nlp3": {}, "solver": {}})
+
+
+def test_exact_floor_cuts_the_fixed_start_at_the_baseline_and_retries_a_failed_resolve_without_the_margin(
+        monkeypatch):
+    """The cut at mesh point 0 of a fixed start never asks more than the baseline's exact SUF; the other cuts ask the
+    margin more, and a re-solve that fails with them is tried again with every cut at the baseline's value."""
+    from roloma_planner.nlp import exact_suf
+
+    base_plan, first_plan, failed_plan, resolved_plan = (_plan(n) for n in ("base", "first", "failed", "resolved"))
+    profiles = {"base": [10.0, 10.0, 10.0], "first": [9.0, 9.5, 10.5], "resolved": [10.0, 10.1, 10.5]}
+    monkeypatch.setattr(exact_suf, "exact_suf_profile",
+                        lambda robot, traj, frame=None, keep_facets=False: SimpleNamespace(
+                            suf=np.array(profiles[traj.name])))
+    asked = []
+
+    def resolve(rob_pb, res, cuts, old, dips, ex, force, *rest):
+        asked.append((dips.tolist(), np.array(force)))
+        ok = len(asked) > 1
+        return _result(ok, resolved_plan if ok else failed_plan), SimpleNamespace(exact_cuts=[("cut", k) for k in dips])
+
+    monkeypatch.setattr(planner, "_resolve_with_cuts", resolve)
+    robot = SimpleNamespace(nq=25, nv=24, nj=18, foot_frames=("LF", "RF", "LH", "RH"), n_base=6)
+    rob_pb = SimpleNamespace(robot=robot, start="fixed", exact_cuts=[])
+    out = planner._exact_floor(rob_pb, base_plan, _result(True, first_plan), 3, "ee", None, None, None)
+    assert out.trajectory is resolved_plan
+    (dips1, with_margin), (dips2, without) = asked
+    assert dips1 == dips2 == [0, 1]
+    assert with_margin[0] == 10.0 and math.isclose(with_margin[1], 10.0 * (1.0 + planner.EXACT_CUT_MARGIN))
+    assert np.array_equal(without, profiles["base"])
+    floor = out.stats["exact_floor"]
+    assert floor["failed_resolves"] == 1 and floor["rounds"] == 1 and floor["points_below"] == 0
+    assert out.iterations == 30 and out.solve_time_s == 3.0       # the first solve and both re-solves
