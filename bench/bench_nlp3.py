@@ -2,7 +2,7 @@
 paper's Table 1 (solve time, iterations) and Table 2 (problem size).
 
 Usage: roloma bench nlp3 [--json] [--rates 50 100] [--runs 3] [--seed 0] [--start fixed|free]
-                         [--no-floor] [--ipopt JSON]
+                         [--no-floor] [--ipopt JSON] [--exact-floor-rounds N]
 
 Each run moves the robot's start pose by a random translation (±5 cm in x and y) and yaw (±10°)
 relative to the wheel (same offsets as `roloma bench nlp1`), solves NLP 1 (baseline, the warm start),
@@ -14,8 +14,9 @@ NLP 3 set-up + solve). IPOPT's own timing statistics (print_timing_statistics, w
 output file) split the NLP 3 time into the KKT solves (MUMPS factorisation + back-solves), the
 function/derivative evaluations (compiled kernels) and the rest of IPOPT. With the floor, the exact-robust
 formulation also re-solves with exact cuts until no mesh point is below the baseline's exact SUF
-(`planner._exact_floor`): its NLP 3 time and iterations include those re-solves (`exact_floor_resolves`), IPOPT's
-breakdown is of the last one.
+(`planner._exact_floor`; up to `--exact-floor-rounds` times, default config/solver.yaml's nlp3.exact_floor_rounds):
+its NLP 3 time and iterations include those re-solves (`exact_floor_resolves`, and `exact_floor_points_below` the
+mesh points still below, medians), IPOPT's breakdown is of the last one.
 
 --ipopt: IPOPT options for NLP 3 on top of config/solver.yaml's `nlp3` (default none: the configuration,
 a monotone barrier from μ = 1e-5 × 100 / N intervals). Setting `mu_init` there fixes it at every rate.
@@ -32,7 +33,7 @@ import statistics
 import tempfile
 
 from bench.calibration import emit
-from roloma_planner.cli.args import ArgumentParser, parse_json_object, positive_float, positive_int
+from roloma_planner.cli.args import ArgumentParser, nonnegative_int, parse_json_object, positive_float, positive_int
 
 
 PAPER = {  # Ferrolho et al. 2023, Table 1 (Apple M1, Knitro; iterations in parentheses) and Table 2 (100 Hz)
@@ -80,7 +81,8 @@ def _breakdown(tm: dict, solve_s: float) -> dict:
             "constraints_s": tm.get("Equality constraints", 0.0) + tm.get("Inequality constraints", 0.0)}
 
 
-def run(rates, runs, seed, start="fixed", floor=True, ipopt=None, quiet=False, formulations=("vertices", "paper")):
+def run(rates, runs, seed, start="fixed", floor=True, ipopt=None, quiet=False, formulations=("vertices", "paper"),
+        exact_floor_rounds=None):
     """One row per rate and NLP 3 formulation; every formulation starts from the same NLP 1 solution."""
     import copy
     import time
@@ -111,7 +113,7 @@ def run(rates, runs, seed, start="fixed", floor=True, ipopt=None, quiet=False, f
             exact1 = exact_suf_profile(robot, r1.trajectory).suf.mean()
             for form in formulations:
                 rec, st[form] = _solve_one(robot, pb, form, r1, nlp1_total, exact1, floor, ipopt,
-                                           os.path.join(tmpdir, f"nlp3_{form}_{rate:g}_{i}.txt"))
+                                           os.path.join(tmpdir, f"nlp3_{form}_{rate:g}_{i}.txt"), exact_floor_rounds)
                 per[form].append(rec)
                 if not quiet:
                     b = rec["timing"]
@@ -119,14 +121,23 @@ def run(rates, runs, seed, start="fixed", floor=True, ipopt=None, quiet=False, f
                           f"NLP 1 {r1.iterations} it {r1.solve_time_s:.2f} s | NLP 3 {rec['status']}, "
                           f"{rec['iterations']} it, {rec['nlp3_s']:.2f} s (CPU {b.get('cpu_s', math.nan):.2f} s; KKT "
                           f"{b.get('kkt_s', math.nan):.2f} s, functions {b.get('functions_s', math.nan):.2f} s) | "
-                          f"total {rec['total_s']:.2f} s | exact SUF mean {rec['exact_increase_pct']:+.1f} %",
-                          flush=True)
+                          f"total {rec['total_s']:.2f} s | exact SUF mean {rec['exact_increase_pct']:+.1f} %"
+                          + _floor_text(rec.get("exact_floor")), flush=True)
         for form in formulations:
             rows.append(_row(rate, form, start, floor, ipopt, runs, per[form], st.get(form)))
     return rows
 
 
-def _solve_one(robot, pb, form: str, r1, nlp1_total: float, exact1: float, floor: bool, ipopt, log: str):
+def _floor_text(floor: dict | None) -> str:
+    """The exact floor's outcome for a run's line ("" when it did not run)."""
+    if not floor or "points_below" not in floor:
+        return ""
+    return (f" | exact floor: {floor['rounds']} re-solves, {floor['cuts']} cuts, {floor['points_below']} mesh points "
+            f"below, margin {floor['margin_after_n']:+.2f} N")
+
+
+def _solve_one(robot, pb, form: str, r1, nlp1_total: float, exact1: float, floor: bool, ipopt, log: str,
+               exact_floor_rounds=None):
     """NLP 3 of formulation `form` warm-started from the NLP 1 result r1: (record, solver stats)."""
     import copy
 
@@ -137,7 +148,8 @@ def _solve_one(robot, pb, form: str, r1, nlp1_total: float, exact1: float, floor
     pb.robust_formulation = form
     opts = dict(ipopt or {})
     opts.update({"print_timing_statistics": "yes", "output_file": log, "file_print_level": 3})
-    r3 = solve_robust(pb, guess=r1.trajectory, floor=floor, solver_options=opts, progress=None)
+    r3 = solve_robust(pb, guess=r1.trajectory, floor=floor, solver_options=opts, progress=None,
+                      exact_floor_rounds=exact_floor_rounds)
     total = nlp1_total + r3.stats.get("total_s", math.nan)
     try:
         with open(log) as f:
@@ -166,6 +178,11 @@ def _row(rate, form, start, floor, ipopt, runs, per: list, st) -> dict:
         vals = [v for v in vals if v is not None and not (isinstance(v, float) and math.isnan(v))]
         return statistics.median(vals) if vals else math.nan
 
+    def med_floor(key):
+        vals = [(p.get("exact_floor") or {}).get(key) for p in use]
+        vals = [v for v in vals if v is not None]
+        return statistics.median(vals) if vals else None
+
     timing = {k: med(k, True) for k in ("kkt_s", "functions_s", "ipopt_other_s", "outside_ipopt_s", "cpu_s",
                                         "overall_s", "backsolve_s", "hessian_s", "jacobian_s", "constraints_s")}
     return {"problem": "nlp3", "task": "turn_wheel", "formulation": form, "rate_hz": rate, "start": start,
@@ -184,6 +201,7 @@ def _row(rate, form, start, floor, ipopt, runs, per: list, st) -> dict:
             "build_median_s": med("nlp3_build_s"), "timing_median": timing,
             "exact_floor_resolves": statistics.median([(p.get("exact_floor") or {}).get("rounds", 0) for p in use])
             if use else 0,
+            "exact_floor_points_below": med_floor("points_below"),
             "statuses": [p["status"] for p in per], "paper": PAPER.get(rate, {})}
 
 
@@ -199,6 +217,8 @@ def main(argv=None) -> int:
                     help="NLP 3 formulations, each from the same NLP 1 solution (default both)")
     ap.add_argument("--ipopt", default=None,
                     help="NLP 3 IPOPT options as JSON, on top of config/solver.yaml (default: none)")
+    ap.add_argument("--exact-floor-rounds", type=nonnegative_int, default=None, metavar="N",
+                    help="vertices with the floor: up to N re-solves with exact cuts (default from config/solver.yaml)")
     ap.add_argument("--blas-threads", type=positive_int, default=None,
                     help="OpenBLAS threads (default: $OPENBLAS_NUM_THREADS, else 1)")
     args = ap.parse_args(argv)
@@ -209,7 +229,7 @@ def main(argv=None) -> int:
         os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
     ipopt = parse_json_object(args.ipopt, "--ipopt")
     rows = run(args.rates, max(1, args.runs), args.seed, args.start, not args.no_floor, ipopt, quiet=args.json,
-               formulations=tuple(args.formulations))
+               formulations=tuple(args.formulations), exact_floor_rounds=args.exact_floor_rounds)
     for r in rows:
         r["blas_threads"] = os.environ.get("OPENBLAS_NUM_THREADS")
     if args.json:

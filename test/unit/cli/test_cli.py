@@ -40,6 +40,7 @@ BAD = [
     ["bench", "nlp1", "--rates", "2", "--no-peer"],          # below the planner's rate limit
     ["bench", "nlp3", "--ipopt", "{"],
     ["bench", "nlp3", "--rates", "-5"],
+    ["bench", "nlp3", "--exact-floor-rounds", "-1"],
     ["bench", "peers", "--tasks", "nosuch", "--no-sim"],
     ["bench", "sim", "--cases", "nosuch"],
     ["bench", "sim", "--duration", "-1"],
