@@ -174,16 +174,12 @@ def _row(rate, form, start, floor, ipopt, runs, per: list, st) -> dict:
     totals = [p["total_s"] for p in use]
 
     def med(key, sub=None):
-        vals = [(p["timing"].get(key) if sub else p.get(key)) for p in use]
+        """The median over the runs of p[key], or of p[sub][key]; NaN if no run has it."""
+        vals = [((p.get(sub) or {}).get(key) if sub else p.get(key)) for p in use]
         vals = [v for v in vals if v is not None and not (isinstance(v, float) and math.isnan(v))]
         return statistics.median(vals) if vals else math.nan
 
-    def med_floor(key):
-        vals = [(p.get("exact_floor") or {}).get(key) for p in use]
-        vals = [v for v in vals if v is not None]
-        return statistics.median(vals) if vals else None
-
-    timing = {k: med(k, True) for k in ("kkt_s", "functions_s", "ipopt_other_s", "outside_ipopt_s", "cpu_s",
+    timing = {k: med(k, "timing") for k in ("kkt_s", "functions_s", "ipopt_other_s", "outside_ipopt_s", "cpu_s",
                                         "overall_s", "backsolve_s", "hessian_s", "jacobian_s", "constraints_s")}
     return {"problem": "nlp3", "task": "turn_wheel", "formulation": form, "rate_hz": rate, "start": start,
             "floor": floor, "ipopt": ipopt or {},
@@ -201,7 +197,7 @@ def _row(rate, form, start, floor, ipopt, runs, per: list, st) -> dict:
             "build_median_s": med("nlp3_build_s"), "timing_median": timing,
             "exact_floor_resolves": statistics.median([(p.get("exact_floor") or {}).get("rounds", 0) for p in use])
             if use else 0,
-            "exact_floor_points_below": med_floor("points_below"),
+            "exact_floor_points_below": med("points_below", "exact_floor"),
             "statuses": [p["status"] for p in per], "paper": PAPER.get(rate, {})}
 
 

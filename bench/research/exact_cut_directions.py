@@ -30,13 +30,11 @@ def _settled(robot):
 
 
 def main(argv: list[str]) -> int:
-
     from roloma_planner.cli.args import ArgumentParser, positive_float, positive_int
     from roloma_planner.nlp.transcription import PlanningError
     from roloma_planner.validation import ValidationError, check_rate_hz
 
-    ap = ArgumentParser(prog="python -m bench.research.exact_cut_directions",
-                                 description=__doc__.split("\n\n")[0])
+    ap = ArgumentParser(prog="python -m bench.research.exact_cut_directions", description=__doc__.split("\n\n")[0])
     ap.add_argument("rate", nargs="?", type=positive_float, default=25.0, help="[Hz] (default 25)")
     ap.add_argument("rounds", nargs="?", type=positive_int, default=3, help="re-solves at most (default 3)")
     ap.add_argument("directions", nargs="*", type=positive_int, default=[1, 4],

@@ -9,8 +9,8 @@ import argparse
 import importlib
 import sys
 
-from roloma_planner.cli.args import (ArgumentParser, UsageError, output_dir, output_file, parse_floats, parse_json_object,  # noqa: F401
-                                     parse_pose, positive_float, positive_int, nonnegative_int)
+from roloma_planner.cli.args import (ArgumentParser, UsageError, nonnegative_int, output_dir, output_file,  # noqa: F401
+                                     parse_floats, parse_json_object, parse_pose, positive_float, positive_int)
 from roloma_planner.nlp.solver_settings import ROBUST_FORMULATIONS
 
 # Modules that add their own subcommands: each has `register(subparsers)` and imports its heavy

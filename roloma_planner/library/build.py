@@ -142,9 +142,8 @@ def plan_job(job: Job, code_hash: str = "", config_hash: str = "") -> dict:
         target = task_target(job.task, job.params, robot)
         row["rel_x"], row["rel_y"], row["rel_yaw"] = relative_pose(q0, target)
         t0 = time.perf_counter()
-        robust = job.objective == "robust"
         res = plan(job.task, q_start=q0, target=target, params=job.params, objective=job.objective,
-                   robot=robot, progress=None, exact_floor_rounds=job.exact_floor_rounds if robust else None)
+                   robot=robot, progress=None, exact_floor_rounds=job.exact_floor_rounds)   # robust only
         row.update(status=res.status, reason=res.reason or None, iterations=int(res.iterations),
                    solve_s=time.perf_counter() - t0)
         if res.success and res.trajectory is not None:
