@@ -103,7 +103,7 @@ def solve_robust(problem, guess=None, solver=None, solver_options=None, progress
         from roloma_planner.nlp.solver_settings import load_solver_settings
 
         exact_floor_rounds = int(load_solver_settings().nlp3.exact_floor_rounds)
-    if vertices and floor and res.success and exact_floor_rounds > 0:
+    if vertices and floor and res.success:      # with 0 rounds: the exact SUF against the baseline's, measured
         res = _exact_floor(rob_pb, guess, res, exact_floor_rounds, frame, solver, solver_options, progress)
     total = time.perf_counter() - t0
     res.stats["total_s"] = total
@@ -137,8 +137,9 @@ def _exact_floor(rob_pb, guess, res: SolveResult, rounds: int, frame: str, solve
     fails is tried once more with the cuts at the baseline's exact SUF itself (and so are the later rounds), and one
     that fails then leaves the previous plan. With the start fixed, mesh point 0's cuts never carry the margin (its
     pose is given). Returns the last successful solve, its solve time and iterations those of all solves;
-    stats["exact_floor"] says how many re-solves and cuts were used and how many mesh points are still below (or
-    the exact SUF analysis's error, which ends the rounds with the last plan it analysed)."""
+    stats["exact_floor"] says how many re-solves and cuts were used, how many mesh points are still below and the
+    two exact SUF means [N] (or the exact SUF analysis's error, which ends the rounds with the last plan it
+    analysed). With `rounds` 0 it only measures the plan against the baseline."""
     import time
 
     from roloma_planner.nlp.exact_suf import exact_suf_profile
@@ -150,7 +151,7 @@ def _exact_floor(rob_pb, guess, res: SolveResult, rounds: int, frame: str, solve
     first = {"first_solve_s": res.solve_time_s, "first_iterations": res.iterations}
     try:
         base = exact_suf_profile(robot, guess, frame).suf
-        ex = exact_suf_profile(robot, res.trajectory, frame, keep_facets=True)
+        ex = exact_suf_profile(robot, res.trajectory, frame, keep_facets=rounds > 0)
     except RuntimeError as e:       # the analysis did not converge: NLP 3's plan stands as it is
         res.stats["exact_floor"] = {"error": str(e), "rounds": 0}
         res.trajectory.meta["solver"]["exact_floor"] = res.stats["exact_floor"]
@@ -191,9 +192,11 @@ def _exact_floor(rob_pb, guess, res: SolveResult, rounds: int, frame: str, solve
     res.stats.update(solve_s=solve_s, iterations=iterations)
     res.stats["exact_floor"] = {"rounds": used, "cuts": len(res.trajectory.meta["nlp3"].get("exact_cuts", [])),
                                 "points_below": below, "margin_after_n": float(np.min(ex.suf - base)),
-                                "time_s": time.perf_counter() - t0, **first}
+                                "rounds_allowed": int(rounds), "baseline_mean_n": float(base.mean()),
+                                "plan_mean_n": float(ex.suf.mean()), "time_s": time.perf_counter() - t0, **first}
     res.trajectory.meta["solver"].update(solve_s=solve_s, iterations=iterations,
                                          exact_floor=res.stats["exact_floor"])
+    res.trajectory.meta["nlp3"].update(suf_exact=ex.suf.tolist(), baseline_suf_exact=base.tolist())  # [N], at frame
     return res
 
 

@@ -138,8 +138,12 @@ def _cmd_plan(args: argparse.Namespace) -> int:
         print(f"[plan] wrote {out}" + ("" if res.success else " (last iterate of a failed solve)"))
     ef = st.get("exact_floor")
     if ef and "points_below" in ef:
+        print(f"[plan] exact SUF: mean {ef['plan_mean_n']:.1f} N against the baseline's {ef['baseline_mean_n']:.1f} N "
+              f"({100.0 * (ef['plan_mean_n'] / ef['baseline_mean_n'] - 1.0):+.1f} %)")
+        hint = ("; --exact-floor-rounds N re-solves until none is" if ef["points_below"] and not ef["rounds_allowed"]
+                else "")
         print(f"[plan] exact floor: re-solves {ef['rounds']}, exact cuts {ef['cuts']}, mesh points below the "
-              f"baseline's exact SUF {ef['points_below']} (smallest margin {ef['margin_after_n']:+.3f} N)")
+              f"baseline's exact SUF {ef['points_below']} (smallest margin {ef['margin_after_n']:+.3f} N){hint}")
     elif ef:
         print(f"[plan] exact floor: not applied ({ef.get('error')})")
     if not res.success:

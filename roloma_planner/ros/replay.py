@@ -355,21 +355,27 @@ def _plot_tracking_error(ax, refs: list, js: list, clock_sim: np.ndarray, report
 
 
 def _plot_suf(ax, robot, plans: list, sufs: list) -> list[dict]:
-    """The SUF [N] of each planned trajectory, recomputed and (dashed) as recorded; returns one entry
-    per trajectory (min / mean SUF, max difference to the recorded profile)."""
+    """The SUF [N] of each planned trajectory, the paper's and the exact, recomputed and (dashed) as recorded;
+    returns one entry per trajectory (min / mean of both, max differences to the recorded profiles)."""
     from roloma_msgs_py.convert import trajectory_from_msg
+    from roloma_planner.nlp.exact_suf import exact_suf_profile
     from roloma_planner.nlp.robustness import suf_profile
 
     entries = []
     for m in plans:
         traj = trajectory_from_msg(m)
         s = suf_profile(robot, traj)
+        exact = exact_suf_profile(robot, traj).suf
         rec = next((p for p in sufs if p.trajectory_id == m.trajectory_id), None)
-        entry = {"trajectory_id": m.trajectory_id, "task": m.task, "suf_min": s.suf_min, "suf_mean": s.suf_mean}
+        entry = {"trajectory_id": m.trajectory_id, "task": m.task, "suf_min": s.suf_min, "suf_mean": s.suf_mean,
+                 "suf_exact_min": float(exact.min()), "suf_exact_mean": float(exact.mean())}
         if rec is not None:
             entry["recorded_suf_max_diff"] = float(np.abs(np.array(rec.suf) - s.suf).max())
+            if len(rec.suf_exact) == len(exact):
+                entry["recorded_suf_exact_max_diff"] = float(np.abs(np.asarray(rec.suf_exact) - exact).max())
         entries.append(entry)
-        ax.plot(s.t, s.suf, label=f"{m.task} {m.trajectory_id} (recomputed)")
+        line, = ax.plot(s.t, s.suf, label=f"{m.task} {m.trajectory_id} (recomputed)")
+        ax.plot(s.t, exact, ":", color=line.get_color(), label=f"{m.task} exact (recomputed)")
         if rec is not None:
             ax.plot(rec.time, rec.suf, "--", label=f"{m.task} (recorded)")
     ax.set_ylabel("SUF [N]")

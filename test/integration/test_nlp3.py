@@ -186,7 +186,7 @@ def test_footstep_optimisation_more_robust_and_feet_moved(robot, footstep):
 
 
 @pytest.mark.parametrize("formulation", [None, "paper"])
-def test_cli_plan_robust_writes_npz(tmp_path, robot, formulation):
+def test_cli_plan_robust_writes_npz(tmp_path, robot, formulation, capsys):
     """`roloma plan --objective robust` solves the exact-robust NLP 3 (config/solver.yaml) unless the paper's
     formulation is asked for; either keeps the planner's default floor: the baseline's value of its own robustness
     variable (the vertex radius, or the paper's SUF), recomputed here from the returned trajectory."""
@@ -211,6 +211,32 @@ def test_cli_plan_robust_writes_npz(tmp_path, robot, formulation):
         V = traj.meta["nlp3"]["vertices"]
         r = vertex_radius_profile(robot, traj, V).r[:N]
         assert np.all(r >= np.asarray(traj.meta["baseline"]["vertex_radius"])[:N] - SUF_TOL)
+        _check_exact_floor_measure(robot, traj, capsys.readouterr().out)
+
+
+def _check_exact_floor_measure(robot, traj, stdout: str):
+    """The exact-robust plan says, even without re-solves, how it stands against the baseline's exact SUF: the
+    profiles it carries are the exact SUF recomputed here (plan, and a baseline NLP 1 of the same problem solved
+    here), the count of mesh points below and the means follow from them, and `roloma plan` prints them."""
+    from roloma_planner.nlp.exact_suf import exact_suf_profile
+    from roloma_planner.nlp.solver_settings import load_solver_settings
+    from roloma_planner.planner import EXACT_FLOOR_TOL, plan
+
+    ef, nlp3 = traj.meta["solver"]["exact_floor"], traj.meta["nlp3"]
+    assert ef["rounds_allowed"] == load_solver_settings().nlp3.exact_floor_rounds
+    base = plan("reach_point", params={"rate_hz": 10}, objective="baseline", robot=robot, progress=None)
+    assert base.success
+    s_base = exact_suf_profile(robot, base.trajectory).suf
+    s_rob = exact_suf_profile(robot, traj).suf
+    np.testing.assert_allclose(nlp3["baseline_suf_exact"], s_base, atol=SUF_TOL)
+    np.testing.assert_allclose(nlp3["suf_exact"], s_rob, atol=SUF_TOL)
+    assert ef["points_below"] == int(np.count_nonzero(s_rob < s_base - EXACT_FLOOR_TOL))
+    assert np.isclose(ef["plan_mean_n"], s_rob.mean(), atol=SUF_TOL)
+    assert np.isclose(ef["baseline_mean_n"], s_base.mean(), atol=SUF_TOL)
+    gain = 100.0 * (ef["plan_mean_n"] / ef["baseline_mean_n"] - 1.0)
+    assert f"[plan] exact SUF: mean {ef['plan_mean_n']:.1f} N against the baseline's {ef['baseline_mean_n']:.1f} N " \
+           f"({gain:+.1f} %)" in stdout
+    assert f"mesh points below the baseline's exact SUF {ef['points_below']} " in stdout
 
 
 def test_cli_plan_exact_floor_rounds(tmp_path, robot):

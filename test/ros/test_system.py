@@ -240,7 +240,8 @@ def test_replay_reproduces_the_recorded_references(system, processes, tmp_path):
 
 
 def test_replay_analyze_report_from_the_recording(system, tmp_path):
-    """`roloma replay LOG --analyze`: tracking error, recomputed SUF (equal to the recorded profiles), the
+    """`roloma replay LOG --analyze`: tracking error, recomputed SUF, the paper's and the exact (equal to the recorded
+    profiles: the robust wheel's exact one is the planner's exact floor's measurement), the
     stream's lead over the sim clock and the simulator's pace, from the recording alone, into a PNG."""
     from roloma_planner.ros.replay import analyze
 
@@ -251,6 +252,7 @@ def test_replay_analyze_report_from_the_recording(system, tmp_path):
     assert {e["trajectory_id"] for e in report["trajectories"]} == ids
     for e in report["trajectories"]:
         assert e["recorded_suf_max_diff"] < 1e-6 and e["suf_min"] > 0
+        assert e["recorded_suf_exact_max_diff"] < 1e-4 and e["suf_exact_min"] > 0
     assert set(report["stream_timing"]) == ids
     assert all(t["samples"] == 1601 and t["lead_min_s"] > 0 for t in report["stream_timing"].values())
     assert report["sim_real_time_factor"]["overall"] > 0

@@ -69,3 +69,30 @@ def test_exact_floor_cuts_the_fixed_start_at_the_baseline_and_retries_a_failed_r
     floor = out.stats["exact_floor"]
     assert floor["failed_resolves"] == 1 and floor["rounds"] == 1 and floor["points_below"] == 0
     assert out.iterations == 30 and out.solve_time_s == 3.0       # the first solve and both re-solves
+
+
+def test_exact_floor_with_no_rounds_measures_the_plan_against_the_baseline_and_keeps_it(monkeypatch):
+    """Rounds 0 (online plans' default): no re-solve, but the plan's exact SUF is measured against the baseline's, so
+    the result says how many mesh points are below it and by how much, and carries both profiles."""
+    from roloma_planner.nlp import exact_suf
+
+    base_plan, first_plan = _plan("base"), _plan("first")
+    profiles = {"base": [10.0, 10.0, 10.0], "first": [9.0, 10.4, 11.0]}
+    monkeypatch.setattr(exact_suf, "exact_suf_profile",
+                        lambda robot, traj, frame=None, keep_facets=False: SimpleNamespace(
+                            suf=np.array(profiles[traj.name])))
+
+    def resolve(*args):
+        raise AssertionError("no re-solve with 0 rounds")
+
+    monkeypatch.setattr(planner, "_resolve_with_cuts", resolve)
+    robot = SimpleNamespace(nq=25, nv=24, nj=18, foot_frames=("LF", "RF", "LH", "RH"), n_base=6)
+    rob_pb = SimpleNamespace(robot=robot, start="fixed", exact_cuts=[])
+    out = planner._exact_floor(rob_pb, base_plan, _result(True, first_plan), 0, "ee", None, None, None)
+    assert out.trajectory is first_plan and out.iterations == 10
+    floor = out.stats["exact_floor"]
+    assert floor["rounds"] == 0 and floor["rounds_allowed"] == 0 and floor["points_below"] == 1
+    assert math.isclose(floor["margin_after_n"], -1.0)
+    assert math.isclose(floor["baseline_mean_n"], 10.0) and math.isclose(floor["plan_mean_n"], 30.4 / 3)
+    assert first_plan.meta["nlp3"]["suf_exact"] == profiles["first"]
+    assert first_plan.meta["nlp3"]["baseline_suf_exact"] == profiles["base"]

@@ -494,21 +494,25 @@ class PlannerNode(GuardedNode):
 
         jt = joint_trajectory_to_msg(traj, self.robot.joint_names, self.get_clock().now().to_msg())
         self.pub_traj.publish(jt)
+        nlp3 = traj.meta.get("nlp3", {})
         try:
             s = suf_profile(self.robot, traj)
-            exact = exact_suf_profile(self.robot, traj)
+            if nlp3.get("frame") == self.robot.ee_frame and len(nlp3.get("suf_exact", ())) == len(traj.t):
+                suf_exact = np.asarray(nlp3["suf_exact"])      # measured by the planner's exact floor (same frame)
+            else:
+                suf_exact = exact_suf_profile(self.robot, traj).suf
         except Exception as e:     # analysis must not stop execution of a valid plan
             self.get_logger().warn(f"SUF analysis failed: {e!r}")
             self.pub_wbt.publish(trajectory_to_msg(traj, tid, time.time()))
             return SufProfileData(np.zeros(0), np.zeros(0))
         prof = s.to_profile(tid)
-        prof.suf_exact = exact.suf
+        prof.suf_exact = suf_exact
         self.pub_suf.publish(suf_profile_to_msg(prof, time.time()))
         ee = frame_positions(self.robot, traj, self.robot.ee_frame)
-        ma = suf_markers_to_msg(ee, exact.suf, max(1, len(traj.t) // 20))
+        ma = suf_markers_to_msg(ee, suf_exact, max(1, len(traj.t) // 20))
         self.pub_markers.publish(ma)
         traj.meta["suf"] = s.suf.tolist()
-        traj.meta["suf_exact"] = exact.suf.tolist()
+        traj.meta["suf_exact"] = suf_exact.tolist()
         self.pub_wbt.publish(trajectory_to_msg(traj, tid, time.time()))
         return prof
 
