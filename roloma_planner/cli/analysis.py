@@ -65,6 +65,7 @@ def _cmd_analyze(args: argparse.Namespace) -> int:
     except _BadInput as e:
         return _err(str(e))
     out = _result_dict(args, path, frame, traj.t.shape[0], res, lf, exact, elapsed)
+    out.update(_against_baseline(traj, frame, exact.suf))
     if args.out:
         _write_outputs(args, path, frame, res, lf, exact, out, progress)
     if args.json:
@@ -157,6 +158,22 @@ def _result_dict(args, path, frame: str, M: int, res, lf, exact, elapsed: float)
     return out
 
 
+def _against_baseline(traj, frame: str, suf_exact) -> dict:
+    """A robust plan's exact SUF against its baseline's, as measured when it was planned (`planner._exact_floor`:
+    `meta["nlp3"]["baseline_suf_exact"]` [N], at the plan's SUF frame): {"baseline_suf_exact", "points_below_baseline",
+    "baseline_suf_exact_mean"}, or {} for a plan without it or another frame."""
+    import numpy as np
+
+    from roloma_planner.planner import EXACT_FLOOR_TOL
+
+    nlp3 = traj.meta.get("nlp3", {})
+    base = np.asarray(nlp3.get("baseline_suf_exact", ()), dtype=float)
+    if nlp3.get("frame") != frame or base.shape != np.shape(suf_exact):
+        return {}
+    return {"baseline_suf_exact": base.tolist(), "baseline_suf_exact_mean": float(base.mean()),
+            "points_below_baseline": int(np.count_nonzero(suf_exact < base - EXACT_FLOOR_TOL))}
+
+
 def _ratio(paper, exact):
     """paper / exact per mesh point (1 where both are 0)."""
     import numpy as np
@@ -178,6 +195,8 @@ def _write_outputs(args, path, frame: str, res, lf, exact, out: dict, progress) 
                               **{f"suf_exact_{leg}": r.suf for leg, r in exact.legs.items()}})
     profiles = {"exact SUF": (exact.t, exact.suf),
                 "paper's SUF (full robot)" if args.legs else "paper's SUF": (res.t, res.suf)}
+    if "baseline_suf_exact" in out:
+        profiles["baseline's exact SUF (when planned)"] = (exact.t, out["baseline_suf_exact"])
     for leg, s in (legs or {}).items():
         profiles[f"{leg} fault"] = (res.t, s)
     png = plot_suf(profiles, d / "suf.png", title=f"{path.name}: SUF at {frame}")
@@ -197,6 +216,10 @@ def _print_summary(args, path, frame: str, res, lf, exact, out: dict) -> None:
     print(f"[analyze]   paper's (bound): min {res.suf_min:7.2f} N, mean {res.suf_mean:7.2f} N, max "
           f"{out['suf_max']:.2f} N ({args.solver}, {res.solve_s:.3f} s); paper / exact: min "
           f"{min(out['suf_ratio']):.3f}, mean {float(np.mean(out['suf_ratio'])):.3f}")
+    if "baseline_suf_exact" in out:
+        b = out["baseline_suf_exact_mean"]
+        print(f"[analyze]   baseline's exact (when planned): mean {b:7.2f} N; this plan "
+              f"{100.0 * (exact.suf_mean / b - 1.0):+.1f} %, below it at {out['points_below_baseline']} mesh points")
     k = int(exact.suf.argmin())
     d = exact.direction[k]
     print(f"[analyze] exact lowest at t = {exact.t[k]:.2f} s, direction ({d[0]:+.2f}, {d[1]:+.2f}, {d[2]:+.2f}), "

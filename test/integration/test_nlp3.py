@@ -212,6 +212,7 @@ def test_cli_plan_robust_writes_npz(tmp_path, robot, formulation, capsys):
         r = vertex_radius_profile(robot, traj, V).r[:N]
         assert np.all(r >= np.asarray(traj.meta["baseline"]["vertex_radius"])[:N] - SUF_TOL)
         _check_exact_floor_measure(robot, traj, capsys.readouterr().out)
+        _check_analyze_against_baseline(out, traj, capsys)
 
 
 def _check_exact_floor_measure(robot, traj, stdout: str):
@@ -237,6 +238,20 @@ def _check_exact_floor_measure(robot, traj, stdout: str):
     assert f"[plan] exact SUF: mean {ef['plan_mean_n']:.1f} N against the baseline's {ef['baseline_mean_n']:.1f} N " \
            f"({gain:+.1f} %)" in stdout
     assert f"mesh points below the baseline's exact SUF {ef['points_below']} " in stdout
+
+
+def _check_analyze_against_baseline(path, traj, capsys):
+    """`roloma analyze --json` of an exact-robust plan compares its exact SUF, recomputed, with the baseline's
+    measured when it was planned: the same count below as the planner's."""
+    import json
+
+    from roloma_planner.cli.main import main
+
+    capsys.readouterr()
+    assert main(["analyze", str(path), "--json", "--quiet"]) == 0
+    out = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert out["baseline_suf_exact"] == traj.meta["nlp3"]["baseline_suf_exact"]
+    assert out["points_below_baseline"] == traj.meta["solver"]["exact_floor"]["points_below"]
 
 
 def test_cli_plan_exact_floor_rounds(tmp_path, robot):
