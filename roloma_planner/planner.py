@@ -200,6 +200,18 @@ def _exact_floor(rob_pb, guess, res: SolveResult, rounds: int, frame: str, solve
     return res
 
 
+def plan_exact_suf(robot: RobotDescription, traj) -> np.ndarray:
+    """The exact SUF [N] of a plan at the end effector, per mesh point: the profile an exact-robust plan carries
+    from `_exact_floor` (`meta["nlp3"]["suf_exact"]`, measured at its SUF frame) when that is the end effector and
+    the mesh is the plan's, else computed (`exact_suf_profile`)."""
+    from roloma_planner.nlp.exact_suf import exact_suf_profile
+
+    nlp3 = traj.meta.get("nlp3", {})
+    if nlp3.get("frame") == robot.ee_frame and len(nlp3.get("suf_exact", ())) == len(traj.t):
+        return np.asarray(nlp3["suf_exact"], dtype=float)
+    return exact_suf_profile(robot, traj).suf
+
+
 def _resolve_with_cuts(rob_pb, res: SolveResult, cuts: list, old: np.ndarray, dips: np.ndarray, ex,
                        force: np.ndarray, frame: str, solver, solver_options, progress):
     """(result, problem) of one re-solve: `rob_pb` with the cuts of `res` (`cuts`, their responses `old`) and new

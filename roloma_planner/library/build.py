@@ -127,10 +127,9 @@ def plan_job(job: Job, code_hash: str = "", config_hash: str = "") -> dict:
     """Plan one job and analyse it (Pinocchio checks, the paper's and the exact SUF); a row for `Library.add`.
     Runs in a worker: it must not raise for a failed solve or a request that cannot be posed."""
     from roloma_planner.model.robot import load_robot
-    from roloma_planner.nlp.exact_suf import exact_suf_profile
     from roloma_planner.nlp.robustness import suf_profile
     from roloma_planner.nlp.verify import check_trajectory
-    from roloma_planner.planner import plan
+    from roloma_planner.planner import plan, plan_exact_suf
 
     robot = load_robot()
     x, y, yaw = job.offset
@@ -149,7 +148,7 @@ def plan_job(job: Job, code_hash: str = "", config_hash: str = "") -> dict:
         if res.success and res.trajectory is not None:
             traj = res.trajectory
             checks = check_trajectory(robot, traj)
-            suf, exact = suf_profile(robot, traj), exact_suf_profile(robot, traj)
+            suf, exact = suf_profile(robot, traj), plan_exact_suf(robot, traj)
             floor = traj.meta["solver"].get("exact_floor") or {}
             if "points_below" in floor:     # the exact floor's outcome: mesh points below the baseline's exact SUF
                 checks.update(exact_floor_rounds=floor["rounds"], exact_floor_points_below=floor["points_below"],
@@ -158,7 +157,7 @@ def plan_job(job: Job, code_hash: str = "", config_hash: str = "") -> dict:
             traj.meta["library"] = {"key": job.key, "offset": list(job.offset),
                                     "relative": [row["rel_x"], row["rel_y"], row["rel_yaw"]]}
             row.update(success=1, suf_min=float(suf.suf.min()), suf_mean=float(suf.suf.mean()),
-                       suf_exact_min=float(exact.suf.min()), suf_exact_mean=float(exact.suf.mean()),
+                       suf_exact_min=float(exact.min()), suf_exact_mean=float(exact.mean()),
                        checks_json=json.dumps({k: v for k, v in checks.items()
                                                if isinstance(v, (int, float, bool, str))}),
                        trajectory=traj.to_bytes())

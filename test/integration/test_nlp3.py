@@ -185,8 +185,20 @@ def test_footstep_optimisation_more_robust_and_feet_moved(robot, footstep):
     np.testing.assert_allclose(nom.q[:, 7:19], np.tile(robot.q_standing[7:19], (len(nom.t), 1)), atol=1e-9)
 
 
+@pytest.fixture(scope="module")
+def reach_baseline_suf_exact(robot):
+    """The exact SUF [N] of the baseline (NLP 1) of `roloma plan reach_point --rate-hz 10`, solved here the same way
+    as the planner's warm start: what its robust plans are measured against."""
+    from roloma_planner.nlp.exact_suf import exact_suf_profile
+    from roloma_planner.planner import plan
+
+    base = plan("reach_point", params={"rate_hz": 10}, objective="baseline", robot=robot, progress=None)
+    assert base.success
+    return exact_suf_profile(robot, base.trajectory).suf
+
+
 @pytest.mark.parametrize("formulation", [None, "paper"])
-def test_cli_plan_robust_writes_npz(tmp_path, robot, formulation, capsys):
+def test_cli_plan_robust_writes_npz(tmp_path, robot, formulation, capsys, reach_baseline_suf_exact):
     """`roloma plan --objective robust` solves the exact-robust NLP 3 (config/solver.yaml) unless the paper's
     formulation is asked for; either keeps the planner's default floor: the baseline's value of its own robustness
     variable (the vertex radius, or the paper's SUF), recomputed here from the returned trajectory."""
@@ -211,23 +223,20 @@ def test_cli_plan_robust_writes_npz(tmp_path, robot, formulation, capsys):
         V = traj.meta["nlp3"]["vertices"]
         r = vertex_radius_profile(robot, traj, V).r[:N]
         assert np.all(r >= np.asarray(traj.meta["baseline"]["vertex_radius"])[:N] - SUF_TOL)
-        _check_exact_floor_measure(robot, traj, capsys.readouterr().out)
+        _check_exact_floor_measure(robot, traj, capsys.readouterr().out, reach_baseline_suf_exact)
         _check_analyze_against_baseline(out, traj, capsys)
 
 
-def _check_exact_floor_measure(robot, traj, stdout: str):
+def _check_exact_floor_measure(robot, traj, stdout: str, s_base):
     """The exact-robust plan says, even without re-solves, how it stands against the baseline's exact SUF: the
-    profiles it carries are the exact SUF recomputed here (plan, and a baseline NLP 1 of the same problem solved
-    here), the count of mesh points below and the means follow from them, and `roloma plan` prints them."""
+    profiles it carries are the exact SUF recomputed here (plan, and `s_base` of a baseline NLP 1 of the same problem
+    solved here), the count of mesh points below and the means follow from them, and `roloma plan` prints them."""
     from roloma_planner.nlp.exact_suf import exact_suf_profile
     from roloma_planner.nlp.solver_settings import load_solver_settings
-    from roloma_planner.planner import EXACT_FLOOR_TOL, plan
+    from roloma_planner.planner import EXACT_FLOOR_TOL
 
     ef, nlp3 = traj.meta["solver"]["exact_floor"], traj.meta["nlp3"]
     assert ef["rounds_allowed"] == load_solver_settings().nlp3.exact_floor_rounds
-    base = plan("reach_point", params={"rate_hz": 10}, objective="baseline", robot=robot, progress=None)
-    assert base.success
-    s_base = exact_suf_profile(robot, base.trajectory).suf
     s_rob = exact_suf_profile(robot, traj).suf
     np.testing.assert_allclose(nlp3["baseline_suf_exact"], s_base, atol=SUF_TOL)
     np.testing.assert_allclose(nlp3["suf_exact"], s_rob, atol=SUF_TOL)
@@ -254,13 +263,12 @@ def _check_analyze_against_baseline(path, traj, capsys):
     assert out["points_below_baseline"] == traj.meta["solver"]["exact_floor"]["points_below"]
 
 
-def test_cli_plan_exact_floor_rounds(tmp_path, robot):
+def test_cli_plan_exact_floor_rounds(tmp_path, robot, reach_baseline_suf_exact):
     """`roloma plan --objective robust --exact-floor-rounds N`: the exact-robust plan's exact SUF, recomputed here, is
     nowhere below the baseline's (NLP 1 of the same problem, solved here the same way as the planner's warm start),
     and the plan's meta says how many re-solves and cuts it took."""
     from roloma_planner.cli.main import main
     from roloma_planner.nlp.exact_suf import exact_suf_profile
-    from roloma_planner.planner import plan
 
     out = tmp_path / "robust.npz"
     assert main(["plan", "reach_point", "--objective", "robust", "--rate-hz", "10", "--exact-floor-rounds", "4",
@@ -268,8 +276,6 @@ def test_cli_plan_exact_floor_rounds(tmp_path, robot):
     traj = Trajectory.load(out)
     ef = traj.meta["solver"]["exact_floor"]
     assert ef["points_below"] == 0 and ef["rounds"] <= 4
-    base = plan("reach_point", params={"rate_hz": 10}, objective="baseline", robot=robot, progress=None)
-    assert base.success
-    s_base = exact_suf_profile(robot, base.trajectory).suf
+    s_base = reach_baseline_suf_exact
     s_rob = exact_suf_profile(robot, traj).suf
     assert np.all(s_rob >= s_base - SUF_TOL), float((s_rob - s_base).min())

@@ -49,7 +49,7 @@ from roloma_msgs_py.convert import (joint_trajectory_to_msg, suf_markers_to_msg,
                                     task_request_from_msg, task_result_to_msg, time_from_msg, trajectory_to_msg)
 from roloma_planner.ros.parameters import node_settings
 from roloma_planner.ros.settings import Planner
-from roloma_planner.planner import plan
+from roloma_planner.planner import plan, plan_exact_suf
 from roloma_planner.model.robot import load_robot
 from roloma_planner.model.terrain import Terrain
 from roloma_planner.tasks import TASKS
@@ -488,19 +488,14 @@ class PlannerNode(GuardedNode):
     def _publish_plan(self, traj: Trajectory, tid: str) -> SufProfileData:
         """Latched JointTrajectory, SUF profile (the paper's and the exact) and SUF spheres (exact);
         returns the profile (empty where the analysis failed)."""
-        from roloma_planner.nlp.exact_suf import exact_suf_profile
         from roloma_planner.nlp.robustness import suf_profile
         from roloma_planner.nlp.verify import frame_positions
 
         jt = joint_trajectory_to_msg(traj, self.robot.joint_names, self.get_clock().now().to_msg())
         self.pub_traj.publish(jt)
-        nlp3 = traj.meta.get("nlp3", {})
         try:
             s = suf_profile(self.robot, traj)
-            if nlp3.get("frame") == self.robot.ee_frame and len(nlp3.get("suf_exact", ())) == len(traj.t):
-                suf_exact = np.asarray(nlp3["suf_exact"])      # measured by the planner's exact floor (same frame)
-            else:
-                suf_exact = exact_suf_profile(self.robot, traj).suf
+            suf_exact = plan_exact_suf(self.robot, traj)    # the planner's own measurement where it made one
         except Exception as e:     # analysis must not stop execution of a valid plan
             self.get_logger().warn(f"SUF analysis failed: {e!r}")
             self.pub_wbt.publish(trajectory_to_msg(traj, tid, time.time()))
