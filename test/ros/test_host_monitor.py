@@ -10,30 +10,54 @@ import pytest
 pytestmark = [pytest.mark.ros, pytest.mark.timeout(120)]
 
 
-def _messages(ctx, seconds: float) -> list[dict]:
-    import rclpy
-    from rclpy.executors import SingleThreadedExecutor
-    from std_msgs.msg import String
+class _Listener:
+    """One subscriber to /roloma/host/latency for the whole test, so "nothing more arrives" is heard by a
+    subscriber known to be matched (a fresh one might not be discovered yet on a loaded host)."""
 
-    got: list[dict] = []
-    node = rclpy.create_node("host_latency_listener", context=ctx)
-    node.create_subscription(String, "/roloma/host/latency", lambda m: got.append(json.loads(m.data)), 50)
-    ex = SingleThreadedExecutor(context=ctx)
-    ex.add_node(node)
-    end = time.monotonic() + seconds
-    while time.monotonic() < end:
-        ex.spin_once(timeout_sec=0.05)
-    ex.shutdown()
-    node.destroy_node()
-    return got
+    def __init__(self, ctx):
+        import rclpy
+        from rclpy.executors import SingleThreadedExecutor
+        from std_msgs.msg import String
+
+        self.got: list[dict] = []
+        self.node = rclpy.create_node("host_latency_listener", context=ctx)
+        self.node.create_subscription(String, "/roloma/host/latency",
+                                      lambda m: self.got.append(json.loads(m.data)), 50)
+        self.ex = SingleThreadedExecutor(context=ctx)
+        self.ex.add_node(self.node)
+
+    def spin(self, seconds: float, until=lambda: False) -> None:
+        end = time.monotonic() + seconds
+        while time.monotonic() < end and not until():
+            self.ex.spin_once(timeout_sec=0.05)
+
+    def take(self) -> list[dict]:
+        got, self.got = self.got, []
+        return got
+
+    def close(self) -> None:
+        self.ex.shutdown()
+        self.node.destroy_node()
 
 
 def test_host_monitor_publishes_windows_and_survives_its_witness(processes, rclpy_context):
-    from roloma_planner.system.host_latency import log_from_messages
-
     mon = processes.start_python("host", "roloma_planner.ros.nodes.host_monitor")
     assert processes.wait_for_line(mon, "host monitor ready", 30), mon.lines
-    msgs = _messages(rclpy_context, 3.0)
+    listener = _Listener(rclpy_context)
+    try:
+        _check_windows_then_kill_the_witness(processes, mon, listener)
+    finally:
+        listener.close()
+
+
+def _check_windows_then_kill_the_witness(processes, mon, listener: _Listener) -> None:
+    from roloma_planner.system.host_latency import log_from_messages
+
+    listener.spin(30.0, until=lambda: bool(listener.got))      # matched (discovery may be slow when loaded)
+    assert listener.got, "no host latency report in 30 s"
+    listener.take()
+    listener.spin(3.0)
+    msgs = listener.take()
     assert len(msgs) >= 4, msgs                                # 2 Hz
     log, windows = log_from_messages(msgs)
     assert log.realtime and log.cpus == os.cpu_count(), log.scheduling
@@ -44,6 +68,8 @@ def test_host_monitor_publishes_windows_and_survives_its_witness(processes, rclp
     assert len(witness) == 1, witness
     os.kill(int(witness[0]), 9)
     assert processes.wait_for_line(mon, "host stalls are no longer recorded", 10), mon.lines[-10:]
-    time.sleep(1.0)
+    listener.spin(1.0)
+    listener.take()                                            # (the last window, sent as it died)
+    listener.spin(1.5)
     assert mon.alive(), mon.lines[-10:]
-    assert _messages(rclpy_context, 1.5) == []                # nothing published any more
+    assert listener.take() == []                               # nothing published any more

@@ -1,10 +1,10 @@
 """The reference streamer process against a fake simulator: it follows the simulator's clock (/clock), not
 the wall clock. At 0.3x and 1x real time every sample goes out once, in order, stamped with the sim
-time at which it applies and ahead of that time; the stream takes duration / rtf of wall time; the grasp
-is asked for at the end of the reach phase in sim time."""
+time at which it applies and ahead of that time; the stream takes the trajectory's duration of sim time,
+so never less than duration / rtf of wall time; the grasp is asked for at the end of the reach phase in
+sim time."""
 from __future__ import annotations
 
-import threading
 import time
 
 import numpy as np
@@ -31,65 +31,81 @@ def _traj():
 
 
 class FakeSim:
-    """/clock advancing at `rtf` x wall time from sim time 100 s; the mode, grasp and release services."""
+    """A simulator's /clock and its mode, grasp and release services, run from the test's one thread.
+
+    Like the real simulator, sim time advances only while this process runs: each `spin` step first
+    handles everything that has arrived, stamping each reference with the last /clock published (the sim
+    time the streamer could have seen), then advances the clock by `rtf` x the wall time since the last
+    step, at most MAX_STEP_S. A test process starved by a loaded host slows the clock rather than
+    reading queued samples as late."""
+
+    MAX_STEP_S = 0.01          # [s, sim] the most the clock advances per step (the real sim: 0.0025)
 
     def __init__(self, ctx, rtf: float):
         import rclpy
         from rclpy.executors import SingleThreadedExecutor
+        from rclpy.qos import QoSProfile, ReliabilityPolicy
         from rosgraph_msgs.msg import Clock
         from roloma_msgs.msg import JointReference
         from std_srvs.srv import SetBool, Trigger
 
-        self.rtf, self.t0_sim = rtf, 100.0
+        self.rtf, self.sim_now = rtf, 100.0      # [s, sim] the last /clock published
         self.node = rclpy.create_node("fake_sim", context=ctx)
         self.ex = SingleThreadedExecutor(context=ctx)
         self.ex.add_node(self.node)
         self.pub_clock = self.node.create_publisher(Clock, "/clock", 10)
-        self.received: list[tuple[float, float, object]] = []     # (wall, sim now, msg)
+        self.received: list[tuple[float, float, object]] = []     # (wall, sim time at arrival, msg)
         self.grasps: list[float] = []
         self.releases: list[float] = []
-        from rclpy.qos import QoSProfile, ReliabilityPolicy
-
-        self.node.create_subscription(JointReference, "/roloma/reference",
-                                      lambda m: self.received.append((time.monotonic(), self.now(), m)),
+        self.handled = 0
+        self.node.create_subscription(JointReference, "/roloma/reference", self._reference,
                                       QoSProfile(depth=2000, reliability=ReliabilityPolicy.RELIABLE))
         self.node.create_service(SetBool, "/roloma/sim/set_autonomous", self._ok)
         self.node.create_service(Trigger, "/roloma/sim/grasp", self._grasp)
         self.node.create_service(Trigger, "/roloma/sim/release", self._release)
-        self.wall0 = time.monotonic()
-        self.running = True
-        self.thread = threading.Thread(target=self._clock, daemon=True)
-        self.thread.start()
+        self.wall_last = time.monotonic()
 
-    def now(self) -> float:
-        return self.t0_sim + self.rtf * (time.monotonic() - self.wall0)
-
-    def _clock(self):
+    def spin(self, until, timeout_s: float) -> None:
+        """Run the fake simulator until `until()` or `timeout_s` [s, wall]."""
         from rosgraph_msgs.msg import Clock
 
         from roloma_msgs_py.convert import time_to_msg
 
-        while self.running:
-            self.pub_clock.publish(Clock(clock=time_to_msg(self.now())))
-            time.sleep(0.01)
+        deadline = time.monotonic() + timeout_s
+        while not until() and time.monotonic() < deadline:
+            self.ex.spin_once(timeout_sec=0.002)
+            for _ in range(10000):                  # drain what has arrived before the clock moves on
+                before = self.handled
+                self.ex.spin_once(timeout_sec=0.0)
+                if self.handled == before:
+                    break
+            wall = time.monotonic()
+            self.sim_now += min(self.rtf * (wall - self.wall_last), self.MAX_STEP_S)
+            self.wall_last = wall
+            self.pub_clock.publish(Clock(clock=time_to_msg(self.sim_now)))
+
+    def _reference(self, m):
+        self.handled += 1
+        self.received.append((time.monotonic(), self.sim_now, m))
 
     def _ok(self, req, res):
+        self.handled += 1
         res.success = True
         return res
 
     def _grasp(self, req, res):
-        self.grasps.append(self.now())
+        self.handled += 1
+        self.grasps.append(self.sim_now)
         res.success = len(self.grasps) >= 3         # refused twice (still a little off), then made
         return res
 
     def _release(self, req, res):
-        self.releases.append(self.now())
+        self.handled += 1
+        self.releases.append(self.sim_now)
         res.success = True
         return res
 
     def close(self):
-        self.running = False
-        self.thread.join(1.0)
         self.ex.shutdown()
         self.node.destroy_node()
 
@@ -110,14 +126,10 @@ def test_stream_follows_the_sim_clock(processes, rclpy_context, rtf):
     sim = FakeSim(rclpy_context, rtf)
     try:
         pub = sim.node.create_publisher(WholeBodyTrajectory, names.topics().execute, 10)
-        deadline = time.monotonic() + 20
-        while pub.get_subscription_count() == 0 and time.monotonic() < deadline:
-            sim.ex.spin_once(timeout_sec=0.05)
+        sim.spin(lambda: pub.get_subscription_count() > 0, 20)
         pub.publish(trajectory_to_msg(_traj(), "tid1", time.time()))
         n = int(DURATION * rate_hz) + 1
-        deadline = time.monotonic() + DURATION / rtf + 30
-        while (len(sim.received) < n or not sim.releases) and time.monotonic() < deadline:
-            sim.ex.spin_once(timeout_sec=0.01)
+        sim.spin(lambda: len(sim.received) >= n and sim.releases, DURATION / rtf + 60)
     finally:
         sim.close()
     msgs = [m for _, _, m in sim.received]
@@ -128,10 +140,13 @@ def test_stream_follows_the_sim_clock(processes, rclpy_context, rtf):
     print(f"rtf {rtf}: lead min {lead.min():.3f} s, max {lead.max():.3f} s; grasps at {sim.grasps}")
     assert lead.min() > 0.0, "a sample arrived after its time"
     assert lead.max() <= cfg.stream_lookahead_s + cfg.stream_start_delay_s + 0.05
-    # paced by the sim clock: the last sample leaves about (duration - lookahead) / rtf after the first
+    # paced by the sim clock: the last sample arrives (duration + start delay - lookahead) of sim time after
+    # the first, so never sooner than that / rtf of wall time (the clock may run slower, never faster)
+    arrival = np.array([s for _, s, _ in sim.received])
     wall = np.array([w for w, _, _ in sim.received])
-    expected = (DURATION - cfg.stream_lookahead_s) / rtf
-    assert expected * 0.85 <= wall[-1] - wall[0] <= expected * 1.3 + 0.2, (wall[-1] - wall[0], expected)
+    expected = DURATION + cfg.stream_start_delay_s - cfg.stream_lookahead_s
+    assert expected - 0.05 <= arrival[-1] - arrival[0] <= expected + 0.1, (arrival[-1] - arrival[0], expected)
+    assert wall[-1] - wall[0] >= (expected - 0.05) / rtf, (wall[-1] - wall[0], expected / rtf)
     # the grasp at the end of the reach phase, in sim time; retried until made; released at the end
     t_start = stamps[0]
     assert len(sim.grasps) == 3 and sim.grasps[0] >= t_start + 0.8 - 0.02
