@@ -16,7 +16,8 @@ import pytest  # noqa: E402
 from roloma_planner.cli import experiments as ex  # noqa: E402
 from roloma_planner.nlp.robustness import suf_profile  # noqa: E402
 from roloma_planner.trajectory import Trajectory  # noqa: E402
-from roloma_planner.nlp.verify import check_trajectory, frame_positions  # noqa: E402
+from roloma_planner.nlp.verify import frame_positions  # noqa: E402
+from test.integration.physics import assert_physical  # noqa: E402
 
 pytestmark = pytest.mark.timeout(300)
 RATE_MANIP = 25.0     # Hz, wheel and lever (100 intervals over 4 s)
@@ -52,18 +53,8 @@ def footstep(footstep_20hz):
 
 
 def _nlp1_checks(robot, traj):
-    chk = check_trajectory(robot, traj)
-    assert chk["eom_rel"] < 1e-6, chk
-    assert chk["stance_drift"] < 1e-3, chk
-    assert chk["friction_viol"] <= 1e-6, chk
-    assert chk["tau_viol"] <= 1e-6, chk
-    assert chk["v_viol"] <= 1e-6, chk
+    chk = assert_physical(robot, traj)
     assert chk["ee_pos_err"] < 1e-3, chk
-    mu = traj.meta["mu"]
-    assert np.all(traj.lam[..., 2] >= -1e-9)
-    assert np.all(np.abs(traj.lam[..., :2]) <= mu / math.sqrt(2) * traj.lam[..., 2:3] + 1e-6)
-    assert np.all(np.abs(traj.tau) <= robot.tau_max + 1e-6)
-    assert np.allclose(traj.v[0], 0) and np.allclose(traj.v[-1], 0)
     return chk
 
 

@@ -12,26 +12,10 @@ from roloma_planner.trajectory import Trajectory
 from roloma_planner.nlp.transcription import EndEffectorTarget, PlanningError, Problem, solve
 from roloma_planner.requests import Pose
 from roloma_planner.nlp.verify import check_trajectory, frame_positions
+from test.integration.physics import assert_physical
 
 pytestmark = pytest.mark.timeout(300)
 RATE = 25.0     # Hz: 100 intervals over the 4 s tasks keeps the suite fast
-
-
-def _common_checks(robot, traj):
-    chk = check_trajectory(robot, traj)
-    # equations of motion (eq. 2) with Pinocchio's rnea at every mesh point, relative to m g
-    assert chk["eom_rel"] < 1e-6, chk
-    assert chk["stance_drift"] < 1e-3, chk
-    assert chk["friction_viol"] <= 1e-6, chk
-    assert chk["tau_viol"] <= 1e-6, chk
-    assert chk["v_viol"] <= 1e-6, chk
-    # forces inside the pyramid also by the independent formula: |f_t| <= mu/sqrt(2) f_n per axis
-    mu = traj.meta["mu"]
-    assert np.all(traj.lam[..., 2] >= -1e-9)
-    assert np.all(np.abs(traj.lam[..., :2]) <= mu / math.sqrt(2) * traj.lam[..., 2:3] + 1e-6)
-    assert np.all(np.abs(traj.tau) <= robot.tau_max + 1e-6)
-    assert np.allclose(traj.v[0], 0) and np.allclose(traj.v[-1], 0)
-    return chk
 
 
 def _target_frame(traj):
@@ -40,7 +24,7 @@ def _target_frame(traj):
 
 
 def test_wheel_solution_is_physical_and_on_the_rim(robot, wheel_25hz):
-    _common_checks(robot, wheel_25hz)
+    assert_physical(robot, wheel_25hz)
     c, R = _target_frame(wheel_25hz)
     r = wheel_25hz.meta["task_params"]["radius"]
     knots = [t["knot"] for t in wheel_25hz.meta["ee_targets"]]
@@ -56,7 +40,7 @@ def test_wheel_solution_is_physical_and_on_the_rim(robot, wheel_25hz):
 
 
 def test_lever_solution_is_physical_and_on_the_arc(robot, lever_25hz):
-    _common_checks(robot, lever_25hz)
+    assert_physical(robot, lever_25hz)
     c, R = _target_frame(lever_25hz)
     p = lever_25hz.meta["task_params"]
     knots = [t["knot"] for t in lever_25hz.meta["ee_targets"]]
@@ -80,7 +64,7 @@ def test_swing_phase_zero_force_and_clearance(robot):
     res = solve(Problem(robot, q0, T, rate, sched, targets, "baseline"), progress=None)
     assert res.success, res.reason
     traj = res.trajectory
-    chk = _common_checks(robot, traj)
+    chk = assert_physical(robot, traj)
     assert not traj.stance[15:35, rh].any() and traj.stance[:15, rh].all() and traj.stance[35:, rh].all()
     assert np.abs(traj.lam[15:35, rh]).max() == 0.0                      # zero force in swing
     assert traj.lam[15:35, [f for f in range(4) if f != rh]][..., 2].sum(axis=1).min() > 0.5 * robot.mass * 9.81

@@ -99,7 +99,7 @@ def test_sim_node_topics_references_and_mode(sim_node):
     # simulator runs is `roloma bench sim`'s; it was 172 Hz with a whole second running system on this machine)
     # ---- a valid reference over ROS is accepted (index 0 starts a task: autonomous) --------------------
     pub = node.create_publisher(JointReference, "/roloma/reference", 10)
-    assert _spin_until(ex, lambda: pub.get_subscription_count() > 0, 10.0)
+    assert _spin_until(ex, lambda: pub.get_subscription_count() > 0, 30.0)      # discovery, slow when loaded
     names = list(robot.joint_names)
 
     def counters():
