@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 
 from roloma_planner.execution import ExecutionSpec
+from test.conftest import DOMAIN_ID
 from roloma_planner.trajectory import Trajectory
 
 pytestmark = [pytest.mark.ros, pytest.mark.timeout(180)]
@@ -41,7 +42,7 @@ class FakeSim:
 
     MAX_STEP_S = 0.01          # [s, sim] the most the clock advances per step (the real sim: 0.0025)
 
-    def __init__(self, ctx, rtf: float):
+    def __init__(self, rtf: float):
         import rclpy
         from rclpy.executors import SingleThreadedExecutor
         from rclpy.qos import QoSProfile, ReliabilityPolicy
@@ -49,9 +50,17 @@ class FakeSim:
         from roloma_msgs.msg import JointReference
         from std_srvs.srv import SetBool, Trigger
 
+        from roloma_planner.system.processes import realtime_children
+
         self.rtf, self.sim_now = rtf, 100.0      # [s, sim] the last /clock published
-        self.node = rclpy.create_node("fake_sim", context=ctx)
-        self.ex = SingleThreadedExecutor(context=ctx)
+        # its own context, whose DDS threads run SCHED_FIFO 1 as the simulator node's do (`run_node(...,
+        # realtime_dds=True)`): a reader pre-empted holding FastDDS's shared-memory locks delays the streamer
+        # (processes.realtime_children), and an ordinary test process on a loaded host is pre-empted often
+        with realtime_children(1):
+            self.ctx = rclpy.Context()
+            rclpy.init(context=self.ctx, domain_id=DOMAIN_ID)
+            self.node = rclpy.create_node("fake_sim", context=self.ctx)
+        self.ex = SingleThreadedExecutor(context=self.ctx)
         self.ex.add_node(self.node)
         self.pub_clock = self.node.create_publisher(Clock, "/clock", 10)
         self.received: list[tuple[float, float, object]] = []     # (wall, sim time at arrival, msg)
@@ -71,18 +80,24 @@ class FakeSim:
 
         from roloma_msgs_py.convert import time_to_msg
 
+        from roloma_planner.system.processes import realtime_children
+
         deadline = time.monotonic() + timeout_s
-        while not until() and time.monotonic() < deadline:
-            self.ex.spin_once(timeout_sec=0.002)
-            for _ in range(10000):                  # drain what has arrived before the clock moves on
-                before = self.handled
-                self.ex.spin_once(timeout_sec=0.0)
-                if self.handled == before:
-                    break
-            wall = time.monotonic()
-            self.sim_now += min(self.rtf * (wall - self.wall_last), self.MAX_STEP_S)
-            self.wall_last = wall
-            self.pub_clock.publish(Clock(clock=time_to_msg(self.sim_now)))
+        # SCHED_FIFO 1 while it runs (where permitted): the harness must not be the slow part. Taking 400
+        # references per second through rclpy's executor costs an ordinary process a good part of a core;
+        # pre-empted by a loaded host it fell behind, and the reliable stream's resends then arrived 0.3-0.9 s late
+        with realtime_children(1):
+            while not until() and time.monotonic() < deadline:
+                self.ex.spin_once(timeout_sec=0.002)
+                for _ in range(10000):              # drain what has arrived before the clock moves on
+                    before = self.handled
+                    self.ex.spin_once(timeout_sec=0.0)
+                    if self.handled == before:
+                        break
+                wall = time.monotonic()
+                self.sim_now += min(self.rtf * (wall - self.wall_last), self.MAX_STEP_S)
+                self.wall_last = wall
+                self.pub_clock.publish(Clock(clock=time_to_msg(self.sim_now)))
 
     def _reference(self, m):
         self.handled += 1
@@ -108,10 +123,11 @@ class FakeSim:
     def close(self):
         self.ex.shutdown()
         self.node.destroy_node()
+        self.ctx.try_shutdown()
 
 
 @pytest.mark.parametrize("rtf", [0.3, 1.0])
-def test_stream_follows_the_sim_clock(processes, rclpy_context, rtf):
+def test_stream_follows_the_sim_clock(processes, rtf):
     from roloma_msgs.msg import WholeBodyTrajectory
 
     from roloma_msgs_py.convert import trajectory_to_msg
@@ -123,7 +139,7 @@ def test_stream_follows_the_sim_clock(processes, rclpy_context, rtf):
     rate_hz = load_controller_settings().rate_hz          # the stream runs at the controller's rate
     proc = processes.start_python("streamer", "roloma_planner.ros.nodes.streamer", "--ros-args", "-p", "use_sim_time:=true")
     assert processes.wait_for_line(proc, "streamer ready", 60), proc.lines
-    sim = FakeSim(rclpy_context, rtf)
+    sim = FakeSim(rtf)
     try:
         pub = sim.node.create_publisher(WholeBodyTrajectory, names.topics().execute, 10)
         sim.spin(lambda: pub.get_subscription_count() > 0, 20)
@@ -138,7 +154,8 @@ def test_stream_follows_the_sim_clock(processes, rclpy_context, rtf):
     assert np.allclose(np.diff(stamps), 1.0 / rate_hz, atol=1e-6)    # 400 per simulated second
     lead = stamps - np.array([s for _, s, _ in sim.received])
     print(f"rtf {rtf}: lead min {lead.min():.3f} s, max {lead.max():.3f} s; grasps at {sim.grasps}")
-    assert lead.min() > 0.0, "a sample arrived after its time"
+    report = [line for line in proc.lines if "smallest lead" in line]       # the streamer's own account
+    assert lead.min() > 0.0, ("a sample arrived after its time", report)
     assert lead.max() <= cfg.stream_lookahead_s + cfg.stream_start_delay_s + 0.05
     # paced by the sim clock: the last sample arrives (duration + start delay - lookahead) of sim time after
     # the first, so never sooner than that / rtf of wall time (the clock may run slower, never faster)
