@@ -21,7 +21,7 @@ import time
 import numpy as np
 
 from bench.calibration import emit as emit_json
-from roloma_planner.cli.args import ArgumentParser, positive_int
+from roloma_planner.cli.args import ArgumentParser, description, positive_int
 
 
 def _median_us(fun, n_inner: int, repeats: int) -> float:
@@ -36,7 +36,7 @@ def _median_us(fun, n_inner: int, repeats: int) -> float:
 
 
 def main(argv=None) -> int:
-    ap = ArgumentParser(prog="python -m bench.bench_dynamics", description=__doc__.splitlines()[0])
+    ap = ArgumentParser(prog="roloma bench dynamics", description=description(__doc__))
     ap.add_argument("--json", action="store_true", help="one JSON object per line")
     ap.add_argument("--fresh", action="store_true", help="compile into a temporary cache (time the compile)")
     ap.add_argument("--opt", default="-O1", choices=["-O0", "-O1", "-O2", "-O3"],

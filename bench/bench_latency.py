@@ -14,13 +14,13 @@ from __future__ import annotations
 import time
 
 from bench.calibration import emit
-from roloma_planner.cli.args import ArgumentParser, positive_float
+from roloma_planner.cli.args import ArgumentParser, description, positive_float
 
 
 def main(argv: list[str] | None = None) -> int:
     from roloma_planner.system.host_latency import Witness, merge
 
-    p = ArgumentParser(prog="roloma bench latency", description=__doc__.splitlines()[0])
+    p = ArgumentParser(prog="roloma bench latency", description=description(__doc__))
     p.add_argument("--json", action="store_true", help="one JSON object")
     p.add_argument("--seconds", type=positive_float, default=60.0, help="[s] how long to watch (default 60)")
     a = p.parse_args(argv)

@@ -18,7 +18,7 @@ import statistics
 import numpy as np
 
 from bench.calibration import emit
-from roloma_planner.cli.args import ArgumentParser, positive_float, positive_int
+from roloma_planner.cli.args import ArgumentParser, description, positive_float, positive_int
 
 PAPER = {  # Ferrolho et al. 2023, Table 1 (Apple M1, Knitro) and Table 2 (100 Hz)
     50.0: {"mean_s": 1.69, "iterations": 42},
@@ -103,7 +103,7 @@ def run(rates, runs, seed, solver=None, options=None, quiet=False, peer: bool = 
 
 
 def main(argv=None) -> int:
-    ap = ArgumentParser(prog="roloma bench nlp1", description=__doc__.splitlines()[0])
+    ap = ArgumentParser(prog="roloma bench nlp1", description=description(__doc__))
     ap.add_argument("--json", action="store_true")
     ap.add_argument("--rates", type=positive_float, nargs="+", default=[50.0, 100.0])
     ap.add_argument("--runs", type=positive_int, default=5)

@@ -25,7 +25,7 @@ import sys
 import time
 
 from bench.calibration import emit
-from roloma_planner.cli.args import ArgumentParser, positive_float, positive_int
+from roloma_planner.cli.args import ArgumentParser, description, positive_float, positive_int
 
 PAPER_TIME_S = {50: 12.40, 100: 23.7}
 PAPER_ITERS = {50: 590, 100: 73}
@@ -106,7 +106,7 @@ def _exact_row(robot, traj, rate: float, paper, repeat: int) -> dict:
 
 
 def main(argv=None) -> int:
-    ap = ArgumentParser(prog="python -m bench.bench_nlp2", description=__doc__.splitlines()[0])
+    ap = ArgumentParser(prog="roloma bench nlp2", description=description(__doc__))
     ap.add_argument("--json", action="store_true", help="one JSON object per line")
     ap.add_argument("--rates", type=positive_float, nargs="+", default=[50.0, 100.0])
     ap.add_argument("--repeat", type=positive_int, default=7, help="timed runs of the conic SUF (>= 5 recommended)")

@@ -33,7 +33,8 @@ import statistics
 import tempfile
 
 from bench.calibration import emit
-from roloma_planner.cli.args import ArgumentParser, nonnegative_int, parse_json_object, positive_float, positive_int
+from roloma_planner.cli.args import (ArgumentParser, description, nonnegative_int, parse_json_object, positive_float,
+                                     positive_int)
 
 
 PAPER = {  # Ferrolho et al. 2023, Table 1 (Apple M1, Knitro; iterations in parentheses) and Table 2 (100 Hz)
@@ -202,7 +203,7 @@ def _row(rate, form, start, floor, ipopt, runs, per: list, st) -> dict:
 
 
 def main(argv=None) -> int:
-    ap = ArgumentParser(prog="roloma bench nlp3", description=__doc__.splitlines()[0])
+    ap = ArgumentParser(prog="roloma bench nlp3", description=description(__doc__))
     ap.add_argument("--json", action="store_true")
     ap.add_argument("--rates", type=positive_float, nargs="+", default=[50.0, 100.0])
     ap.add_argument("--runs", type=positive_int, default=3)

@@ -18,7 +18,7 @@ import tempfile
 from pathlib import Path
 
 from bench.calibration import emit
-from roloma_planner.cli.args import ArgumentParser, positive_float
+from roloma_planner.cli.args import ArgumentParser, description, positive_float
 
 
 def _calibration(seconds: float = 5.0) -> float:
@@ -31,7 +31,7 @@ def _calibration(seconds: float = 5.0) -> float:
 
 
 def main(argv: list[str] | None = None) -> int:
-    p = ArgumentParser(prog="roloma bench pace", description=__doc__.splitlines()[0])
+    p = ArgumentParser(prog="roloma bench pace", description=description(__doc__))
     p.add_argument("--json", action="store_true", help="one JSON object")
     p.add_argument("--objective", default="robust", choices=["baseline", "robust"], help="for turn_wheel")
     p.add_argument("--sim-rtf", type=positive_float, default=1.0, help="the simulator's target pace")

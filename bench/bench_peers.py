@@ -28,7 +28,7 @@ from pathlib import Path
 import numpy as np
 
 from bench.calibration import emit
-from roloma_planner.cli.args import ArgumentParser, positive_float, positive_int
+from roloma_planner.cli.args import ArgumentParser, description, positive_float, positive_int
 
 PEER_PYTHON = Path(__file__).resolve().parents[1] / ".venv" / "peers" / "bin" / "python"
 PEER_SCRIPT = Path(__file__).resolve().parent / "peers" / "crocoddyl_peer.py"
@@ -212,7 +212,7 @@ def _row(name: str, rate: float, runs: int, recs: list[dict]) -> dict:
 
 
 def main(argv=None) -> int:
-    ap = ArgumentParser(prog="roloma bench peers", description=__doc__.splitlines()[0])
+    ap = ArgumentParser(prog="roloma bench peers", description=description(__doc__))
     ap.add_argument("--json", action="store_true")
     ap.add_argument("--tasks", nargs="+", default=["turn_wheel", "pull_lever"])
     ap.add_argument("--rate-hz", type=positive_float, default=25.0)

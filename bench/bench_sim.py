@@ -12,7 +12,7 @@ import math
 import time
 
 from bench.calibration import emit
-from roloma_planner.cli.args import ArgumentParser, UsageError, positive_float
+from roloma_planner.cli.args import ArgumentParser, UsageError, description, positive_float
 
 
 def _synthetic_trajectory(robot, duration: float):
@@ -78,7 +78,7 @@ def _run(case: str, duration: float, physics_hz: float, control_hz: float) -> di
 
 
 def main(argv: list[str] | None = None) -> int:
-    p = ArgumentParser(prog="roloma bench sim", description=__doc__.splitlines()[0])
+    p = ArgumentParser(prog="roloma bench sim", description=description(__doc__))
     p.add_argument("--json", action="store_true", help="one JSON object")
     p.add_argument("--duration", type=positive_float, default=10.0, help="[s] simulated per case (default 10)")
     p.add_argument("--physics-hz", type=positive_float, default=1000.0)

@@ -15,12 +15,12 @@ from __future__ import annotations
 import argparse
 import sys
 
-from roloma_planner.cli.args import output_dir
+from roloma_planner.cli.args import description, output_dir
 
 
 def register(subparsers) -> None:
     s = subparsers.add_parser("analyze", help="SUF (robustness) profile of a trajectory (.npz)",
-                              description=__doc__.splitlines()[0])
+                              description=description(__doc__))
     s.add_argument("file", help="trajectory written by `roloma plan` (.npz)")
     s.add_argument("--frame", help="frame the disturbance acts on (default: the end effector); "
                                    "any frame of the model, e.g. base, LF_KFE, j2s6s200_link_3")

@@ -15,6 +15,12 @@ class UsageError(ValueError):
     """Bad command-line input: one line, exit code 2."""
 
 
+def description(doc: str | None) -> str:
+    """A command's --help description: the first paragraph of its module docstring, on one line."""
+    para = (doc or "").strip().split("\n\n")[0]
+    return " ".join(para.split())
+
+
 class ArgumentParser(argparse.ArgumentParser):
     """argparse's parser, but an argument error is one line on stderr (`PROG: error: ... (see PROG --help)`) and
     exit code 2, without the usage lines; its subcommands' parsers are of the same class."""

@@ -9,8 +9,9 @@ import argparse
 import importlib
 import sys
 
-from roloma_planner.cli.args import (ArgumentParser, UsageError, nonnegative_int, output_dir, output_file,  # noqa: F401
-                                     parse_floats, parse_json_object, parse_pose, positive_float, positive_int)
+from roloma_planner.cli.args import (ArgumentParser, UsageError, description, nonnegative_int,  # noqa: F401
+                                     output_dir, output_file, parse_floats, parse_json_object, parse_pose,
+                                     positive_float, positive_int)
 from roloma_planner.nlp.solver_settings import ROBUST_FORMULATIONS
 
 # Modules that add their own subcommands: each has `register(subparsers)` and imports its heavy
@@ -184,7 +185,7 @@ def _cmd_bench(args: argparse.Namespace) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = ArgumentParser(prog="roloma", description=__doc__.splitlines()[0])
+    p = ArgumentParser(prog="roloma", description=description(__doc__))
     sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
     s = sub.add_parser("prepare", help="generate cached assets (meshes)")

@@ -23,7 +23,7 @@ import sys
 import time
 from pathlib import Path
 
-from roloma_planner.cli.args import UsageError, output_dir, positive_int
+from roloma_planner.cli.args import UsageError, description, output_dir, positive_int
 
 WALK_TIMEOUT_S = (120.0, 40.0)     # [s, simulated] a waypoint's time limit: base + per metre (walk_to counts the
                                    # simulator's time: a slow host walks the same walk, only slower)
@@ -32,7 +32,7 @@ VIDEO_FPS, VIDEO_SPEEDUP = 10.0, 4.0   # the mission's video: a 4x time-lapse at
 
 def register(sub) -> None:
     s = sub.add_parser("mission", help="run a mission: walk between stations and do the tasks (the running system)",
-                       description=__doc__.splitlines()[0])
+                       description=description(__doc__))
     s.add_argument("file", nargs="?", help="mission YAML (default config/missions/facility.yaml)")
     s.add_argument("--out", type=output_dir, default="out/mission",
                    help="output directory (recording, video, summary.json)")

@@ -29,7 +29,7 @@ import time
 import traceback
 from pathlib import Path
 
-from roloma_planner.cli.args import ArgumentParser, UsageError, output_dir, positive_float
+from roloma_planner.cli.args import ArgumentParser, UsageError, description, output_dir, positive_float
 
 EXPERIMENTS = ("wheel_lever", "contact_switching", "footstep", "pick_up", "gate_on_ramp", "rope_pull", "bucket_weights",
                "pushes")
@@ -41,7 +41,7 @@ FOOT_COLORS = {"nominal": "tab:blue", "baseline": "tab:orange", "proposed": "tab
 
 def register(subparsers) -> None:
     s = subparsers.add_parser("reproduce", help="re-run the paper's experiments: tables and figures",
-                              description=__doc__.splitlines()[0])
+                              description=description(__doc__))
     s.add_argument("--out", type=output_dir, default="out/reproduce", help="output directory")
     s.add_argument("--quick", action="store_true", help=f"low rates for speed ({QUICK_RATE:g} Hz instead of "
                                                         f"{FULL_RATE:g} Hz)")
