@@ -38,13 +38,10 @@ def register(sub) -> None:
 
 
 def _cmd_build(args: argparse.Namespace) -> int:
-    import os
-
     from roloma_planner.library.build import build, poses_from_spec
     from roloma_planner.library.store import library_path
     from roloma_planner.system.progress import Progress
 
-    os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
     try:
         poses = poses_from_spec(args.poses, args.seed)
     except ValueError as e:

@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import sys
 
 from roloma_planner.cli.args import (ArgumentParser, UsageError, description, nonnegative_int,  # noqa: F401
@@ -251,6 +252,10 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     """Bad input: one line on stderr and exit code 2; Ctrl-C: exit code 130; never a traceback for either."""
+    # single-threaded OpenBLAS in IPOPT/MUMPS unless the caller chose: on two cores a second thread solves NLP 1 no
+    # faster (50 Hz: 1.86-2.60 s against 1.86-2.53 s) for 1.3-1.9 s more CPU, taken from the simulator beside it
+    # (read when the IPOPT plugin loads, at the first solve; the launcher sets it for its nodes)
+    os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
     try:
         args = build_parser().parse_args(argv)
         return int(args.func(args) or 0)

@@ -53,11 +53,6 @@ def register(subparsers) -> None:
 
 
 def _cmd_reproduce(args: argparse.Namespace) -> int:
-    import os
-
-    # single-threaded OpenBLAS in IPOPT/MUMPS unless the caller chose: a second thread measured no
-    # faster on 2 cores and doubles the CPU time (read when the IPOPT plugin loads, at the first solve)
-    os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
     from roloma_planner.system.progress import Progress
 
     rate = args.rate_hz or (QUICK_RATE if args.quick else FULL_RATE)

@@ -106,3 +106,17 @@ def test_ctrl_c_exits_130():
     out, err = p.communicate(timeout=60)
     assert p.returncode == 130, (p.returncode, err[-1500:])
     assert "Traceback" not in err
+
+
+@pytest.mark.parametrize("given, expected", [(None, "1"), ("2", "2")])
+def test_openblas_single_threaded_unless_the_caller_chose(given, expected):
+    """Every `roloma` command runs IPOPT/MUMPS's OpenBLAS on one thread (a second is no faster on two cores and
+    costs the simulator CPU), unless OPENBLAS_NUM_THREADS is set; checked in the process the command runs in."""
+    env = {k: v for k, v in os.environ.items() if k != "OPENBLAS_NUM_THREADS"}
+    if given is not None:
+        env["OPENBLAS_NUM_THREADS"] = given
+    code = ("import os, sys\nfrom roloma_planner.cli import main as m\n"
+            "m.build_parser = lambda: (_ for _ in ()).throw(KeyboardInterrupt)\n"     # stop before any command runs
+            "m.main([])\nprint(os.environ['OPENBLAS_NUM_THREADS'])")
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=120)
+    assert out.stdout.split()[-1:] == [expected], (out.stdout, out.stderr)
