@@ -11,8 +11,8 @@ import numpy as np
 import pytest
 
 from roloma_planner.execution import ExecutionSpec
-from test.conftest import DOMAIN_ID
 from roloma_planner.trajectory import Trajectory
+from test.conftest import DOMAIN_ID
 
 pytestmark = [pytest.mark.ros, pytest.mark.timeout(180)]
 DURATION = 2.0
