@@ -118,6 +118,11 @@ def solve_robust(problem, guess=None, solver=None, solver_options=None, progress
 
 
 EXACT_FLOOR_TOL = 1e-3      # [N] a mesh point is below the baseline if its exact SUF is lower by more than this
+
+
+def points_below_baseline(suf_exact, baseline_suf_exact) -> int:
+    """How many mesh points of a plan's exact SUF [N] are below the baseline's (by more than EXACT_FLOOR_TOL)."""
+    return int(np.count_nonzero(np.asarray(suf_exact) < np.asarray(baseline_suf_exact) - EXACT_FLOOR_TOL))
 EXACT_CUT_MARGIN = 2e-3     # relative: a cut asks this much more than the baseline's exact SUF
 EXACT_CUT_DIRECTIONS = 4    # cuts per mesh point and round: the worst direction and the next hull facets nearer than
                             # the cut's force, each at least EXACT_CUT_SPREAD apart
@@ -162,7 +167,7 @@ def _exact_floor(rob_pb, guess, res: SolveResult, rounds: int, frame: str, solve
         cut_force[0] = base[0]      # infeasible (10 Hz wheel, offset (0.06 m, 0 m, -3.3 deg))
     cuts, used = list(rob_pb.exact_cuts), 0       # the cuts of `res`'s problem
     for rnd in range(1, rounds + 1):
-        if not np.any(ex.suf < base - EXACT_FLOOR_TOL):
+        if not points_below_baseline(ex.suf, base):
             break
         # cut where the plan is below and where it is about to be (the re-solve moves what is not held)
         dips = np.nonzero(ex.suf < base + EXACT_CUT_NEAR * base)[0]
@@ -186,7 +191,7 @@ def _exact_floor(rob_pb, guess, res: SolveResult, rounds: int, frame: str, solve
             first["error"] = str(e)
             break
         res, ex, cuts, used = r2, ex_r2, pb.exact_cuts, rnd
-    below = int(np.count_nonzero(ex.suf < base - EXACT_FLOOR_TOL))
+    below = points_below_baseline(ex.suf, base)
     # the NLP 3 solve is all of them: times and iterations summed
     res.solve_time_s, res.iterations = solve_s, iterations
     res.stats.update(solve_s=solve_s, iterations=iterations)

@@ -164,14 +164,14 @@ def _against_baseline(traj, frame: str, suf_exact) -> dict:
     "baseline_suf_exact_mean"}, or {} for a plan without it or another frame."""
     import numpy as np
 
-    from roloma_planner.planner import EXACT_FLOOR_TOL
+    from roloma_planner.planner import points_below_baseline
 
     nlp3 = traj.meta.get("nlp3", {})
     base = np.asarray(nlp3.get("baseline_suf_exact", ()), dtype=float)
     if nlp3.get("frame") != frame or base.shape != np.shape(suf_exact):
         return {}
     return {"baseline_suf_exact": base.tolist(), "baseline_suf_exact_mean": float(base.mean()),
-            "points_below_baseline": int(np.count_nonzero(suf_exact < base - EXACT_FLOOR_TOL))}
+            "points_below_baseline": points_below_baseline(suf_exact, base)}
 
 
 def _ratio(paper, exact):

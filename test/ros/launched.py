@@ -7,6 +7,16 @@ import sys
 import time
 
 
+def spin_until(ex, cond, timeout: float) -> bool:
+    """Spin the executor `ex` until `cond()` or `timeout` [s, wall]; returns cond()."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        ex.spin_once(timeout_sec=0.02)
+        if cond():
+            return True
+    return cond()
+
+
 @contextlib.contextmanager
 def launched_system(bag, *args: str, ready_s: float = 180.0):
     """Yields the launcher's ManagedProcess once it says "system ready" (extra `args` for `roloma launch`)."""

@@ -9,6 +9,8 @@ import time
 import numpy as np
 import pytest
 
+from test.ros.launched import spin_until
+
 pytestmark = [pytest.mark.ros, pytest.mark.timeout(120)]
 
 
@@ -27,15 +29,6 @@ def sim_node(processes, rclpy_context):
     ex.shutdown()
     node.destroy_node()
     assert proc.alive(), "simulator node died:\n" + "\n".join(proc.lines[-30:])
-
-
-def _spin_until(ex, cond, timeout):
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        ex.spin_once(timeout_sec=0.02)
-        if cond():
-            return True
-    return cond()
 
 
 def _reference(names, q, index, count, tid, stamp=0.0):
@@ -68,7 +61,7 @@ def test_sim_node_topics_references_and_mode(sim_node):
     latched = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL, reliability=ReliabilityPolicy.RELIABLE)
     modes: list[str] = []
     node.create_subscription(String, "/roloma/mode", lambda m: modes.append(m.data), latched)
-    assert _spin_until(ex, lambda: bool(modes), 15.0), "no latched mode message"
+    assert spin_until(ex, lambda: bool(modes), 15.0), "no latched mode message"
     assert modes[0] == "teleop"
     # ---- joint states at ~400 Hz ----------------------------------------------------------------------
     js: list[tuple[float, float, int]] = []
@@ -79,9 +72,9 @@ def test_sim_node_topics_references_and_mode(sim_node):
     node.create_subscription(String, "/roloma/sim/status", lambda m: status.append(json.loads(m.data)), 10)
     events: list[str] = []
     node.create_subscription(String, "/roloma/sim/events", lambda m: events.append(m.data), 50)
-    assert _spin_until(ex, lambda: len(js) > 50, 15.0), "no joint states"
+    assert spin_until(ex, lambda: len(js) > 50, 15.0), "no joint states"
     js.clear()
-    _spin_until(ex, lambda: False, 2.0)
+    spin_until(ex, lambda: False, 2.0)
     assert len(js) > 100 and all(n == 18 for _, _, n in js)
     wall_rate = (len(js) - 1) / (js[-1][0] - js[0][0])
     stamps = np.array([s for _, s, _ in js])
@@ -99,7 +92,7 @@ def test_sim_node_topics_references_and_mode(sim_node):
     # simulator runs is `roloma bench sim`'s; it was 172 Hz with a whole second running system on this machine)
     # ---- a valid reference over ROS is accepted (index 0 starts a task: autonomous) --------------------
     pub = node.create_publisher(JointReference, "/roloma/reference", 10)
-    assert _spin_until(ex, lambda: pub.get_subscription_count() > 0, 30.0)      # discovery, slow when loaded
+    assert spin_until(ex, lambda: pub.get_subscription_count() > 0, 30.0)      # discovery, slow when loaded
     names = list(robot.joint_names)
 
     def counters():
@@ -107,23 +100,23 @@ def test_sim_node_topics_references_and_mode(sim_node):
 
     # one clock: a sample applies at its stamp (sim time); one stamped in the past is late and refused
     pub.publish(_reference(names, robot.q_arm_parked, 0, 2, "ros-late", stamp=0.0))
-    assert _spin_until(ex, lambda: bool(status) and status[-1]["controller"]["late"] >= 1, 10.0), status[-1:]
+    assert spin_until(ex, lambda: bool(status) and status[-1]["controller"]["late"] >= 1, 10.0), status[-1:]
     assert counters().get("references_accepted", 0) == 0
     # 2 s (sim) ahead of the last joint state this test has read: on a loaded host that state can be seconds old
     # (the CI run beside a whole mission read it late, and a sample 0.3 s ahead of it arrived late and was refused)
     now = js[-1][1] + 1.7
     pub.publish(_reference(names, robot.q_arm_parked, 0, 2, "ros-test", stamp=now + 0.3))
-    assert _spin_until(ex, lambda: counters().get("references_accepted", 0) >= 1, 10.0), status[-1:]
-    assert _spin_until(ex, lambda: "autonomous" in modes, 15.0), modes
+    assert spin_until(ex, lambda: counters().get("references_accepted", 0) >= 1, 10.0), status[-1:]
+    assert spin_until(ex, lambda: "autonomous" in modes, 15.0), modes
     # ---- a NaN reference is rejected, counted and logged ----------------------------------------------
     bad = np.array(robot.q_arm_parked, dtype=float)
     bad[2] = math.nan
     pub.publish(_reference(names, bad, 1, 2, "ros-test", stamp=now + 0.31))
-    assert _spin_until(ex, lambda: counters().get("references_rejected", 0) >= 1, 10.0), status[-1:]
+    assert spin_until(ex, lambda: counters().get("references_rejected", 0) >= 1, 10.0), status[-1:]
     assert counters()["references_accepted"] == 1
-    assert _spin_until(ex, lambda: any("reference rejected" in e and "non-finite" in e for e in events), 5.0)
-    assert _spin_until(ex, lambda: any("reference rejected" in line for line in proc.lines), 5.0)
-    assert _spin_until(ex, lambda: "non-finite" in status[-1]["controller"]["last_rejection"], 5.0), status[-1]
+    assert spin_until(ex, lambda: any("reference rejected" in e and "non-finite" in e for e in events), 5.0)
+    assert spin_until(ex, lambda: any("reference rejected" in line for line in proc.lines), 5.0)
+    assert spin_until(ex, lambda: "non-finite" in status[-1]["controller"]["last_rejection"], 5.0), status[-1]
     st = status[-1]
     assert not st["fell"]
     # ---- services: mode switch and a refused grasp -----------------------------------------------------
@@ -132,7 +125,7 @@ def test_sim_node_topics_references_and_mode(sim_node):
     fut = cli.call_async(SetBool.Request(data=False))
     ex.spin_until_future_complete(fut, timeout_sec=10.0)
     assert fut.result() is not None and fut.result().success
-    assert _spin_until(ex, lambda: modes[-1] == "teleop", 5.0), modes
+    assert spin_until(ex, lambda: modes[-1] == "teleop", 5.0), modes
     g = node.create_client(Trigger, "/roloma/sim/grasp")
     assert g.wait_for_service(timeout_sec=10.0)
     fut = g.call_async(Trigger.Request())
@@ -141,4 +134,4 @@ def test_sim_node_topics_references_and_mode(sim_node):
     # ---- a second late subscriber still gets the (new) latched mode --------------------------------
     late: list[str] = []
     node.create_subscription(String, "/roloma/mode", lambda m: late.append(m.data), latched)
-    assert _spin_until(ex, lambda: bool(late), 10.0) and late[-1] == "teleop"
+    assert spin_until(ex, lambda: bool(late), 10.0) and late[-1] == "teleop"

@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 
 from roloma_planner.execution import ExecutionSpec
+from roloma_planner.system.processes import realtime_children
 from roloma_planner.trajectory import Trajectory
 from test.conftest import DOMAIN_ID
 
@@ -50,8 +51,6 @@ class FakeSim:
         from roloma_msgs.msg import JointReference
         from std_srvs.srv import SetBool, Trigger
 
-        from roloma_planner.system.processes import realtime_children
-
         self.rtf, self.sim_now = rtf, 100.0      # [s, sim] the last /clock published
         # its own context, whose DDS threads run SCHED_FIFO 1 as the simulator node's do (`run_node(...,
         # realtime_dds=True)`): a reader pre-empted holding FastDDS's shared-memory locks delays the streamer
@@ -79,8 +78,6 @@ class FakeSim:
         from rosgraph_msgs.msg import Clock
 
         from roloma_msgs_py.convert import time_to_msg
-
-        from roloma_planner.system.processes import realtime_children
 
         deadline = time.monotonic() + timeout_s
         # SCHED_FIFO 1 while it runs (where permitted): the harness must not be the slow part. Taking 400

@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 
 from roloma_planner.model.geometry import quaternion_yaw
+from test.ros.launched import spin_until
 
 pytestmark = [pytest.mark.ros, pytest.mark.timeout(300)]
 
@@ -40,10 +41,8 @@ def test_joy_and_cmd_vel_drive_in_teleop_only(processes, rclpy_context, tmp_path
     vel = node.create_publisher(Twist, T.cmd_vel, 10)
     mode = node.create_client(SetBool, names.services().set_autonomous)
     assert mode.wait_for_service(timeout_sec=30.0)
-    end = time.monotonic() + 30                            # the simulator hears both before anything is timed
-    while time.monotonic() < end and not (joy.get_subscription_count() and vel.get_subscription_count()):
-        ex.spin_once(timeout_sec=0.05)
-    assert joy.get_subscription_count() and vel.get_subscription_count(), "the simulator does not subscribe"
+    assert spin_until(ex, lambda: joy.get_subscription_count() and vel.get_subscription_count(), 30.0), \
+        "the simulator does not subscribe to /joy and /cmd_vel"        # it hears both before anything is timed
 
     def publish_for(seconds: float, msg, pub):
         end = time.monotonic() + seconds
